@@ -19,10 +19,13 @@ def wendland_pair(r, inv_h, aw, af):
     """(W, F) for one pair with precomputed constants: aw = alpha, af = -5 alpha / h^2.
 
     Used in the pair loops, where the divisions of ``wendland_w`` per pair would cost more than the
-    rest of the kernel evaluation.
+    rest of the kernel evaluation.  Both are exactly 0 for r >= 2h (t is clamped at 0), so a pair
+    loop over a Verlet list (which holds pairs up to 2h + skin) needs no "r < 2h" branch: every
+    contribution carries a factor W or F.  Dropping that unpredictable branch made loop B 1.8x
+    faster at N = 10 (issue 3).
     """
     q = r * inv_h
-    t = 1.0 - 0.5 * q
+    t = max(1.0 - 0.5 * q, 0.0)
     t3 = t * t * t
     return aw * t3 * t * (2.0 * q + 1.0), af * t3
 

@@ -106,9 +106,8 @@ def loop_a_gradients(nf, start, idx, pos, u_fs, rho, vol, h, kc, w_dx,
             ry = yi - pos[j, 1]
             rz = zi - pos[j, 2]
             r = math.sqrt(rx * rx + ry * ry + rz * rz)
-            if r >= two_h:
-                continue
-            cnt += 1
+            # no "r < 2h" branch: W = F = 0 beyond the support (see wendland_pair)
+            cnt += 1 if r < two_h else 0
             w, f = wendland_pair(r, inv_h, aw, af)
             fv = f * vol[j]
             gx, gy, gz = fv * rx, fv * ry, fv * rz  # grad_i W_ij V_j
@@ -290,8 +289,16 @@ def loop_b_rates(nf, start, idx, pos, u_fs, u_vis, rho, p, vol, shift, grad_rho,
     pow_visc = m_i u_i . F_v(mu), pow_turb = m_i u_i . F_v(mu^T), pow_diff = V_i p_i/rho_i D_i,
     pow_shift_c = V_i p_i/rho_i [shifting terms of (C)], pow_shift_m = m_i u_i . [shifting term of
     (M)], pow_wall = -V_i sum_{j ghost} V_j (p_j u_i + p_i u_j) . grad W.
+
+    Written for speed (issue 3), with the same terms as the equations:
+    * the momentum terms of one pair are summed into one vector, rho_i du_i/dt pair part =
+      [K pi_ij (mu + mu^T_ij) - (p_i + p_j)] grad W V_j + shifting-momentum vector, and the powers
+      u_i . (term) are accumulated as scalars: 7 accumulators instead of 16, no register spills;
+    * no data-dependent branch in the pair loop (each one mispredicted often enough to double the
+      loop's cost): pairs beyond 2h give W = F = 0; the harmonic means 2ab/(a + b) get a 1e-300 in
+      the denominator, which is 0 when a = b = 0 and bit-identical otherwise; the ghost-pair
+      part is selected by a 0/1 factor.
     """
-    two_h = 2.0 * h
     eps2 = 1e-12 * h * h
     inv_h, aw, af = kc[0], kc[1], kc[2]
     for i in nb.prange(nf):
@@ -301,15 +308,10 @@ def loop_b_rates(nf, start, idx, pos, u_fs, u_vis, rho, p, vol, shift, grad_rho,
         rhoi, pi_, vi = rho[i], p[i], vol[i]
         gix, giy, giz = grad_rho[i, 0], grad_rho[i, 1], grad_rho[i, 2]
         ndi, mti = nu_delta[i], mu_t[i]
-        div_u = div_s = shift_c = diff = 0.0
-        apx = apy = apz = 0.0  # pressure
-        asx = asy = asz = 0.0  # shifting momentum (times rho_i)
-        avx = avy = avz = 0.0  # physical viscosity: sum pi grad W V (times K mu / rho_i later)
-        atx = aty = atz = 0.0  # turbulent viscosity: sum mu^T_ij pi grad W V
-        wpx = wpy = wpz = 0.0  # ghost-pair pressure
-        wsx = wsy = wsz = 0.0  # ghost-pair shifting
-        wvx = wvy = wvz = 0.0  # ghost-pair physical viscosity
-        wtx = wty = wtz = 0.0  # ghost-pair turbulent viscosity
+        div_u = div_s = shift_c = diff = 0.0  # continuity (C)
+        ax = ay = az = 0.0  # rho_i du_i/dt without the body force
+        s_visc = s_turb = s_shift = 0.0  # u_i . (viscous, turbulent, shifting-momentum) sums
+        wx = wy = wz = 0.0  # ghost-pair (wall) part of rho_i du_i/dt
         pw = 0.0
         for k in range(start[i], start[i + 1]):
             j = idx[k]
@@ -317,85 +319,68 @@ def loop_b_rates(nf, start, idx, pos, u_fs, u_vis, rho, p, vol, shift, grad_rho,
             ry = yi - pos[j, 1]
             rz = zi - pos[j, 2]
             r2 = rx * rx + ry * ry + rz * rz
-            if r2 >= two_h * two_h or r2 < eps2:
-                continue
-            r = math.sqrt(r2)
-            inv_r2 = 1.0 / r2
-            _, f = wendland_pair(r, inv_h, aw, af)
+            inv_r2 = 1.0 / max(r2, eps2)
+            _, f = wendland_pair(math.sqrt(r2), inv_h, aw, af)
             fv = f * vol[j]
-            gx, gy, gz = fv * rx, fv * ry, fv * rz  # grad_i W_ij V_j
+            gx, gy, gz = fv * rx, fv * ry, fv * rz  # grad_i W_ij V_j (0 beyond 2h)
             ujx, ujy, ujz = u_fs[j, 0], u_fs[j, 1], u_fs[j, 2]
             sjx, sjy, sjz = shift[j, 0], shift[j, 1], shift[j, 2]
             rhoj, pj = rho[j], p[j]
-            # continuity (C)
-            div_u += (ujx - uix) * gx + (ujy - uiy) * gy + (ujz - uiz) * gz
-            div_s += (sjx - six) * gx + (sjy - siy) * gy + (sjz - siz) * gz
-            shift_c += ((rhoi * six + rhoj * sjx) * gx + (rhoi * siy + rhoj * sjy) * gy
-                        + (rhoi * siz + rhoj * sjz) * gz)
-            ndj = nu_delta[j]
-            if ndi > 0.0 and ndj > 0.0:
-                nuij = 2.0 * ndi * ndj / (ndi + ndj)
-                c = -2.0 * (rhoj - rhoi) * inv_r2  # (r_j - r_i) = -r_ij
-                psx = c * rx - (gix + grad_rho[j, 0])
-                psy = c * ry - (giy + grad_rho[j, 1])
-                psz = c * rz - (giz + grad_rho[j, 2])
-                diff += nuij * (psx * gx + psy * gy + psz * gz)
-            # momentum (M): pressure
-            pp = pi_ + pj
-            # shifting momentum: rho_i u_i (du_i . gW) + rho_j u_j (du_j . gW)
             si_g = six * gx + siy * gy + siz * gz
             sj_g = sjx * gx + sjy * gy + sjz * gz
-            smx = rhoi * uix * si_g + rhoj * ujx * sj_g
-            smy = rhoi * uiy * si_g + rhoj * ujy * sj_g
-            smz = rhoi * uiz * si_g + rhoj * ujz * sj_g
+            # continuity (C): -rho_i div(u + du) + div(rho du) + D_i
+            div_u += (ujx - uix) * gx + (ujy - uiy) * gy + (ujz - uiz) * gz
+            div_s += sj_g - si_g
+            shift_c += rhoi * si_g + rhoj * sj_g
+            ndj = nu_delta[j]
+            nuij = 2.0 * ndi * ndj / (ndi + ndj + 1e-300)
+            c = -2.0 * (rhoj - rhoi) * inv_r2  # (r_j - r_i) = -r_ij
+            psx = c * rx - (gix + grad_rho[j, 0])
+            psy = c * ry - (giy + grad_rho[j, 1])
+            psz = c * rz - (giz + grad_rho[j, 2])
+            diff += nuij * (psx * gx + psy * gy + psz * gz)
+            # momentum (M): shifting momentum rho_i u_i (du_i . gW) + rho_j u_j (du_j . gW)
+            a_i = rhoi * si_g
+            a_j = rhoj * sj_g
+            smx = a_i * uix + a_j * ujx
+            smy = a_i * uiy + a_j * ujy
+            smz = a_i * uiz + a_j * ujz
             # viscosity: pi_ij = (u_i - u_j) . r_ij / r^2 with the viscous ghost velocity
-            pij = ((uix - u_vis[j, 0]) * rx + (uiy - u_vis[j, 1]) * ry + (uiz - u_vis[j, 2]) * rz) * inv_r2
+            pij = ((uix - u_vis[j, 0]) * rx + (uiy - u_vis[j, 1]) * ry
+                   + (uiz - u_vis[j, 2]) * rz) * inv_r2
             mtj = mu_t[j]
-            mtij = 2.0 * mti * mtj / (mti + mtj) if (mti > 0.0 and mtj > 0.0) else 0.0
-            apx -= pp * gx
-            apy -= pp * gy
-            apz -= pp * gz
-            asx += smx
-            asy += smy
-            asz += smz
-            avx += pij * gx
-            avy += pij * gy
-            avz += pij * gz
-            atx += mtij * pij * gx
-            aty += mtij * pij * gy
-            atz += mtij * pij * gz
-            if j >= nf:  # the ghost-pair part again, alone: F_tank = -sum m_i wall_acc_i (MODEL.md 8)
-                wpx -= pp * gx
-                wpy -= pp * gy
-                wpz -= pp * gz
-                wsx += smx
-                wsy += smy
-                wsz += smz
-                wvx += pij * gx
-                wvy += pij * gy
-                wvz += pij * gz
-                wtx += mtij * pij * gx
-                wty += mtij * pij * gy
-                wtz += mtij * pij * gz
-                pw -= vi * ((pj * uix + pi_ * ujx) * gx + (pj * uiy + pi_ * ujy) * gy
-                            + (pj * uiz + pi_ * ujz) * gz)
+            mtij = 2.0 * mti * mtj / (mti + mtj + 1e-300)
+            # pressure + viscous + turbulent, all along grad W
+            cg = K_VISC * pij * (mu + mtij) - (pi_ + pj)
+            cx = cg * gx + smx
+            cy = cg * gy + smy
+            cz = cg * gz + smz
+            ax += cx
+            ay += cy
+            az += cz
+            uig = uix * gx + uiy * gy + uiz * gz
+            s_visc += pij * uig
+            s_turb += mtij * pij * uig
+            s_shift += uix * smx + uiy * smy + uiz * smz
+            # the ghost-pair part again, alone: F_tank = -sum m_i wall_acc_i (MODEL.md 8)
+            gh = 1.0 if j >= nf else 0.0
+            wx += gh * cx
+            wy += gh * cy
+            wz += gh * cz
+            pw -= gh * vi * ((pj * uix + pi_ * ujx) * gx + (pj * uiy + pi_ * ujy) * gy
+                             + (pj * uiz + pi_ * ujz) * gz)
         inv_rho = 1.0 / rhoi
-        kmu = K_VISC * mu * inv_rho
-        kt = K_VISC * inv_rho
-        vx, vy, vz = kmu * avx, kmu * avy, kmu * avz
-        tx, ty, tz = kt * atx, kt * aty, kt * atz
-        sx, sy, sz = asx * inv_rho, asy * inv_rho, asz * inv_rho
-        acc[i, 0] = apx * inv_rho + sx + vx + tx + body[0]
-        acc[i, 1] = apy * inv_rho + sy + vy + ty + body[1]
-        acc[i, 2] = apz * inv_rho + sz + vz + tz + body[2]
-        wall_acc[i, 0] = (wpx + wsx + K_VISC * (mu * wvx + wtx)) * inv_rho
-        wall_acc[i, 1] = (wpy + wsy + K_VISC * (mu * wvy + wty)) * inv_rho
-        wall_acc[i, 2] = (wpz + wsz + K_VISC * (mu * wvz + wtz)) * inv_rho
+        acc[i, 0] = ax * inv_rho + body[0]
+        acc[i, 1] = ay * inv_rho + body[1]
+        acc[i, 2] = az * inv_rho + body[2]
+        wall_acc[i, 0] = wx * inv_rho
+        wall_acc[i, 1] = wy * inv_rho
+        wall_acc[i, 2] = wz * inv_rho
         drho_dt[i] = -rhoi * (div_u + div_s) + shift_c + diff
-        mi = rhoi * vi
-        pow_visc[i] = mi * (uix * vx + uiy * vy + uiz * vz)
-        pow_turb[i] = mi * (uix * tx + uiy * ty + uiz * tz)
+        # m_i / rho_i = V_i
+        pow_visc[i] = vi * K_VISC * mu * s_visc
+        pow_turb[i] = vi * K_VISC * s_turb
         pow_diff[i] = vi * pi_ * inv_rho * diff
         pow_shift_c[i] = vi * pi_ * inv_rho * (-rhoi * div_s + shift_c)
-        pow_shift_m[i] = mi * (uix * sx + uiy * sy + uiz * sz)
+        pow_shift_m[i] = vi * s_shift
         pow_wall[i] = pw
