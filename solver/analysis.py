@@ -84,3 +84,114 @@ def linear_forced_response(t, length, width, depth, amplitude, sigma, rho, n_mod
     mass = rho * length * width * depth
     xdd = -amplitude * sigma ** 2 * np.sin(sigma * t)
     return eta, -mass * xdd + f_slosh
+
+
+# ----------------------------------------------------------------------------------------------
+# Campaign analysis (issue 4): dissipation rate, swirl onset and direction, Reynolds number.
+
+def window_mask(t, t_end, window):
+    """Samples with t_end - window <= t <= t_end."""
+    t = np.asarray(t, dtype=float)
+    return (t >= t_end - window - 1e-12) & (t <= t_end + 1e-12)
+
+
+def dissipation_rate(t, e_diss, window, t_end=None):
+    """P_diss [W]: least-squares slope of E_diss(t) over the last ``window`` seconds (MODEL.md 7.3).
+
+    Returns nan when the window holds fewer than 3 samples.
+    """
+    t = np.asarray(t, dtype=float)
+    t_end = t[-1] if t_end is None else t_end
+    m = window_mask(t, t_end, window)
+    if m.sum() < 3:
+        return math.nan
+    return float(np.polyfit(t[m], np.asarray(e_diss, dtype=float)[m], 1)[0])
+
+
+def mean_input_power(t, w_nf, window, t_end=None):
+    """Mean power of the non-inertial forces over the window: [W_NF(t_end) - W_NF(t_end - window)] / window.
+
+    In a quasi-periodic regime E_M returns to the same level each period, so this equals P_diss
+    up to the mechanical-energy drift over the window (the second route of the energy balance).
+    """
+    t = np.asarray(t, dtype=float)
+    t_end = t[-1] if t_end is None else t_end
+    m = window_mask(t, t_end, window)
+    if m.sum() < 2:
+        return math.nan
+    tw, ww = t[m], np.asarray(w_nf, dtype=float)[m]
+    return float((ww[-1] - ww[0]) / (tw[-1] - tw[0]))
+
+
+def closure_error(e_diss, e_diss_balance):
+    """Relative gap between the two routes to the dissipated energy at the end of the run:
+    E_diss = W_NF - Delta E_M (balance) and the sum of the integrated dissipation powers."""
+    e, b = float(np.asarray(e_diss)[-1]), float(np.asarray(e_diss_balance)[-1])
+    if e == 0.0:
+        return math.nan
+    return abs(e - b) / abs(e)
+
+
+def per_period_amplitude(t, x, period, t0=0.0):
+    """(period index k, half peak-to-peak of x over [t0 + k T, t0 + (k+1) T)) for full periods."""
+    t = np.asarray(t, dtype=float)
+    x = np.asarray(x, dtype=float)
+    n = int(math.floor((t[-1] - t0) / period + 1e-9))
+    ks, amps = [], []
+    for k in range(n):
+        m = (t >= t0 + k * period - 1e-12) & (t < t0 + (k + 1) * period - 1e-12)
+        if m.sum() >= 2:
+            ks.append(k)
+            amps.append(0.5 * (x[m].max() - x[m].min()))
+    return np.asarray(ks), np.asarray(amps)
+
+
+def swirl_onset(t, fx, fy, period, ratio=0.3, persist=3):
+    """Swirl onset in forcing periods, or None for a flow that stays planar.
+
+    The transverse force F_y grows from round-off (or the symmetry-breaking perturbation) when the
+    planar wave turns into a swirling one.  Onset = start of the first forcing period from which
+    amp(F_y)/amp(F_x) per period exceeds ``ratio`` for at least ``persist`` consecutive periods.
+    """
+    k, ax = per_period_amplitude(t, fx, period)
+    _, ay = per_period_amplitude(t, fy, period)
+    if len(k) == 0:
+        return None
+    r = ay / np.maximum(ax, 1e-300)
+    run = 0
+    for i, above in enumerate(r > ratio):
+        run = run + 1 if above else 0
+        if run >= persist:
+            return float(k[i - persist + 1])
+    return None
+
+
+def rotation_direction(fx, fy, t=None, t_from=None, min_fraction=0.05):
+    """'anticlockwise' or 'clockwise' (seen from above, +z towards the viewer, x right, y up) for
+    the orbit of the horizontal force (F_x, F_y), from its signed swept area
+    A = 1/2 sum (F_x dF_y - F_y dF_x) after ``t_from``; 'none' when |A| is below ``min_fraction``
+    of the area swept by a circular orbit of the same RMS radius and path length (a planar,
+    back-and-forth orbit; 5 % is an ellipse of axis ratio ~ 1:45)."""
+    fx = np.asarray(fx, dtype=float)
+    fy = np.asarray(fy, dtype=float)
+    if t is not None and t_from is not None:
+        m = np.asarray(t) >= t_from
+        fx, fy = fx[m], fy[m]
+    if len(fx) < 3:
+        return "none"
+    fx = fx - fx.mean()
+    fy = fy - fy.mean()
+    area = 0.5 * np.sum(fx[:-1] * np.diff(fy) - fy[:-1] * np.diff(fx))
+    # reference: the area swept by the same number of turns on a circle of the RMS radius
+    r2 = np.mean(fx ** 2 + fy ** 2)
+    turns = np.sum(np.hypot(np.diff(fx), np.diff(fy))) / (2 * math.pi * math.sqrt(r2) + 1e-300)
+    ref = math.pi * r2 * max(turns, 1e-300)
+    if abs(area) < min_fraction * ref:
+        return "none"
+    return "anticlockwise" if area > 0 else "clockwise"
+
+
+def reynolds(depth, nu, g=G):
+    """Re = sqrt(g H) H / nu (the paper's stated definition; its printed values are half of this,
+    MODEL.md 9.4)."""
+    return math.sqrt(g * depth) * depth / nu

@@ -1,0 +1,12 @@
+# Tiny test campaign (tests/test_campaign.py): 2 liquids x 2 small N, a few periods, small tank.
+liquids: [water, glycerin]
+resolutions: [4, 5]
+tank: {length: 0.4, width: 0.3, height: 0.3}
+fill_height: 0.15
+forcing: {amplitude: 0.004, period: auto, ramp_periods: 0.5}
+duration_periods: 3
+model: {settling_time: 0}
+output: {sample_every_periods: 0.05}
+analysis: {window_periods: 1.5, swirl_ratio: 0.3, swirl_persist: 2, surface_instants: [1.5, 2.5, 10.5]}
+threads_per_run: 1
+results: results

@@ -1,0 +1,14 @@
+# The seed paper's matrix: four liquids x N = 40, 60, 80, 85 forcing periods, 15-period ramp.
+# For a cluster: snakemake --configfile config/paper.yaml --profile profiles/slurm
+liquids: [water, sunflower_oil, castor_oil, glycerin]
+resolutions: [40, 60, 80]
+tank: {length: 0.5901, width: 0.5901, height: 0.6}
+fill_height: 0.2998
+forcing: {amplitude: 0.0092, period: 0.9059, ramp_periods: 15}
+duration_periods: 85
+model: {}
+model_per_liquid: {}
+output: {sample_every_periods: 0.025}
+analysis: {window_periods: 20, swirl_ratio: 0.3, swirl_persist: 3}
+threads_per_run: 16
+results: results/paper

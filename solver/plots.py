@@ -1,0 +1,176 @@
+"""Campaign figures (issue 4): the seed paper's Figs. 2-7 from our runs.
+
+Every function takes already-read runs: ``runs`` maps (liquid, N) to (series, case dict) as
+returned by :func:`solver.campaign.read_run`; figures are written with the Agg backend.
+"""
+from __future__ import annotations
+
+import math
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .case import G  # noqa: E402
+
+LABEL = {"water": "water", "sunflower_oil": "sunflower oil", "castor_oil": "castor oil",
+         "glycerin": "glycerin"}
+
+
+def _grid(n):
+    cols = 2 if n > 1 else 1
+    rows = int(math.ceil(n / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(6.0 * cols, 3.6 * rows), squeeze=False)
+    for ax in axes.flat[n:]:
+        ax.set_visible(False)
+    return fig, list(axes.flat[:n])
+
+
+def _liquids(runs):
+    seen = []
+    for liquid, _ in runs:
+        if liquid not in seen:
+            seen.append(liquid)
+    return seen
+
+
+def _finest(runs, liquid):
+    ns = sorted(n for (l_, n) in runs if l_ == liquid)
+    return ns[-1] if ns else None
+
+
+def _ref_energy(case):
+    m = case["rho0"] * case["length"] * case["width"] * case["depth"]
+    return m, m * G * case["depth"] / 2
+
+
+def energy_histories(runs, path):
+    """Fig. 2 analogue: E_M(t)/Delta E per liquid, one line per resolution."""
+    liquids = _liquids(runs)
+    fig, axes = _grid(len(liquids))
+    for ax, liquid in zip(axes, liquids):
+        for n in sorted(n for (l_, n) in runs if l_ == liquid):
+            s, case = runs[(liquid, n)]
+            _, de = _ref_energy(case)
+            ax.plot(s["t"] / case["period"], (s["E_M"] - s["E_M"][0]) / de, lw=0.8, label=f"N = {n}")
+        ax.set_xlabel("t / T")
+        ax.set_ylabel(r"$(E_M - E_M(0)) / \Delta E$")
+        ax.set_title(f"{LABEL.get(liquid, liquid)}: mechanical energy")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def force_histories(runs, path):
+    """Fig. 4 analogue: F_x and F_y over m g, finest resolution of each liquid."""
+    liquids = _liquids(runs)
+    fig, axes = _grid(len(liquids))
+    for ax, liquid in zip(axes, liquids):
+        n = _finest(runs, liquid)
+        s, case = runs[(liquid, n)]
+        m, _ = _ref_energy(case)
+        tt = s["t"] / case["period"]
+        ax.plot(tt, s["F_x"] / (m * G), lw=0.7, label="$F_x / mg$")
+        ax.plot(tt, s["F_y"] / (m * G), lw=0.7, label="$F_y / mg$")
+        ax.set_xlabel("t / T")
+        ax.set_ylabel("force / (m g)")
+        ax.set_title(f"{LABEL.get(liquid, liquid)}, N = {n}: horizontal force on the tank")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def force_orbits(runs, path):
+    """Fig. 5 analogue: (F_x, F_y)/(m g) orbits coloured by t/T, finest resolution."""
+    liquids = _liquids(runs)
+    fig, axes = _grid(len(liquids))
+    for ax, liquid in zip(axes, liquids):
+        n = _finest(runs, liquid)
+        s, case = runs[(liquid, n)]
+        m, _ = _ref_energy(case)
+        tt = s["t"] / case["period"]
+        sc = ax.scatter(s["F_x"] / (m * G), s["F_y"] / (m * G), c=tt, s=2, cmap="viridis")
+        fig.colorbar(sc, ax=ax, label="t / T")
+        ax.set_xlabel("$F_x / mg$")
+        ax.set_ylabel("$F_y / mg$")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_title(f"{LABEL.get(liquid, liquid)}, N = {n}: force orbit (seen from above)")
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def energy_budget(runs, path):
+    """Fig. 6 analogue: E_M - E_M(0), W_NF and E_diss (both routes) per liquid, finest N."""
+    liquids = _liquids(runs)
+    fig, axes = _grid(len(liquids))
+    for ax, liquid in zip(axes, liquids):
+        n = _finest(runs, liquid)
+        s, case = runs[(liquid, n)]
+        tt = s["t"] / case["period"]
+        ax.plot(tt, s["E_M"] - s["E_M"][0], lw=0.8, label=r"$E_M - E_M(0)$")
+        ax.plot(tt, s["W_NF"], lw=0.8, label=r"$W_{NF}$")
+        ax.plot(tt, s["E_diss"], lw=0.8, label=r"$E_{diss}$ (sum of dissipation powers)")
+        ax.plot(tt, s["E_diss_balance"], "--", lw=0.8, label=r"$W_{NF} - \Delta E_M$ (balance)")
+        ax.set_xlabel("t / T")
+        ax.set_ylabel("energy [J]")
+        ax.set_title(f"{LABEL.get(liquid, liquid)}, N = {n}: energy budget")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def pdiss_vs_re(table, paper, path):
+    """Fig. 7 analogue: P_diss against Re = sqrt(gH) H / nu (log x), one series per N, with the
+    paper's Table II values (placed at the same Re definition)."""
+    fig, ax = plt.subplots(figsize=(6.5, 4.2))
+    ok = table[table["P_diss_W"].notna()]
+    for n, g in ok.groupby("N"):
+        g = g.sort_values("Re")
+        ax.plot(g["Re"], g["P_diss_W"], "o-", label=f"sph-slosh N = {n}")
+    re_of = dict(zip(table["liquid"], table["Re"]))
+    for n in (40, 60, 80):
+        xs = [re_of[lq] for lq in paper if lq in re_of]
+        ys = [paper[lq][n] for lq in paper if lq in re_of]
+        if xs:
+            order = np.argsort(xs)
+            ax.plot(np.asarray(xs)[order], np.asarray(ys)[order], "s--", mfc="none",
+                    label=f"paper N = {n}")
+    ax.set_xscale("log")
+    ax.set_xlabel(r"Re = $\sqrt{gH}\,H/\nu$")
+    ax.set_ylabel(r"$P_{diss}$ [W]")
+    ax.set_title("dissipation rate in the quasi-periodic window")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def free_surface_view(pos, vel, t_over_T, case, path, title=""):
+    """Fig. 3 analogue: the particles in 3-D coloured by speed, tank frame."""
+    fig = plt.figure(figsize=(6.0, 5.0))
+    ax = fig.add_subplot(projection="3d")
+    speed = np.linalg.norm(vel, axis=1)
+    sc = ax.scatter(pos[:, 0], pos[:, 1], pos[:, 2], c=speed, s=3, cmap="plasma")
+    ax.set_xlim(0, case["length"])
+    ax.set_ylim(0, case["width"])
+    ax.set_zlim(0, case["height"])
+    ax.set_box_aspect((case["length"], case["width"], case["height"]))
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m]")
+    fig.colorbar(sc, ax=ax, shrink=0.6, label="|u| [m/s]")
+    ax.set_title(title or f"t = {t_over_T:.2f} T")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -1,0 +1,70 @@
+$schema: "https://json-schema.org/draft/2020-12/schema"
+title: sph-slosh campaign configuration
+description: >
+  A liquids x resolutions matrix of resonant-sloshing runs of one tank (config/README.md
+  documents every key).  Defaults are filled in by snakemake.utils.validate.
+type: object
+additionalProperties: false
+properties:
+  liquids:
+    description: liquids by name from the solver's liquid table
+    type: array
+    minItems: 1
+    uniqueItems: true
+    items:
+      enum: [water, sunflower_oil, castor_oil, glycerin]
+  resolutions:
+    description: N = H / dx for every liquid
+    type: array
+    minItems: 1
+    uniqueItems: true
+    items: {type: integer, minimum: 2}
+  tank:
+    type: object
+    additionalProperties: false
+    required: [length, width, height]
+    properties:
+      length: {type: number, exclusiveMinimum: 0}
+      width: {type: number, exclusiveMinimum: 0}
+      height: {type: number, exclusiveMinimum: 0}
+    default: {length: 0.5901, width: 0.5901, height: 0.6}
+  fill_height: {type: number, exclusiveMinimum: 0, default: 0.2998}
+  forcing:
+    type: object
+    additionalProperties: false
+    properties:
+      amplitude: {type: number, minimum: 0}
+      period: {anyOf: [{type: number, exclusiveMinimum: 0}, {const: auto}]}
+      ramp_periods: {type: number, minimum: 0}
+      transverse_perturbation: {type: number, minimum: 0}
+      perturbation_periods: {type: number, minimum: 0}
+    default: {amplitude: 0.0092, period: 0.9059, ramp_periods: 15}
+  duration_periods: {type: number, exclusiveMinimum: 0, default: 85}
+  model:
+    description: "solver model keys (the case file model section) applied to every run"
+    type: object
+    default: {}
+  model_per_liquid:
+    description: "per-liquid model overrides, e.g. {water: {boundary: free-slip}}"
+    type: object
+    additionalProperties: {type: object}
+    default: {}
+  output:
+    description: "the case file output section applied to every run"
+    type: object
+    default: {sample_every_periods: 0.05}
+  analysis:
+    type: object
+    additionalProperties: false
+    properties:
+      window_periods: {type: number, exclusiveMinimum: 0, default: 20}
+      swirl_ratio: {type: number, exclusiveMinimum: 0, default: 0.3}
+      swirl_persist: {type: integer, minimum: 1, default: 3}
+      surface_instants:
+        type: array
+        items: {type: number, minimum: 0}
+        default: [10.5, 20.5, 53.75, 58.0, 63.25]
+    default: {}
+  threads_per_run: {type: integer, minimum: 1, default: 1}
+  results: {type: string, default: results}
+required: [liquids, resolutions]
