@@ -6,7 +6,7 @@ import sys
 
 from snakemake.utils import validate
 
-from solver.campaign import check_config, run_name
+from solver.campaign import case_raw, check_config, run_name
 
 
 configfile: "config/config.yaml"
@@ -38,6 +38,7 @@ FIGURES = ["energy_histories", "force_histories", "force_orbits", "energy_budget
 
 include: "workflow/rules/campaign.smk"
 include: "workflow/rules/analysis.smk"
+include: "workflow/rules/study.smk"
 
 
 rule all:

@@ -1,11 +1,13 @@
 """Speed benchmark: the seed paper's tank (water, resonant forcing) at several resolutions.
 
-usage: python benchmarks/bench.py [--N 10 15 20] [--time 0.2] [--threads 2] [--repeat 2] [--profile]
+usage: python benchmarks/bench.py [--N 10 15 20 40] [--time 0.2] [--time40 0.02] [--threads 2]
+                                   [--repeat 3] [--profile]
 
-Prints, per N: fluid particles, ghosts, steps, mean dt, fluid-particle-steps per second, wall
-seconds per simulated second, peak RSS, threads and the machine load (1-min load average before
-and after).  The first (compiling) run is discarded; the median of --repeat timed runs is quoted.
-With --profile, a per-kernel time table of one run.
+Prints, per N: fluid particles, steps, mean dt, fluid-particle-steps per second, wall seconds per
+simulated second, peak RSS, the RSS after each repeated run (equal values: no allocation that grows
+with time), threads and the machine load.  Each N runs in a fresh subprocess (so the peak RSS is
+that of N alone); a short compiling/warm-up run is discarded and the median of --repeat timed runs
+is quoted.  With --profile, a per-kernel time table of one run of the first N.
 """
 from __future__ import annotations
 
@@ -82,34 +84,75 @@ def profile(case):
     print(f"  {'(python, other)':24s} {wall - acc:8.3f} s  {100 * (wall - acc) / wall:5.1f} %")
 
 
+def _rss_now_mb():
+    """Current resident set size [MB] (Linux /proc; nan elsewhere)."""
+    try:
+        with open("/proc/self/statm") as fh:
+            return int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 1e6
+    except (OSError, ValueError):
+        return float("nan")
+
+
+def single(N, sim_time, threads, repeat):
+    """One resolution in this process (called in a fresh subprocess per N, so that the peak RSS
+    is that of N alone).  Prints one JSON line."""
+    import json
+    numba.set_num_threads(threads)
+    run_case(case_for(N, min(sim_time, 0.01)))  # compile / warm the cache
+    case = case_for(N, sim_time)
+    walls = []
+    rss_mid = []
+    for _ in range(repeat):
+        wall, r = timed(case)
+        walls.append(wall)
+        rss_mid.append(_rss_now_mb())
+    wall = statistics.median(walls)
+    steps = r["stats"]["steps"]
+    print(json.dumps({
+        "N": N, "fluid": case.n_fluid, "steps": steps, "dt": sim_time / steps,
+        "fps": case.n_fluid * steps / wall, "wall_per_sim": wall / sim_time, "walls": walls,
+        "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+        "rss_after_runs_mb": rss_mid, "rebuilds": r["stats"]["n_rebuilds"],
+        "load": os.getloadavg()[0]}))
+
+
 def main(argv=None):
+    import json
+    import subprocess
+
     ap = argparse.ArgumentParser()
     ap.add_argument("--N", type=int, nargs="+", default=[10, 15, 20])
     ap.add_argument("--time", type=float, default=0.2, help="simulated seconds per run")
+    ap.add_argument("--time40", type=float, default=0.02,
+                    help="simulated seconds for N >= 40 (cost ~ N^4)")
     ap.add_argument("--threads", type=int, default=2)
-    ap.add_argument("--repeat", type=int, default=2)
+    ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--profile", action="store_true")
+    ap.add_argument("--single", type=int, default=None, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    if args.single is not None:
+        single(args.single, args.time, args.threads, args.repeat)
+        return
     numba.set_num_threads(args.threads)
-    print(f"threads {numba.get_num_threads()} (layer {numba.config.THREADING_LAYER}), "
-          f"cpus {os.cpu_count()}, load before {os.getloadavg()[0]:.2f}")
+    print(f"threads {args.threads} (layer {numba.config.THREADING_LAYER}, OMP_WAIT_POLICY="
+          f"{os.environ.get('OMP_WAIT_POLICY')}), cpus {os.cpu_count()}, "
+          f"load before {os.getloadavg()[0]:.2f}")
     print(f"{'N':>4} {'fluid':>8} {'steps':>6} {'dt[s]':>9} {'fps/s':>10} {'wall/sim':>9} "
-          f"{'peakRSS[MB]':>11} {'load':>5}")
-    run_case(case_for(args.N[0], 0.01))  # compile
+          f"{'peakRSS[MB]':>11} {'RSS/run[MB]':>14} {'load':>5}")
     for N in args.N:
-        case = case_for(N, args.time)
-        walls = []
-        for _ in range(args.repeat):
-            wall, r = timed(case)
-            walls.append(wall)
-        wall = statistics.median(walls)
-        steps = r["stats"]["steps"]
-        rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-        print(f"{N:4d} {case.n_fluid:8d} {steps:6d} {args.time / steps:9.3e} "
-              f"{case.n_fluid * steps / wall:10.3e} {wall / args.time:9.2f} {rss:11.0f} "
-              f"{os.getloadavg()[0]:5.2f}   (runs: {', '.join(f'{w:.2f}' for w in walls)} s)")
+        t = args.time40 if N >= 40 else args.time
+        cmd = [sys.executable, __file__, "--single", str(N), "--time", str(t), "--threads",
+               str(args.threads), "--repeat", str(args.repeat)]
+        out = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
+        d = json.loads(out.strip().splitlines()[-1])
+        print(f"{N:4d} {d['fluid']:8d} {d['steps']:6d} {d['dt']:9.3e} {d['fps']:10.3e} "
+              f"{d['wall_per_sim']:9.2f} {d['peak_rss_mb']:11.0f} "
+              f"{'/'.join(f'{x:.0f}' for x in d['rss_after_runs_mb']):>14} {d['load']:5.2f}"
+              f"   (runs: {', '.join(f'{w:.2f}' for w in d['walls'])} s, sim {t} s)")
         sys.stdout.flush()
     if args.profile:
+        numba.set_num_threads(args.threads)
+        run_case(case_for(args.N[0], 0.01))
         profile(case_for(args.N[0], args.time))
 
 

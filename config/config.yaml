@@ -14,3 +14,32 @@ output: {sample_every_periods: 0.05}
 analysis: {window_periods: 20, swirl_ratio: 0.3, swirl_persist: 3}
 threads_per_run: 1
 results: results
+# Speed/accuracy study and stability map (`snakemake study --cores 2`, issue 6): one liquid, a
+# short window of the paper's case, swept in resolution and in the numerical knobs.
+study:
+  liquid: sunflower_oil
+  forcing: {amplitude: 0.0092, period: 0.9059, ramp_periods: 4}
+  duration_periods: 12
+  window_periods: 4
+  base_resolution: 6
+  resolutions: [4, 5, 6, 7, 8]
+  variants:
+    c0_x0.5: {sound_speed_factor: 0.5}
+    c0_x0.7: {sound_speed_factor: 0.7}
+    c0_x1.5: {sound_speed_factor: 1.5}
+    support_2.4: {kernel_support: 2.4}
+    support_3.0: {kernel_support: 3.0}
+    shifting_off: {shifting: false}
+    les_off: {turbulence: none}
+    cfl_1.2: {cfl: 1.2}
+    no_slip: {boundary: no-slip}
+  stability_periods: 4
+  extremes:
+    N3: {resolution: 3}
+    c0_x0.2: {sound_speed_factor: 0.2}
+    cfl_2.0: {cfl: 2.0}
+    cfl_3.0: {cfl: 3.0}
+    nu_1e-7: {kinematic_viscosity: 1.0e-7}
+    nu_0.1: {kinematic_viscosity: 0.1}
+    amplitude_0.05L: {amplitude: 0.0295}
+    amplitude_0.1L: {amplitude: 0.059}

@@ -101,8 +101,14 @@ def summarise_run(path, liquid, n, window_periods=20.0, swirl_ratio=0.3, swirl_p
         return row
     s, attrs, case = read_run(path)
     period = float(case["period"])
-    t = s["t"]
+    t = s.get("t", np.zeros(0))
     status = str(attrs.get("status", "unknown"))
+    if len(t) < 3:  # failed at once: nothing to analyse
+        row.update(status=status, note=str(attrs.get("reason", status)),
+                   Re=an.reynolds(float(case["depth"]), float(case["nu"])),
+                   t_end_T=float(t[-1] / period) if len(t) else 0.0,
+                   wall_seconds=float(attrs.get("wall_seconds", math.nan)))
+        return row
     window = window_periods * period
     p_diss = an.dissipation_rate(t, s["E_diss"], window)
     p_in = an.mean_input_power(t, s["W_NF"], window)

@@ -17,6 +17,9 @@ import yaml
 from .liquids import LIQUIDS
 
 G = 9.81  # gravity [m/s^2], the value used throughout MODEL.md
+# Auto-decision thresholds (issue 6; README "Scene-adaptive model choice").
+BL_RESOLVED_FRACTION = 0.25  # no-slip when H/sqrt(Re) >= this fraction of dx
+LES_MIN_REYNOLDS = 1500.0  # LES when Re = sqrt(gH) H / nu >= this (glycerin 428, castor oil 4943)
 
 
 class CaseError(ValueError):
@@ -58,6 +61,8 @@ OUTPUT_SCHEMA = {
     "snapshot_periods": ("list", ">=0", []),
     "snapshot_times": ("list", ">=0", []),
     "progress_every_seconds": ("number", ">0", 5.0),
+    "checkpoint_every_seconds": ("number", ">0", 300.0),
+    "checkpoint_every_periods": ("number_or_none", ">0", None),
 }
 
 TOP_KEYS = ("tank", "fill_height", "liquid", "forcing", "resolution", "duration_periods",
@@ -406,25 +411,50 @@ def _derive(case: Case, sigma1: float, T1: float) -> None:
         case.u_max = float(m["shifting_u_max"])
         dec["shifting_u_max"] = f"U_max = {case.u_max} m/s set by the user"
 
-    # Wall condition: the seed paper's choice (free-slip for water, no-slip for the oils) follows
-    # from the Stokes-layer thickness: below 1 mm (water, 0.54 mm) no SPH resolution a user can
-    # afford sees the wall layer; the oils have 3.8-17 mm.
-    delta_s = math.sqrt(2 * case.nu / sigma1)
+    # Wall condition (issue 6): no-slip only where the wall boundary layer carries dissipation
+    # that the resolution can see.  Thickness estimate: the seed paper's H / sqrt(Re) with
+    # Re = sqrt(g H) H / nu; threshold: BL_RESOLVED_FRACTION of a particle spacing.  At the paper's
+    # resolutions this reproduces its choices: water 0.06-0.11 dx (N = 40-80) -> free-slip; the
+    # oils >= 0.39 dx (sunflower oil at N = 40) -> no-slip.
+    re_num = math.sqrt(G * H) * H / case.nu
+    delta_bl = H / math.sqrt(re_num)
+    ratio = delta_bl / case.dx
     if m["boundary"] == "auto":
-        case.boundary = "no-slip" if delta_s >= 1.0e-3 else "free-slip"
-        dec["boundary"] = (f"{case.boundary}: Stokes layer sqrt(2 nu/sigma1) = {delta_s * 1e3:.2f} mm "
-                           f"{'>=' if delta_s >= 1e-3 else '<'} 1 mm (threshold reproducing the seed "
-                           "paper's choices); dx = " f"{case.dx * 1e3:.2f} mm")
+        case.boundary = "no-slip" if ratio >= BL_RESOLVED_FRACTION else "free-slip"
+        dec["boundary"] = (
+            f"{case.boundary}: boundary layer H/sqrt(Re) = {delta_bl * 1e3:.3g} mm = {ratio:.3g} dx "
+            f"{'>=' if ratio >= BL_RESOLVED_FRACTION else '<'} {BL_RESOLVED_FRACTION} dx "
+            + ("(resolved enough for the wall friction to carry dissipation)" if ratio >= BL_RESOLVED_FRACTION
+               else "(the wall layer is invisible at this resolution; no-slip costs the same, "
+                    "set model.boundary: no-slip to impose it)")
+            + "; the rule reproduces the seed paper's choices at N = 40-80")
     else:
         case.boundary = m["boundary"]
-        dec["boundary"] = f"{case.boundary} set by the user"
+        dec["boundary"] = (f"{case.boundary} set by the user (boundary layer H/sqrt(Re) = "
+                           f"{delta_bl * 1e3:.3g} mm = {ratio:.3g} dx)")
+    # Turbulence (issue 6): the Smagorinsky term only where the Reynolds number calls for it.
     if m["turbulence"] == "auto":
-        case.turbulence = "les" if m["smagorinsky_constant"] > 0 else "none"
-        dec["turbulence"] = ("les: the seed paper's delta-LES-SPH closure at every Reynolds number "
-                             f"(Re = {math.sqrt(G * H) * H / case.nu:.4g})")
+        case.turbulence = ("les" if re_num >= LES_MIN_REYNOLDS and m["smagorinsky_constant"] > 0
+                           else "none")
+        dec["turbulence"] = (
+            f"{case.turbulence}: Re = sqrt(g H) H / nu = {re_num:.4g} "
+            + (f">= {LES_MIN_REYNOLDS:g}: breaking, fragmenting free surface, sub-grid eddies "
+               "modelled (the seed paper's delta-LES-SPH closure)" if case.turbulence == "les" else
+               f"< {LES_MIN_REYNOLDS:g}: laminar, smooth periodic flow (the paper's glycerin case); "
+               "no eddy viscosity" if m["smagorinsky_constant"] > 0 else "smagorinsky_constant = 0"))
     else:
         case.turbulence = m["turbulence"]
-        dec["turbulence"] = f"{case.turbulence} set by the user"
+        dec["turbulence"] = f"{case.turbulence} set by the user (Re = {re_num:.4g})"
+    # Roof (issue 6): ghosts are made only for particles within 2h + skin of a wall, so the roof
+    # costs nothing until the liquid gets there; the run-up estimate says whether it will.
+    runup = H + case.u_max ** 2 / (2 * G) if case.amplitude > 0 or case.initial_wave else H
+    dec["roof"] = (f"roof ghosts only for particles within 2h + skin = "
+                   f"{(1 + m['neighbour_skin']) * 2 * case.h * 1e3:.3g} mm of the roof (none until the "
+                   f"liquid gets there); run-up estimate H + U_max^2/(2g) = {runup:.3g} m vs roof "
+                   f"{case.height} m -> "
+                   + ("the liquid may reach the roof: roof ghosts will engage" if runup >= case.height
+                      - (1 + m['neighbour_skin']) * 2 * case.h else "not expected to reach it")
+                   + "; a particle above the roof is reflected and counted (n_reflections)")
     # Cap of the dynamic diffusion coefficient (an open choice, MODEL.md correction 3): in splashes
     # ||D|| spikes and the diffusion limit 0.031 (2h)^2 / max nu_delta would shrink the global step
     # by 10-20x (measured).  auto: the cap that makes the diffusion limit equal the acoustic one,

@@ -1,7 +1,10 @@
 """Command line: ``sph-slosh run CASE.yaml -o OUT.h5`` and ``sph-slosh info CASE.yaml`` (DESIGN.md 3).
 
-Exit codes: 0 done; 2 invalid input (nothing written); 3 the run went unstable (the output file
-keeps the data up to the failure, with status = failed and the reason).
+Exit codes: 0 done; 2 invalid input (nothing written), including an output folder that cannot be
+written, too little disk space, or a checkpoint of a different case; 3 the run went unstable (the
+output file keeps the data up to the failure, with status = failed and the reason); 4 an I/O
+error during the run (disk full, ...: the last checkpoint is kept, rerun to resume); 128 + signal
+number (130 SIGINT, 143 SIGTERM) after a signal: a checkpoint was written, rerun to resume.
 """
 from __future__ import annotations
 
@@ -28,6 +31,8 @@ def _parser():
     r.add_argument("--set", action="append", default=[], metavar="KEY.PATH=VALUE",
                    help="override a case key, e.g. --set model.boundary=no-slip (repeatable)")
     r.add_argument("--quiet", action="store_true", help="no progress line")
+    r.add_argument("--restart", action="store_true",
+                   help="ignore (delete) a checkpoint of an earlier attempt and start from t = 0")
     i = sub.add_parser("info", help="derived numbers and model choices, before running")
     i.add_argument("case")
     i.add_argument("--set", action="append", default=[], metavar="KEY.PATH=VALUE")
@@ -40,14 +45,40 @@ def _error(msg, code=2):
     return code
 
 
-def _check_output_path(path):
+def _check_output_path(path, case=None):
+    """Fail at once (CaseError -> exit 2) if the result cannot be written: missing or read-only
+    folder (probed by creating a file: permission bits alone say nothing for root), a folder given
+    as the file, or less free disk space than the run needs."""
+    import shutil
+    import tempfile
+
     folder = os.path.dirname(os.path.abspath(path))
     if not os.path.isdir(folder):
         raise CaseError(f"output '{path}': folder '{folder}' does not exist")
-    if not os.access(folder, os.W_OK):
-        raise CaseError(f"output '{path}': folder '{folder}' is not writable")
     if os.path.isdir(path):
         raise CaseError(f"output '{path}': is a folder, expected a file name")
+    try:
+        with tempfile.NamedTemporaryFile(dir=folder, prefix=".sph-slosh-probe-"):
+            pass
+    except OSError as exc:
+        raise CaseError(f"output '{path}': folder '{folder}' is not writable ({exc.strerror})")
+    if case is not None:
+        need = estimated_output_bytes(case)
+        free = shutil.disk_usage(folder).free
+        if free < 2 * need:
+            raise CaseError(f"output '{path}': {free / 1e6:.0f} MB free in '{folder}', the run needs "
+                            f"about {need / 1e6:.0f} MB (output + checkpoint, twice for safety)")
+
+
+def estimated_output_bytes(case):
+    """Rough size of the output file plus one checkpoint [bytes]."""
+    n = case.n_fluid
+    samples = case.end_time / (case.output["sample_every_periods"] * case.period) + 1
+    n_snap = len(case.output["snapshot_periods"]) + len(case.output["snapshot_times"])
+    if case.output["snapshot_every_periods"]:
+        n_snap += case.end_time / (case.output["snapshot_every_periods"] * case.period) + 1
+    series = 60 * 8 * samples
+    return int(2 * series + n_snap * n * 12 * 8 + n * 11 * 8 + 1e6)
 
 
 def _set_threads(threads):
@@ -117,18 +148,32 @@ def main(argv=None):
         if args.command == "info":
             print(info_text(case, threads))
             return 0
-        _check_output_path(args.output)
+        _check_output_path(args.output, case)
     except CaseError as exc:
         return _error(str(exc))
-    from .integrate import SolverError
-    from .simulation import run_case
+    import signal
 
+    from .integrate import SolverError
+    from .simulation import Interrupted, ResumeError, StopRequest, run_case
+
+    stop = StopRequest()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, stop)
     sys.stderr.write(f"[sph-slosh] {case.name}: {case.n_fluid} fluid particles, "
                      f"{case.end_time:.4g} s simulated, {threads} thread(s)\n")
     try:
-        result = run_case(case, out_path=args.output, progress=not args.quiet)
+        result = run_case(case, out_path=args.output, progress=not args.quiet,
+                          restart=args.restart, stop=stop, threads=threads)
+    except ResumeError as exc:
+        return _error(str(exc))
     except SolverError as exc:
-        return _error(f"run unstable: {exc}; data up to the failure kept in {args.output}", 3)
+        return _error(f"run unstable: {exc}; data up to the failure kept in {args.output} "
+                      "(status = failed)", 3)
+    except Interrupted as exc:
+        return _error(f"{exc}", 128 + exc.signum)
+    except OSError as exc:
+        return _error(f"I/O error while writing {args.output}: {exc}; the last checkpoint "
+                      f"({args.output}.ckpt) is kept, rerun the same command to resume", 4)
     st = result["stats"]
     sys.stderr.write(f"[sph-slosh] done: {st['steps']} steps in {st['wall_seconds']:.1f} s, "
                      f"wrote {args.output}\n")

@@ -210,6 +210,19 @@ class Solver:
         self.ref_pos = pos.copy()
         self.n_rebuilds += 1
 
+    def restore_neighbour_list(self, ref_pos, rho, mass):
+        """Rebuild the ghost set and neighbour list exactly as they were built at ``ref_pos``
+        (resume from a checkpoint, issue 5): both depend only on those positions."""
+        self._rebuild(ref_pos)
+        self.n_rebuilds -= 1
+        vel = np.zeros_like(ref_pos)
+        _load_fluid(ref_pos, vel, rho, mass, self.c0, self.rho0, self.pos_all, self.u_fs,
+                    self.u_vis, self.rho_all, self.p_all, self.vol_all)
+        update_ghost_state(self.nf, self.parent, self.code, self.bounds, self.g_vec, self.c0,
+                           self.rho0, self.no_slip, False, self.pos_all, self.u_fs, self.u_vis,
+                           self.rho_all, self.p_all, self.vol_all)
+        self._build_list()
+
     def _build_list(self):
         reach = self.two_h + self.skin
         lo = -reach * np.ones(3)
@@ -300,7 +313,12 @@ class Solver:
                         self.acc, self.drho, ypos, yvel, yrho)
             sums = self.rates(tc, ypos, yvel, yrho, state.mass)
             if sums[S["finite"]] == 0.0:
-                raise SolverError(f"non-finite values in an RK stage at t = {tc:.6g} s")
+                bad = ~(np.isfinite(self.acc).all(axis=1) & np.isfinite(self.drho)
+                        & np.isfinite(ypos).all(axis=1))
+                i = int(np.argmax(bad))
+                raise SolverError(f"non-finite values in an RK stage at t = {tc:.6g} s (step "
+                                  f"{state.step}); particle {i}: position {ypos[i]}, "
+                                  f"acceleration {self.acc[i]}, drho/dt {self.drho[i]:.4g}")
             ps = _stage_powers(sums)
             for k in p_sum:
                 p_sum[k] += w * ps[k]

@@ -16,7 +16,11 @@ from . import __version__
 
 
 class OutputFile:
-    """Incremental writer: the file is valid HDF5 with a ``status`` attribute at all times."""
+    """Incremental writer: the file is valid HDF5 with a ``status`` attribute at all times.
+
+    ``path`` is the file written while the run goes (the CLI passes ``OUT.h5.partial`` and renames
+    it to ``OUT.h5`` when the run has ended, issue 5).
+    """
 
     def __init__(self, path, case, attrs):
         self.path = path
@@ -30,6 +34,29 @@ class OutputFile:
         self.snaps = self.f.create_group("snapshots")
         self.buffer = {}
         self.n_snap = 0
+
+    @classmethod
+    def reopen(cls, path, n_samples, n_snapshots):
+        """Reopen a partial file to resume: keep the first ``n_samples`` samples and
+        ``n_snapshots`` snapshots (those written before the checkpoint), drop the rest."""
+        self = cls.__new__(cls)
+        self.path = path
+        self.f = h5py.File(path, "r+")
+        self.f.attrs["status"] = "running"
+        self.ts = self.f["timeseries"]
+        self.snaps = self.f["snapshots"]
+        for k in self.ts:
+            if self.ts[k].shape[0] < n_samples:
+                raise OSError(f"{path}: time series '{k}' holds fewer samples than the checkpoint")
+            self.ts[k].resize((n_samples,))
+        for key in list(self.snaps.keys()):
+            if int(key) >= n_snapshots:
+                del self.snaps[key]
+        if len(self.snaps) != n_snapshots:
+            raise OSError(f"{path}: fewer snapshots than the checkpoint")
+        self.buffer = {}
+        self.n_snap = n_snapshots
+        return self
 
     def add_sample(self, sample: dict):
         for k, v in sample.items():
@@ -67,7 +94,8 @@ class OutputFile:
         self.flush()
         self.set_attrs(status=status, **attrs)
         self.f.close()
-        write_xdmf(self.path)
+        if not self.path.endswith(".partial"):  # the caller writes it next to the final file
+            write_xdmf(self.path)
 
 
 def write_xdmf(h5_path):

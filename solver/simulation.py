@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import logging
 import math
+import os
 import sys
 import time
 
@@ -18,7 +19,7 @@ from .case import G, Case
 from .diagnostics import S
 from .initial import apply_initial_wave, hydrostatic_state
 from .integrate import DT_LIMITS, INTEGRATED, Solver, SolverError, State
-from .output import OutputFile
+from .output import OutputFile, write_xdmf
 
 log = logging.getLogger(__name__)
 
@@ -176,52 +177,176 @@ def _snapshot_times(case: Case):
     return sorted(t for t in times if 0.0 <= t <= case.end_time + 1e-12)
 
 
-def _check(case: Case, solver: Solver, sums, dt, t):
+def _worst_particle(case: Case, state: State):
+    """(index, description) of the particle that tripped an instability check, for the message."""
+    pos, vel, rho = state.pos, state.vel, state.rho
+    bad = ~(np.isfinite(pos).all(axis=1) & np.isfinite(vel).all(axis=1) & np.isfinite(rho))
+    if bad.any():
+        i = int(np.argmax(bad))
+        return i, f"particle {i}: position {pos[i]}, velocity {vel[i]}, density {rho[i]:.6g}"
+    box = np.array([case.length, case.width, case.height])
+    out = np.maximum(np.max(-pos, axis=1), np.max(pos - box, axis=1))
+    if out.max() > 0:
+        i = int(np.argmax(out))
+        return i, f"particle {i} at {np.array2string(pos[i], precision=4)} m, {out[i]:.3g} m outside"
+    dev = np.abs(rho / case.rho0 - 1.0)
+    i = int(np.argmax(dev))
+    return i, (f"particle {i}: density {rho[i]:.6g} kg/m^3 = {rho[i] / case.rho0:.4g} rho0 at "
+               f"{np.array2string(pos[i], precision=4)} m")
+
+
+def _check(case: Case, solver: Solver, sums, dt, state: State):
+    """Stop the run (SolverError) on NaN/inf, a particle 2h outside the tank, densities out of
+    the band, or a collapsed time step; the message names time, step, particle and quantity."""
+    t, step = state.t, state.step
+    where = f"at t = {t + 0.0:.6g} s (step {step})"
     if sums[S["finite"]] == 0.0:
-        raise SolverError(f"non-finite position, velocity, density or rate at t = {t:.6g} s")
+        _, who = _worst_particle(case, state)
+        raise SolverError(f"non-finite position, velocity, density or rate {where}; {who}")
     if sums[S["n_outside"]] > 0:
+        _, who = _worst_particle(case, state)
         raise SolverError(f"{int(sums[S['n_outside']])} particle(s) left the tank by more than 2h "
-                          f"at t = {t:.6g} s")
+                          f"{where}; {who}")
     lo, hi = sums[S["rho_min"]] / case.rho0, sums[S["rho_max"]] / case.rho0
     if lo < RHO_BAND[0] or hi > RHO_BAND[1]:
+        _, who = _worst_particle(case, state)
         raise SolverError(f"density out of the band {RHO_BAND} rho0 (min {lo:.4g}, max {hi:.4g}) "
-                          f"at t = {t:.6g} s")
+                          f"{where}; {who}")
     dt_ac = case.model["cfl"] * solver.two_h / case.c0
     if dt < DT_COLLAPSE * dt_ac:
-        raise SolverError(f"time step collapsed to {dt:.3g} s (acoustic {dt_ac:.3g} s) at "
-                          f"t = {t:.6g} s")
+        raise SolverError(f"time step collapsed to {dt:.3g} s (acoustic {dt_ac:.3g} s) {where}")
 
 
-def run_case(case: Case, out_path=None, progress=False, snapshot_extra=False):
+class StopRequest:
+    """Set by the CLI's signal handlers; the time loop checks it after every step."""
+
+    def __init__(self):
+        self.signum = 0
+
+    def __call__(self, signum, frame=None):
+        self.signum = signum
+
+
+class Interrupted(RuntimeError):
+    """The run was stopped by a signal after writing a checkpoint."""
+
+    def __init__(self, signum, t, step):
+        super().__init__(f"stopped by signal {signum} at t = {t:.6g} s (step {step}); "
+                         "checkpoint written, rerun the same command to resume")
+        self.signum = signum
+
+
+class ResumeError(ValueError):
+    """A checkpoint exists but does not belong to this case (exit code 2)."""
+
+
+def output_paths(out_path):
+    """(final, partial, checkpoint) paths of one run (issue 5)."""
+    out_path = os.fspath(out_path)
+    return out_path, out_path + ".partial", out_path + ".ckpt"
+
+
+def run_case(case: Case, out_path=None, progress=False, snapshot_extra=False, restart=False,
+             stop=None, threads=1, log_stream=sys.stderr):
     """Run one case.  Returns a dict: series (numpy arrays), state, solver, stats.
 
-    With ``out_path`` the HDF5 file is written as the run goes.  Raises SolverError when the run
-    goes unstable (the file is then closed with status = failed and the reason).
+    With ``out_path`` the HDF5 file is written as the run goes, to ``OUT.h5.partial``, renamed to
+    ``OUT.h5`` when the run ends (complete, or failed with the reason).  A checkpoint
+    ``OUT.h5.ckpt`` is written every ``output.checkpoint_every_seconds`` of wall time (and
+    ``checkpoint_every_periods`` of simulated time) and when ``stop`` is set (a signal); if one
+    exists when the run starts, the run resumes from it unless ``restart``.  Raises SolverError
+    when the run goes unstable, Interrupted after a stop request, ResumeError for a checkpoint of
+    another case.
     """
+    from .checkpoint import case_hash, read_checkpoint, write_checkpoint
+
     wall0 = time.perf_counter()
     solver = Solver(case)
-    state, n_settle = initial_state(case, solver)
-    out = None
+    final = partial = ckpt_path = None
     if out_path is not None:
-        out = OutputFile(out_path, case, {
-            "n_fluid": case.n_fluid, "dx": case.dx, "h": case.h, "c0": case.c0,
-            "mass": float(state.mass.sum()), "rho0": case.rho0, "nu": case.nu,
-            "boundary": case.boundary, "turbulence": case.turbulence,
-            "settling_steps": n_settle,
-        })
-    rec = Recorder(case, out)
+        final, partial, ckpt_path = output_paths(out_path)
+    ck = None
+    if ckpt_path is not None and os.path.exists(ckpt_path):
+        if restart:
+            os.remove(ckpt_path)
+        else:
+            ck = read_checkpoint(ckpt_path)
+            if ck["case_hash"] != case_hash(case):
+                raise ResumeError(
+                    f"checkpoint '{ckpt_path}' was written for a different case (the case file or "
+                    "an option changed since); rerun with --restart to start over, or restore the case")
+            if ck["threads"] != threads:
+                log.warning("resuming with %d thread(s), the checkpoint was written with %d: results "
+                            "will not be bitwise equal to an uninterrupted run", threads, ck["threads"])
+    rec = None
+    out = None
+    if ck is None:
+        state, n_settle = initial_state(case, solver)
+        if out_path is not None:
+            out = OutputFile(partial, case, {
+                "n_fluid": case.n_fluid, "dx": case.dx, "h": case.h, "c0": case.c0,
+                "mass": float(state.mass.sum()), "rho0": case.rho0, "nu": case.nu,
+                "boundary": case.boundary, "turbulence": case.turbulence,
+                "settling_steps": n_settle,
+            })
+        rec = Recorder(case, out)
+        next_sample = 0.0
+        wall_before = 0.0
+    else:
+        state = State(ck["pos"], ck["vel"], ck["rho"], ck["mass"], ck["t"], ck["step"],
+                      ck["works"], ck["n_reflections"])
+        solver.restore_neighbour_list(ck["ref_pos"], state.rho, state.mass)
+        solver.n_rebuilds = ck["n_rebuilds"]
+        solver.dt_limit_counts.update(ck["dt_limit_counts"])
+        loop = ck["loop"]
+        n_settle = loop.get("settling_steps", 0)
+        try:
+            out = OutputFile.reopen(partial, loop["n_samples"], loop["n_snapshots"])
+        except (OSError, KeyError) as exc:  # partial file missing or damaged: rebuild the series
+            log.warning("partial output unusable (%s): rewritten from the checkpoint; snapshots "
+                        "before t = %.6g s are lost", exc, state.t)
+            out = OutputFile(partial, case, {"n_fluid": case.n_fluid, "dx": case.dx, "h": case.h,
+                                             "c0": case.c0, "mass": float(state.mass.sum()),
+                                             "rho0": case.rho0, "nu": case.nu,
+                                             "boundary": case.boundary,
+                                             "turbulence": case.turbulence,
+                                             "settling_steps": n_settle})
+            for k in range(loop["n_samples"]):
+                out.add_sample({key: v[k] for key, v in ck["series"].items()})
+            out.flush()
+            out.n_snap = loop["n_snapshots"]
+        rec = Recorder(case, out)
+        rec.series = {k: list(v) for k, v in ck["series"].items()}
+        rec.E_M0 = loop["E_M0"]
+        next_sample = loop["next_sample"]
+        wall_before = loop["wall_seconds"]
+        log_stream.write(f"[sph-slosh] resuming from the checkpoint at t = {state.t:.6g} s "
+                         f"({state.t / case.period:.3f} T), step {state.step}\n")
     prog = Progress(case, case.output["progress_every_seconds"], enabled=progress)
     sample_dt = case.output["sample_every_periods"] * case.period
-    snaps = _snapshot_times(case)
     eps = 1e-9 * case.period
-    next_sample = 0.0
+    # snapshots still to write (one at exactly the checkpoint time is written after resuming)
+    snaps = [t for t in _snapshot_times(case) if ck is None or t > state.t - eps]
+    ck_wall = case.output["checkpoint_every_seconds"]
+    ck_sim = (case.output["checkpoint_every_periods"] * case.period
+              if case.output["checkpoint_every_periods"] else math.inf)
+    next_ck_sim = (math.floor(state.t / ck_sim + 1e-9) + 1) * ck_sim if ck_sim < math.inf else math.inf
+    last_ck = time.perf_counter()
     status, reason = "failed", "interrupted"
     last_flush = time.perf_counter()
+
+    def checkpoint():
+        out.flush()
+        write_checkpoint(ckpt_path, case, state, solver, {
+            "next_sample": next_sample, "n_samples": len(rec.series.get("t", [])),
+            "n_snapshots": out.n_snap, "E_M0": rec.E_M0, "settling_steps": n_settle,
+            "wall_seconds": wall_before + time.perf_counter() - wall0}, rec.series, threads)
+
     try:
         sums = solver.rates(state.t, state.pos, state.vel, state.rho, state.mass)
         while True:
             dt_lim, limit = solver.time_step(sums)
-            _check(case, solver, sums, dt_lim, state.t)
+            _check(case, solver, sums, dt_lim, state)
             if abs(state.t - next_sample) < eps:
                 rec.sample(solver, state, sums, dt_lim, limit)
                 next_sample += sample_dt
@@ -238,30 +363,59 @@ def run_case(case: Case, out_path=None, progress=False, snapshot_extra=False):
             solver.step(state, dt, sums)
             sums = solver.rates(state.t, state.pos, state.vel, state.rho, state.mass)
             prog(state)
-            if out is not None and time.perf_counter() - last_flush > 30.0:
-                out.flush()
-                last_flush = time.perf_counter()
+            if out is not None:
+                now = time.perf_counter()
+                signum = stop.signum if stop is not None else 0
+                if signum or now - last_ck >= ck_wall or state.t >= next_ck_sim - eps:
+                    checkpoint()
+                    last_ck = last_flush = time.perf_counter()
+                    while next_ck_sim <= state.t + eps:
+                        next_ck_sim += ck_sim
+                    if signum:
+                        raise Interrupted(signum, state.t, state.step)
+                elif now - last_flush > 30.0:
+                    out.flush()
+                    last_flush = time.perf_counter()
+            elif stop is not None and stop.signum:
+                raise Interrupted(stop.signum, state.t, state.step)
         status, reason = "complete", ""
     except SolverError as exc:
-        status, reason = "failed", f"{exc} (step {state.step})"
+        status, reason = "failed", str(exc)
         raise
-    except BaseException as exc:  # KeyboardInterrupt, MemoryError, ...: never marked complete
-        reason = f"interrupted at t = {state.t:.6g} s (step {state.step}): {type(exc).__name__}"
+    except Interrupted as exc:
+        status, reason = "interrupted", str(exc)
+        raise
+    except BaseException as exc:  # KeyboardInterrupt, MemoryError, OSError...: never complete
+        status = "interrupted"
+        reason = f"interrupted at t = {state.t:.6g} s (step {state.step}): {type(exc).__name__}: {exc}"
         raise
     finally:
-        wall = time.perf_counter() - wall0
+        wall = wall_before + time.perf_counter() - wall0
         prog(state, force=True)
         z_max = rec.series.get("z_max", [np.nan])
         stats = {"steps": state.step, "wall_seconds": wall, "n_rebuilds": solver.n_rebuilds,
                  "max_z": float(np.max(z_max)) if len(z_max) else np.nan,
                  "settling_steps": n_settle, "n_reflections": state.n_reflections,
-                 "dt_limit_counts": dict(solver.dt_limit_counts)}
+                 "dt_limit_counts": dict(solver.dt_limit_counts), "resumed": ck is not None}
         if out is not None:
             governing = max(solver.dt_limit_counts, key=solver.dt_limit_counts.get)
-            out.close(status, reason=reason, steps=state.step, wall_seconds=wall,
-                      n_rebuilds=solver.n_rebuilds, n_reflections=state.n_reflections,
-                      dt_governing_limit=governing,
-                      dt_limit_counts=str(dict(solver.dt_limit_counts)))
+            try:
+                out.close(status, reason=reason, steps=state.step, wall_seconds=wall,
+                          n_rebuilds=solver.n_rebuilds, n_reflections=state.n_reflections,
+                          dt_governing_limit=governing,
+                          dt_limit_counts=str(dict(solver.dt_limit_counts)))
+            except OSError as exc:  # disk full while closing: keep the checkpoint, report
+                log.error("could not finalise %s: %s", partial, exc)
+                raise
+            if status in ("complete", "failed"):
+                # the run has ended: the result file appears in one rename, the checkpoint goes
+                os.replace(partial, final)
+                xp, xf = os.path.splitext(partial)[0] + ".xdmf", os.path.splitext(final)[0] + ".xdmf"
+                write_xdmf(final)
+                if os.path.exists(xp) and xp != xf:
+                    os.remove(xp)
+                if os.path.exists(ckpt_path):
+                    os.remove(ckpt_path)
     return {"series": rec.arrays(), "state": state, "solver": solver, "stats": stats}
 
 

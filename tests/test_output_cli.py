@@ -18,7 +18,7 @@ ROOT_ATTRS = ("status", "case_yaml", "solver_version", "n_fluid", "dx", "h", "c0
 def test_cli_run_writes_the_contract(tmp_path):
     raw = make_raw(resolution=4, duration_periods=0.5, liquid="sunflower_oil",
                    forcing={"amplitude": 0.004, "period": 0.8},
-                   model={"settling_time": 0.05},
+                   model={"settling_time": 0.05, "boundary": "no-slip"},
                    output={"sample_every_periods": 0.05, "snapshot_periods": [0, 0.25, 0.5]})
     case = tmp_path / "case.yaml"
     case.write_text(yaml.safe_dump(raw))
@@ -92,7 +92,9 @@ def test_interrupted_run_is_not_marked_complete(tmp_path, monkeypatch):
         pass
     else:
         raise AssertionError("the interrupt did not propagate")
-    with h5py.File(out, "r") as f:
-        assert f.attrs["status"] == "failed"
+    # the run has not ended: no result file, the partial file says what it is (issue 5)
+    assert not out.exists()
+    with h5py.File(str(out) + ".partial", "r") as f:
+        assert f.attrs["status"] == "interrupted"
         assert "interrupted" in f.attrs["reason"] and "KeyboardInterrupt" in f.attrs["reason"]
         assert f["timeseries/t"].shape[0] >= 1

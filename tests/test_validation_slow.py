@@ -24,6 +24,9 @@ DECAY_FACTOR = 3.0  # stated bound on gamma_SPH / gamma_theory for no-slip oils 
 
 
 def _decay_case(liquid, N, periods=4, model=None):
+    model = dict(model or {})
+    if liquid != "water":  # the Stokes-layer damping test needs no-slip walls (auto: free-slip
+        model.setdefault("boundary", "no-slip")  # at N = 10, where the layer is 0.24 dx)
     return resolve({"tank": dict(DECAY_TANK), "fill_height": 0.15, "liquid": liquid,
                     "resolution": N, "duration_periods": periods,
                     "initial_wave": {"mode": [1, 0], "amplitude": 0.004},

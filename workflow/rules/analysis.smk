@@ -22,7 +22,8 @@ rule tables:
         md=f"{R}/tables/dissipation.md",
         cases=report(f"{R}/tables/cases.csv", caption="../report/cases.rst", category="Tables"),
     params:
-        config=config,
+        config={k: config[k] for k in ("liquids", "resolutions", "tank", "fill_height", "forcing",
+                                       "duration_periods", "model", "model_per_liquid", "output")},
     localrule: True
     script:
         "../scripts/tables.py"

@@ -4,8 +4,8 @@ rule case_file:
     output:
         f"{R}/cases/{{liquid}}_N{{N}}.yaml",
     params:
-        config=lambda wc: config,
-    localrule: True
+        raw=lambda wc: case_raw(config, wc.liquid, int(wc.N)),  # only this case: a change
+    localrule: True                                               # elsewhere reruns nothing
     script:
         "../scripts/write_case.py"
 
@@ -30,6 +30,7 @@ rule run_case:
     params:
         py=PY,
     shell:
-        "{params.py} -m solver run {input} -o {output.h5} --threads {threads} > {log} 2>&1;"
-        " rc=$?; if [ $rc -eq 3 ]; then echo 'run unstable: kept with status = failed' >> {log};"
+        # (Snakemake runs shell commands with `set -e`: capture the exit code explicitly)
+        "rc=0; {params.py} -m solver run {input} -o {output.h5} --threads {threads} > {log} 2>&1"
+        " || rc=$?; if [ $rc -eq 3 ]; then echo 'run unstable: kept with status = failed' >> {log};"
         " elif [ $rc -ne 0 ]; then exit $rc; fi"

@@ -66,5 +66,39 @@ properties:
         default: [10.5, 20.5, 53.75, 58.0, 63.25]
     default: {}
   threads_per_run: {type: integer, minimum: 1, default: 1}
+  study:
+    description: "speed/accuracy study and stability map (snakemake study); config/README.md"
+    type: object
+    additionalProperties: false
+    required: [liquid, resolutions, base_resolution, duration_periods, window_periods]
+    properties:
+      liquid: {enum: [water, sunflower_oil, castor_oil, glycerin]}
+      tank:
+        type: object
+        properties:
+          length: {type: number, exclusiveMinimum: 0}
+          width: {type: number, exclusiveMinimum: 0}
+          height: {type: number, exclusiveMinimum: 0}
+      fill_height: {type: number, exclusiveMinimum: 0}
+      forcing: {type: object}
+      model: {type: object, default: {}}
+      duration_periods: {type: number, exclusiveMinimum: 0}
+      window_periods: {type: number, exclusiveMinimum: 0}
+      base_resolution: {type: integer, minimum: 2}
+      resolutions:
+        type: array
+        minItems: 3
+        uniqueItems: true
+        items: {type: integer, minimum: 2}
+      variants:
+        type: object
+        additionalProperties: {type: object}
+        default: {}
+      extremes:
+        type: object
+        additionalProperties: {type: object}
+        default: {}
+      stability_periods: {type: number, exclusiveMinimum: 0, default: 4}
+      sample_every_periods: {type: number, exclusiveMinimum: 0, default: 0.05}
   results: {type: string, default: results}
 required: [liquids, resolutions]

@@ -1,5 +1,9 @@
 # Snakemake script: write the case file of one (liquid, N) job.
-from solver.campaign import write_case
+import yaml
 
-write_case(snakemake.params.config, snakemake.wildcards.liquid, int(snakemake.wildcards.N),  # noqa: F821
-           snakemake.output[0])  # noqa: F821
+from solver.case import resolve
+
+raw = snakemake.params.raw  # noqa: F821
+resolve(raw)
+with open(snakemake.output[0], "w", encoding="utf-8") as fh:  # noqa: F821
+    yaml.safe_dump(raw, fh, sort_keys=False)

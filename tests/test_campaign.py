@@ -1,0 +1,151 @@
+"""The Snakemake campaign end to end (issue 4): a tiny matrix, dry runs, bad configs.
+
+The tiny campaign (.test/config/config.yaml: 2 liquids x N = 4, 5, 3 periods in a small tank)
+runs through ``python -m snakemake`` in a temporary folder, about 30 s here.
+"""
+import os
+import shutil
+import subprocess
+import sys
+
+import pandas as pd
+import pytest
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+SNAKEFILE = os.path.join(REPO, "Snakefile")
+
+
+def snakemake(workdir, *args, timeout=600):
+    env = dict(os.environ, OMP_WAIT_POLICY="passive")
+    cmd = [sys.executable, "-m", "snakemake", "--snakefile", SNAKEFILE, "--directory", str(workdir),
+           *args]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=env)
+
+
+@pytest.fixture(scope="module")
+def tiny_campaign(tmp_path_factory):
+    work = tmp_path_factory.mktemp("campaign")
+    shutil.copytree(os.path.join(REPO, ".test", "config"), work / "config")
+    r = snakemake(work, "-c2", "-q")
+    assert r.returncode == 0, r.stderr[-3000:]
+    return work
+
+
+def test_tiny_campaign_produces_every_table_and_figure(tiny_campaign):
+    res = tiny_campaign / "results"
+    table = pd.read_csv(res / "tables" / "dissipation.csv")
+    assert len(table) == 4 and set(table["liquid"]) == {"water", "glycerin"}
+    assert (table["status"] == "complete").all()
+    assert table["P_diss_W"].gt(0).all() and table["P_input_W"].gt(0).all()
+    assert table["closure_error"].lt(0.02).all()
+    assert table["wall_seconds"].gt(0).all()
+    # Re by the stated definition: glycerin about 1000x below water
+    re = dict(zip(table["liquid"], table["Re"]))
+    assert re["water"] / re["glycerin"] == pytest.approx(1.2e-3 / 1.02e-6, rel=1e-9)
+    assert (res / "tables" / "dissipation.md").read_text().count("| water |") == 2
+    cases = pd.read_csv(res / "tables" / "cases.csv")
+    assert list(cases["liquid"]) == ["water", "glycerin"]
+    for fig in ("energy_histories", "force_histories", "force_orbits", "energy_budget",
+                "pdiss_vs_re"):
+        assert (res / "figures" / f"{fig}.png").stat().st_size > 10_000, fig
+    # free-surface views at the instants the 3-period runs reach (1.5 and 2.5 T; 10.5 T is not)
+    views = sorted(p.name for p in (res / "figures" / "surface").iterdir())
+    assert views == sorted(f"{l}_N{n}_t{t}.png" for l in ("water", "glycerin") for n in (4, 5)
+                           for t in (1.5, 2.5))
+    for name in ("benchmarks", "logs", "summaries"):
+        assert len(list((res / name).iterdir())) == 4
+
+
+def test_report_builds(tiny_campaign):
+    r = snakemake(tiny_campaign, "--report", "report.html")
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert (tiny_campaign / "report.html").stat().st_size > 50_000
+
+
+def _jobs(out):
+    counts = {}
+    lines = out.splitlines()
+    for i, line in enumerate(lines):
+        if line.startswith("job ") and "count" in line:
+            for row in lines[i + 2:]:
+                parts = row.split()
+                if len(parts) != 2:
+                    break
+                counts[parts[0]] = int(parts[1])
+            break
+    return counts
+
+
+@pytest.mark.parametrize("configfile, n_runs", [(None, 8), ("config/paper.yaml", 12)])
+def test_dry_run_lists_the_expected_jobs(tmp_path, configfile, n_runs):
+    shutil.copytree(os.path.join(REPO, "config"), tmp_path / "config")
+    r = snakemake(tmp_path, "-n", "-c2", *(["--configfile", configfile] if configfile else []))
+    assert r.returncode == 0, r.stderr[-3000:]
+    jobs = _jobs(r.stdout + r.stderr)
+    assert jobs["run_case"] == n_runs and jobs["summarise"] == n_runs
+    assert jobs["tables"] == 1 and jobs["figures"] == 1
+
+
+def test_slurm_profile_parses(tmp_path):
+    shutil.copytree(os.path.join(REPO, "config"), tmp_path / "config")
+    r = snakemake(tmp_path, "-n", "--profile", os.path.join(REPO, "profiles", "slurm"),
+                  "--configfile", "config/paper.yaml")
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert _jobs(r.stdout + r.stderr)["run_case"] == 12
+
+
+@pytest.mark.parametrize("line, key", [
+    ("liquids: [water, honey]", "liquids"),
+    ("resolutions: [-3]", "resolutions"),
+    ("liquids: []", "liquids"),
+])
+def test_invalid_config_fails_before_any_job(tmp_path, line, key):
+    shutil.copytree(os.path.join(REPO, ".test", "config"), tmp_path / "config")
+    cfg = tmp_path / "config" / "config.yaml"
+    base = cfg.read_text()
+    k = line.split(":")[0]
+    text = "\n".join(l for l in base.splitlines() if not l.startswith(k + ":")) + "\n" + line + "\n"
+    cfg.write_text(text)
+    r = snakemake(tmp_path, "-c1")
+    assert r.returncode != 0
+    assert key in r.stderr
+    assert not (tmp_path / "results").exists()
+
+
+def test_a_failed_case_does_not_stop_the_campaign_and_is_marked(tmp_path):
+    shutil.copytree(os.path.join(REPO, ".test", "config"), tmp_path / "config")
+    cfg = tmp_path / "config" / "config.yaml"
+    text = cfg.read_text().replace("resolutions: [4, 5]", "resolutions: [4]")
+    # glycerin with an absurdly low sound speed: density leaves the sane band at once (exit 3)
+    text = text.replace("model: {settling_time: 0}",
+                        "model: {settling_time: 0}\nmodel_per_liquid: {glycerin: {sound_speed: 0.3}}")
+    cfg.write_text(text)
+    r = snakemake(tmp_path, "-c2", "-q")
+    assert r.returncode == 0, r.stderr[-3000:]
+    table = pd.read_csv(tmp_path / "results" / "tables" / "dissipation.csv")
+    st = dict(zip(table["liquid"], table["status"]))
+    assert st == {"water": "complete", "glycerin": "failed"}
+    note = table.set_index("liquid").loc["glycerin", "note"]
+    assert "density" in note
+    md = (tmp_path / "results" / "tables" / "dissipation.md").read_text()
+    assert "Not complete: glycerin N = 4: failed" in md
+    assert (tmp_path / "results" / "figures" / "force_orbits.png").exists()
+
+
+def test_tiny_study_end_to_end(tiny_campaign):
+    r = snakemake(tiny_campaign, "study", "-c2", "-q")
+    assert r.returncode == 0, r.stderr[-3000:]
+    st = tiny_campaign / "results" / "study"
+    trade = pd.read_csv(st / "tradeoff.csv")
+    assert set(trade["name"]) == {"N3", "N4", "N5", "c0_x0.7", "shifting_off"}
+    assert (trade["reference"] == "N5").all()
+    ref = trade.set_index("name").loc["N5"]
+    assert ref["err_P_diss_W"] == 0.0 and ref["speedup_vs_reference"] == pytest.approx(1.0)
+    assert trade["wall_seconds"].gt(0).all() and trade["max_rss_MB"].gt(0).all()
+    # a cheaper configuration is faster than the reference
+    assert trade.set_index("name").loc["N3", "speedup_vs_reference"] > 1.5
+    assert (st / "pareto.png").stat().st_size > 10_000
+    stab = pd.read_csv(st / "stability.csv")
+    assert set(stab["name"]) == {"c0_x0.2", "cfl_1.0"}
+    md = (st / "summary.md").read_text()
+    assert "Convergence with resolution" in md and "Stability map" in md

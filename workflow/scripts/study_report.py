@@ -1,0 +1,10 @@
+# Snakemake script: trade-off table, Pareto figure, convergence, stability map, summary.
+import json
+
+from solver.study import write_study_reports
+
+sm = snakemake  # noqa: F821
+trade = [json.load(open(p, encoding="utf-8")) for p in sm.input.trade]
+stab = [json.load(open(p, encoding="utf-8")) for p in sm.input.stab]
+write_study_reports(trade, stab, sm.params.study, sm.output.csv, sm.output.fig,
+                    sm.output.stability, sm.output.md)
