@@ -37,6 +37,7 @@ study:
   extremes:
     N3: {resolution: 3}
     c0_x0.2: {sound_speed_factor: 0.2}
+    cfl_1.5: {cfl: 1.5}
     cfl_2.0: {cfl: 2.0}
     cfl_3.0: {cfl: 3.0}
     nu_1e-7: {kinematic_viscosity: 1.0e-7}

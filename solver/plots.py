@@ -11,6 +11,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.collections import LineCollection  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .case import G  # noqa: E402
@@ -95,8 +96,12 @@ def force_orbits(runs, path):
         s, case = runs[(liquid, n)]
         m, _ = _ref_energy(case)
         tt = s["t"] / case["period"]
-        sc = ax.scatter(s["F_x"] / (m * G), s["F_y"] / (m * G), c=tt, s=2, cmap="viridis")
-        fig.colorbar(sc, ax=ax, label="t / T")
+        fx, fy = s["F_x"] / (m * G), s["F_y"] / (m * G)
+        seg = np.stack([np.column_stack([fx[:-1], fy[:-1]]), np.column_stack([fx[1:], fy[1:]])], 1)
+        lc = LineCollection(seg, array=0.5 * (tt[:-1] + tt[1:]), cmap="viridis", lw=0.6)
+        ax.add_collection(lc)
+        ax.autoscale()
+        fig.colorbar(lc, ax=ax, label="t / T")
         ax.set_xlabel("$F_x / mg$")
         ax.set_ylabel("$F_y / mg$")
         ax.set_aspect("equal", adjustable="datalim")

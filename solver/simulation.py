@@ -195,6 +195,30 @@ def _worst_particle(case: Case, state: State):
                f"{np.array2string(pos[i], precision=4)} m")
 
 
+BUDGET_BROKEN = 0.5  # |E_diss - E_diss_balance| above this fraction of the energies: stop
+
+
+def _check_budget(case: Case, rec: Recorder, state: State):
+    """Stop the run when the two routes to the dissipated energy disagree grossly.
+
+    E_diss (integrated dissipation powers) and W_NF - (E_M - E_M(0)) differ by the time-integration
+    error only (< 1 % in every sound run measured); a time step far beyond the acoustic limit can
+    keep positions and densities finite while the integrated powers run away (seen at cfl = 2: 237 J
+    against 0.45 J), so a completed run would otherwise look valid."""
+    e = rec.series["E_diss"][-1]
+    b = rec.series["E_diss_balance"][-1]
+    e_ref = float(state.mass.sum()) * G * case.depth / 2
+    scale = max(abs(e), abs(b), 1e-3 * e_ref)
+    if abs(e - b) > BUDGET_BROKEN * scale:
+        speed = np.linalg.norm(state.vel, axis=1)
+        i = int(np.argmax(speed))
+        raise SolverError(
+            f"energy budget broken at t = {state.t:.6g} s (step {state.step}): E_diss = {e:.4g} J "
+            f"from the dissipation powers against W_NF - dE_M = {b:.4g} J; the time integration is "
+            f"no longer accurate (time step too large? cfl = {case.model['cfl']}); fastest "
+            f"particle {i}: |u| = {speed[i]:.4g} m/s at {np.array2string(state.pos[i], precision=4)} m")
+
+
 def _check(case: Case, solver: Solver, sums, dt, state: State):
     """Stop the run (SolverError) on NaN/inf, a particle 2h outside the tank, densities out of
     the band, or a collapsed time step; the message names time, step, particle and quantity."""
@@ -349,6 +373,7 @@ def run_case(case: Case, out_path=None, progress=False, snapshot_extra=False, re
             _check(case, solver, sums, dt_lim, state)
             if abs(state.t - next_sample) < eps:
                 rec.sample(solver, state, sums, dt_lim, limit)
+                _check_budget(case, rec, state)
                 next_sample += sample_dt
             if snaps and abs(state.t - snaps[0]) < eps:
                 snaps.pop(0)

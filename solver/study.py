@@ -113,6 +113,12 @@ def tradeoff_table(rows, study):
     for m in METRICS:
         df[f"err_{m}"] = (df[m] - ref[m]).abs() / abs(ref[m]) if ref[m] else math.nan
     df["err_swirl_onset_T"] = (df["swirl_onset_T"] - ref["swirl_onset_T"]).abs()
+    # a knob's own effect: the change against the base configuration at the same resolution
+    base_name = f"N{study['base_resolution']}"
+    if base_name in set(df["name"]):
+        base = df.set_index("name").loc[base_name]
+        df["change_vs_base_P_diss"] = (df["P_diss_W"] - base["P_diss_W"]) / base["P_diss_W"]
+        df["cost_vs_base"] = df["wall_seconds"] / base["wall_seconds"]
     df["reference"] = ref_name
     df["speedup_vs_reference"] = ref["wall_seconds"] / df["wall_seconds"]
     return df
@@ -168,6 +174,8 @@ def stability_table(rows):
     keep = [c for c in ("name", "knobs", "status", "note", "t_end_T", "closure_error",
                         "wall_seconds") if c in df]
     df = df[keep].copy()
+    # complete = no instability check tripped (NaN, escape, density band, dt collapse, broken
+    # energy budget); the note carries the solver's reason otherwise
     df["stable"] = df["status"] == "complete"
     if "note" not in df:
         df["note"] = ""
@@ -191,9 +199,12 @@ def write_study_reports(trade_rows, stab_rows, study, csv_path, fig_path, stab_p
     lines = [f"# Speed against accuracy: {study['liquid']}, tank {tank['length']} x {tank['width']} m, H = {study['fill_height']} m, "
              f"{study['duration_periods']} periods (ramp {study['forcing'].get('ramp_periods', 0)} T), "
              f"window = last {study['window_periods']} periods", "",
-             f"Reference: the finest run of the resolution series ({ref}). Errors are relative to "
-             "it; wall time is one thread on this machine (Snakemake benchmark files).", ""]
-    cols = ["name", "knobs", "status", "P_diss_W", "err_P_diss_W", "P_input_W", "err_P_input_W",
+             f"Reference: the finest run of the resolution series ({ref}). err_* are relative to "
+             f"it; change_vs_base_P_diss and cost_vs_base compare a variant with the default "
+             f"settings at the same N (N{study['base_resolution']}), i.e. the knob's own effect. "
+             "Wall time is one thread on this machine (Snakemake benchmark files).", ""]
+    cols = ["name", "knobs", "status", "P_diss_W", "err_P_diss_W", "change_vs_base_P_diss",
+            "cost_vs_base", "P_input_W", "err_P_input_W",
             "F_x_amplitude_N", "err_F_x_amplitude_N", "closure_error", "swirl_onset_T",
             "wall_seconds", "speedup_vs_reference", "max_rss_MB"]
     lines.append(markdown_table(df[[c for c in cols if c in df]]))
@@ -205,7 +216,9 @@ def write_study_reports(trade_rows, stab_rows, study, csv_path, fig_path, stab_p
         lines.append(f"Three finest grids N = {conv['n_used']}: observed order p = {conv['p']:.3g}"
                      f"{' (oscillatory)' if conv['oscillatory'] else ''}, Richardson-extrapolated "
                      f"P_diss = {conv['f_extrapolated']:.4g} W, fine-grid GCI = "
-                     f"{100 * conv['gci_fine']:.3g} %.")
+                     f"{100 * conv['gci_fine']:.3g} %. Errors against the reference that are "
+                     "smaller than this are within the reference's own uncertainty (a coarse run "
+                     "can land close to it by chance when the convergence is not monotone).")
     lines += ["", "## What a user gets for the time (this machine)", ""]
     d = df[(df["status"] == "complete") & (df["name"] != ref)].sort_values("wall_seconds")
     front = set(an.pareto_front(d["wall_seconds"].values, d["err_P_diss_W"].values))

@@ -149,3 +149,41 @@ def test_tiny_study_end_to_end(tiny_campaign):
     assert set(stab["name"]) == {"c0_x0.2", "cfl_1.0"}
     md = (st / "summary.md").read_text()
     assert "Convergence with resolution" in md and "Stability map" in md
+
+
+def test_interrupted_campaign_resumes_its_cases(tmp_path):
+    """SIGTERM to Snakemake mid-run, then the same command again: the case resumes from its
+    checkpoint instead of starting over (issue 5)."""
+    import signal
+    import time
+
+    shutil.copytree(os.path.join(REPO, ".test", "config"), tmp_path / "config")
+    cfg = tmp_path / "config" / "config.yaml"
+    text = cfg.read_text().replace("liquids: [water, glycerin]", "liquids: [water]")
+    text = text.replace("resolutions: [4, 5]", "resolutions: [5]")
+    text = text.replace("duration_periods: 3", "duration_periods: 8")
+    text = text.replace("output: {sample_every_periods: 0.05}",
+                        "output: {sample_every_periods: 0.05, checkpoint_every_seconds: 0.5}")
+    cfg.write_text(text)
+    env = dict(os.environ, OMP_WAIT_POLICY="passive")
+    cmd = [sys.executable, "-m", "snakemake", "--snakefile", SNAKEFILE, "--directory",
+           str(tmp_path), "-c1", "--rerun-incomplete"]
+    p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env,
+                         start_new_session=True)
+    ckpt = tmp_path / "results" / "runs" / "water_N5.h5.ckpt"
+    t0 = time.time()
+    while not ckpt.exists():
+        assert time.time() - t0 < 300, "no checkpoint appeared"
+        assert p.poll() is None, "the campaign ended before it could be interrupted"
+        time.sleep(0.1)
+    time.sleep(1.0)
+    os.killpg(p.pid, signal.SIGTERM)
+    p.wait(timeout=60)
+    assert not (tmp_path / "results" / "runs" / "water_N5.h5").exists()
+    assert ckpt.exists()
+    r = subprocess.run(cmd + ["-q"], capture_output=True, text=True, timeout=600, env=env)
+    assert r.returncode == 0, r.stderr[-3000:]
+    log = (tmp_path / "results" / "logs" / "water_N5.log").read_text()
+    assert "resuming from the checkpoint" in log
+    table = pd.read_csv(tmp_path / "results" / "tables" / "dissipation.csv")
+    assert table["status"].tolist() == ["complete"] and table["t_end_T"].iloc[0] == pytest.approx(8)

@@ -163,3 +163,18 @@ def test_read_only_output_folder_fails_at_once(tmp_path):
         assert not os.path.exists(os.path.join(folder, "out.h5.partial"))
     finally:
         ro.chmod(0o755)
+
+
+def test_a_time_step_far_too_large_is_caught_by_the_energy_budget(tmp_path):
+    """cfl = 3 keeps positions and densities finite, but the integrated powers run away: the run
+    must stop (exit 3) instead of completing with a meaningless energy budget."""
+    raw = make_raw(resolution=4, duration_periods=3, model={"cfl": 3.0},
+                   forcing={"amplitude": 0.004, "ramp_periods": 0.5})
+    case = tmp_path / "case.yaml"
+    case.write_text(yaml.safe_dump(raw))
+    out = tmp_path / "big_dt.h5"
+    r = subprocess.run(_cmd(case, out), capture_output=True, text=True, timeout=600, env=_env())
+    assert r.returncode == 3, r.stderr
+    assert "energy budget broken" in r.stderr and "step" in r.stderr and "particle" in r.stderr
+    with h5py.File(out, "r") as f:
+        assert f.attrs["status"] == "failed" and "energy budget" in f.attrs["reason"]
