@@ -117,8 +117,8 @@ def test_a_failed_case_does_not_stop_the_campaign_and_is_marked(tmp_path):
     cfg = tmp_path / "config" / "config.yaml"
     text = cfg.read_text().replace("resolutions: [4, 5]", "resolutions: [4]")
     # glycerin with an absurdly low sound speed: density leaves the sane band at once (exit 3)
-    text = text.replace("model: {settling_time: 0}",
-                        "model: {settling_time: 0}\nmodel_per_liquid: {glycerin: {sound_speed: 0.3}}")
+    text = text.replace("\nmodel: {settling_time: 0}\n",
+                        "\nmodel: {settling_time: 0}\nmodel_per_liquid: {glycerin: {sound_speed: 0.3}}\n", 1)
     cfg.write_text(text)
     r = snakemake(tmp_path, "-c2", "-q")
     assert r.returncode == 0, r.stderr[-3000:]
