@@ -208,6 +208,10 @@ def write_study_reports(trade_rows, stab_rows, study, csv_path, fig_path, stab_p
             "F_x_amplitude_N", "err_F_x_amplitude_N", "closure_error", "swirl_onset_T",
             "wall_seconds", "speedup_vs_reference", "max_rss_MB"]
     lines.append(markdown_table(df[[c for c in cols if c in df]]))
+    total = float(df["wall_seconds"].sum()) + (float(st["wall_seconds"].sum()) if st is not None
+                                               else 0.0)
+    lines += [f"Sum of the run wall times (trade-off and stability runs, one thread each): "
+              f"{total:.0f} s; Snakemake runs two at a time on two cores.", ""]
     lines += ["## Convergence with resolution (P_diss)", ""]
     if math.isnan(conv["p"]):
         lines.append(f"Observed order: not defined from N = {conv['n_used']} (the differences do "
@@ -224,8 +228,12 @@ def write_study_reports(trade_rows, stab_rows, study, csv_path, fig_path, stab_p
     front = set(an.pareto_front(d["wall_seconds"].values, d["err_P_diss_W"].values))
     for k, (_, r) in enumerate(d.iterrows()):
         tag = " (on the Pareto front)" if k in front else ""
+        own = ""
+        if "change_vs_base_P_diss" in r and not r["name"].startswith("N"):
+            own = (f"; against the defaults at N{study['base_resolution']}: P_diss "
+                   f"{100 * r['change_vs_base_P_diss']:+.1f} % for {r['cost_vs_base']:.2f}x the time")
         lines.append(f"- `{r['name']}` ({r['knobs']}): {r['wall_seconds']:.0f} s, P_diss within "
-                     f"{100 * r['err_P_diss_W']:.1f} % of {ref}{tag}")
+                     f"{100 * r['err_P_diss_W']:.1f} % of {ref}{tag}{own}")
     if st is not None:
         lines += ["", "## Stability map", "", markdown_table(st)]
     with open(md_path, "w", encoding="utf-8") as fh:
