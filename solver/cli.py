@@ -16,9 +16,10 @@ import sys
 
 from .case import CaseError, load_raw, natural_frequency, resolve
 
-# Measured throughput (fluid-particle-steps per second per thread, benchmarks/bench.py at N = 10,
-# 2-core machine, 2026-12-13) used only for the wall-time estimate of `info`.
-ESTIMATE_PARTICLE_STEPS_PER_S_PER_THREAD = 3.5e4
+# Measured throughput (fluid-particle-steps per second per thread, benchmarks/bench.py at N = 10-40,
+# 2-core machine, 2026-12-13, after the issue-3 speed work) used only for the wall-time estimate of
+# `info` (from the lattice; a sloshing run costs more: the neighbour list is rebuilt more often).
+ESTIMATE_PARTICLE_STEPS_PER_S_PER_THREAD = 6.4e4
 
 
 def _parser():
