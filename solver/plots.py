@@ -47,55 +47,57 @@ def _ref_energy(case):
     return m, m * G * case["depth"] / 2
 
 
-def energy_histories(runs, path):
-    """Fig. 2 analogue: E_M(t)/Delta E per liquid, one line per resolution."""
+def _per_liquid(runs, path, draw, legend_size=8):
+    """One panel per liquid; ``draw(fig, ax, liquid)`` plots it and returns its title."""
     liquids = _liquids(runs)
     fig, axes = _grid(len(liquids))
     for ax, liquid in zip(axes, liquids):
+        ax.set_title(draw(fig, ax, liquid))
+        ax.grid(alpha=0.3)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=legend_size)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def _finest_run(runs, liquid):
+    n = _finest(runs, liquid)
+    s, case = runs[(liquid, n)]
+    return n, s, case, s["t"] / case["period"]
+
+
+def energy_histories(runs, path):
+    """Fig. 2 analogue: E_M(t)/Delta E per liquid, one line per resolution."""
+    def draw(fig, ax, liquid):
         for n in sorted(n for (l_, n) in runs if l_ == liquid):
             s, case = runs[(liquid, n)]
             _, de = _ref_energy(case)
             ax.plot(s["t"] / case["period"], (s["E_M"] - s["E_M"][0]) / de, lw=0.8, label=f"N = {n}")
         ax.set_xlabel("t / T")
         ax.set_ylabel(r"$(E_M - E_M(0)) / \Delta E$")
-        ax.set_title(f"{LABEL.get(liquid, liquid)}: mechanical energy")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+        return f"{LABEL.get(liquid, liquid)}: mechanical energy"
+    _per_liquid(runs, path, draw)
 
 
 def force_histories(runs, path):
     """Fig. 4 analogue: F_x and F_y over m g, finest resolution of each liquid."""
-    liquids = _liquids(runs)
-    fig, axes = _grid(len(liquids))
-    for ax, liquid in zip(axes, liquids):
-        n = _finest(runs, liquid)
-        s, case = runs[(liquid, n)]
+    def draw(fig, ax, liquid):
+        n, s, case, tt = _finest_run(runs, liquid)
         m, _ = _ref_energy(case)
-        tt = s["t"] / case["period"]
         ax.plot(tt, s["F_x"] / (m * G), lw=0.7, label="$F_x / mg$")
         ax.plot(tt, s["F_y"] / (m * G), lw=0.7, label="$F_y / mg$")
         ax.set_xlabel("t / T")
         ax.set_ylabel("force / (m g)")
-        ax.set_title(f"{LABEL.get(liquid, liquid)}, N = {n}: horizontal force on the tank")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+        return f"{LABEL.get(liquid, liquid)}, N = {n}: horizontal force on the tank"
+    _per_liquid(runs, path, draw)
 
 
 def force_orbits(runs, path):
     """Fig. 5 analogue: (F_x, F_y)/(m g) orbits coloured by t/T, finest resolution."""
-    liquids = _liquids(runs)
-    fig, axes = _grid(len(liquids))
-    for ax, liquid in zip(axes, liquids):
-        n = _finest(runs, liquid)
-        s, case = runs[(liquid, n)]
+    def draw(fig, ax, liquid):
+        n, s, case, tt = _finest_run(runs, liquid)
         m, _ = _ref_energy(case)
-        tt = s["t"] / case["period"]
         fx, fy = s["F_x"] / (m * G), s["F_y"] / (m * G)
         seg = np.stack([np.column_stack([fx[:-1], fy[:-1]]), np.column_stack([fx[1:], fy[1:]])], 1)
         lc = LineCollection(seg, array=0.5 * (tt[:-1] + tt[1:]), cmap="viridis", lw=0.6)
@@ -105,33 +107,22 @@ def force_orbits(runs, path):
         ax.set_xlabel("$F_x / mg$")
         ax.set_ylabel("$F_y / mg$")
         ax.set_aspect("equal", adjustable="datalim")
-        ax.set_title(f"{LABEL.get(liquid, liquid)}, N = {n}: force orbit (seen from above)")
-        ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+        return f"{LABEL.get(liquid, liquid)}, N = {n}: force orbit (seen from above)"
+    _per_liquid(runs, path, draw)
 
 
 def energy_budget(runs, path):
     """Fig. 6 analogue: E_M - E_M(0), W_NF and E_diss (both routes) per liquid, finest N."""
-    liquids = _liquids(runs)
-    fig, axes = _grid(len(liquids))
-    for ax, liquid in zip(axes, liquids):
-        n = _finest(runs, liquid)
-        s, case = runs[(liquid, n)]
-        tt = s["t"] / case["period"]
+    def draw(fig, ax, liquid):
+        n, s, case, tt = _finest_run(runs, liquid)
         ax.plot(tt, s["E_M"] - s["E_M"][0], lw=0.8, label=r"$E_M - E_M(0)$")
         ax.plot(tt, s["W_NF"], lw=0.8, label=r"$W_{NF}$")
         ax.plot(tt, s["E_diss"], lw=0.8, label=r"$E_{diss}$ (sum of dissipation powers)")
         ax.plot(tt, s["E_diss_balance"], "--", lw=0.8, label=r"$W_{NF} - \Delta E_M$ (balance)")
         ax.set_xlabel("t / T")
         ax.set_ylabel("energy [J]")
-        ax.set_title(f"{LABEL.get(liquid, liquid)}, N = {n}: energy budget")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+        return f"{LABEL.get(liquid, liquid)}, N = {n}: energy budget"
+    _per_liquid(runs, path, draw, legend_size=7)
 
 
 def pdiss_vs_re(table, paper, path):
