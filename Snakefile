@@ -13,11 +13,6 @@ configfile: "config/config.yaml"
 
 
 validate(config, "workflow/schemas/config.schema.yaml")
-for _k in ("window_periods", "swirl_ratio", "swirl_persist", "surface_instants"):
-    # nested defaults are not filled when the whole 'analysis' mapping is absent
-    config["analysis"].setdefault(_k, {"window_periods": 20, "swirl_ratio": 0.3,
-                                       "swirl_persist": 3,
-                                       "surface_instants": [10.5, 20.5, 53.75, 58.0, 63.25]}[_k])
 try:
     check_config(config)  # every case of the matrix resolves: fail before any job starts
 except ValueError as exc:

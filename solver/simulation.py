@@ -307,12 +307,7 @@ def run_case(case: Case, out_path=None, progress=False, snapshot_extra=False, re
     if ck is None:
         state, n_settle = initial_state(case, solver)
         if out_path is not None:
-            out = OutputFile(partial, case, {
-                "n_fluid": case.n_fluid, "dx": case.dx, "h": case.h, "c0": case.c0,
-                "mass": float(state.mass.sum()), "rho0": case.rho0, "nu": case.nu,
-                "boundary": case.boundary, "turbulence": case.turbulence,
-                "settling_steps": n_settle,
-            })
+            out = OutputFile(partial, case, _root_attrs(case, state, n_settle))
         rec = Recorder(case, out)
         next_sample = 0.0
         wall_before = 0.0
@@ -329,12 +324,7 @@ def run_case(case: Case, out_path=None, progress=False, snapshot_extra=False, re
         except (OSError, KeyError) as exc:  # partial file missing or damaged: rebuild the series
             log.warning("partial output unusable (%s): rewritten from the checkpoint; snapshots "
                         "before t = %.6g s are lost", exc, state.t)
-            out = OutputFile(partial, case, {"n_fluid": case.n_fluid, "dx": case.dx, "h": case.h,
-                                             "c0": case.c0, "mass": float(state.mass.sum()),
-                                             "rho0": case.rho0, "nu": case.nu,
-                                             "boundary": case.boundary,
-                                             "turbulence": case.turbulence,
-                                             "settling_steps": n_settle})
+            out = OutputFile(partial, case, _root_attrs(case, state, n_settle))
             for k in range(loop["n_samples"]):
                 out.add_sample({key: v[k] for key, v in ck["series"].items()})
             out.flush()
@@ -435,13 +425,18 @@ def run_case(case: Case, out_path=None, progress=False, snapshot_extra=False, re
             if status in ("complete", "failed"):
                 # the run has ended: the result file appears in one rename, the checkpoint goes
                 os.replace(partial, final)
-                xp, xf = os.path.splitext(partial)[0] + ".xdmf", os.path.splitext(final)[0] + ".xdmf"
-                write_xdmf(final)
-                if os.path.exists(xp) and xp != xf:
-                    os.remove(xp)
+                write_xdmf(final)  # (none is written for the partial file)
                 if os.path.exists(ckpt_path):
                     os.remove(ckpt_path)
     return {"series": rec.arrays(), "state": state, "solver": solver, "stats": stats}
+
+
+def _root_attrs(case, state, n_settle):
+    """Root attributes of the output file known when it is created."""
+    return {"n_fluid": case.n_fluid, "dx": case.dx, "h": case.h, "c0": case.c0,
+            "mass": float(state.mass.sum()), "rho0": case.rho0, "nu": case.nu,
+            "boundary": case.boundary, "turbulence": case.turbulence,
+            "settling_steps": n_settle}
 
 
 def _write_snapshot(out, case, solver, state):

@@ -64,7 +64,9 @@ properties:
         type: array
         items: {type: number, minimum: 0}
         default: [10.5, 20.5, 53.75, 58.0, 63.25]
-    default: {}
+    # the whole mapping as default: nested defaults are not filled into an inserted {}
+    default: {window_periods: 20, swirl_ratio: 0.3, swirl_persist: 3,
+              surface_instants: [10.5, 20.5, 53.75, 58.0, 63.25]}
   threads_per_run: {type: integer, minimum: 1, default: 1}
   study:
     description: "speed/accuracy study and stability map (snakemake study); config/README.md"
