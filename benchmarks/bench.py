@@ -68,7 +68,7 @@ def profile(case):
     for mod, name in ((integrate, "loop_a_gradients"), (integrate, "loop_a2_shifting"),
                       (integrate, "loop_b_rates"), (integrate, "update_ghost_state"),
                       (integrate, "update_ghost_fields"), (integrate, "copy_ghost_lambda"),
-                      (integrate, "build_neighbour_list"), (integrate, "generate_ghosts"),
+                      (integrate, "build_neighbour_list_split"), (integrate, "generate_ghosts"),
                       (integrate, "_load_fluid"), (integrate, "_axpy_state"),
                       (integrate, "_accumulate"), (integrate.dg, "stage_sums")):
         saved.append((mod, name, wrap(mod, name)))

@@ -17,8 +17,9 @@ from . import diagnostics as dg
 from .case import G, Case
 from .diagnostics import S
 from .kernels import wendland_constants, wendland_w
-from .neighbors import build_neighbour_list
-from .rates import loop_a2_shifting, loop_a_gradients, loop_b_rates
+from .neighbors import build_neighbour_list_split
+from .rates import (J_GR, J_MT, J_ND, J_P, J_RHO, J_S, J_U, J_UV, J_VOL, J_X, NJ, loop_a2_shifting,
+                    loop_a_gradients, loop_b_rates)
 from .walls import copy_ghost_lambda, generate_ghosts, update_ghost_fields, update_ghost_state
 
 
@@ -190,13 +191,19 @@ class Solver:
         nt = nf + ng
         z3 = lambda n: np.zeros((n, 3))
         self.nf, self.ng = nf, ng
-        self.pos_all, self.u_fs, self.u_vis = z3(nt), z3(nt), z3(nt)
-        self.rho_all, self.p_all, self.vol_all = np.zeros(nt), np.zeros(nt), np.zeros(nt)
+        # What the pair loops read of a neighbour j sits in one row of self.jd (fluid and ghosts,
+        # columns in rates.J_*): one address per neighbour instead of one per array, which made
+        # the vectorised pair loops 15-20 % faster (issue 3).  The named arrays are views of it.
+        self.jd = np.zeros((nt, NJ))
+        jd = self.jd
+        self.pos_all, self.u_fs, self.u_vis = jd[:, J_X:J_X + 3], jd[:, J_U:J_U + 3], jd[:, J_UV:J_UV + 3]
+        self.rho_all, self.p_all, self.vol_all = jd[:, J_RHO], jd[:, J_P], jd[:, J_VOL]
+        self.shift, self.grad_rho = jd[:, J_S:J_S + 3], jd[:, J_GR:J_GR + 3]
+        self.nu_delta, self.mu_t = jd[:, J_ND], jd[:, J_MT]
         self.lam, self.normal = np.zeros(nt), z3(nt)
         self.lmat = np.zeros((nf, 9))
-        self.shift_raw, self.shift = z3(nt), z3(nt)
-        self.grad_rho, self.norm_d = z3(nt), np.zeros(nt)
-        self.nu_delta, self.mu_t = np.zeros(nt), np.zeros(nt)
+        self.shift_raw = z3(nt)
+        self.norm_d = np.zeros(nt)
         self.n_neigh = np.zeros(nf, np.int64)
         if not hasattr(self, "acc") or self.acc.shape[0] != nf:
             self.acc, self.wall_acc, self.drho = z3(nf), z3(nf), np.zeros(nf)
@@ -227,7 +234,8 @@ class Solver:
         reach = self.two_h + self.skin
         lo = -reach * np.ones(3)
         hi = self.bounds + reach
-        self.start, self.idx = build_neighbour_list(self.pos_all, self.nf, reach, lo, hi)
+        self.start, self.idx, self.gstart = build_neighbour_list_split(self.pos_all, self.nf, reach,
+                                                                       lo, hi)
 
     def rates(self, t, pos, vel, rho, mass):
         """One RK stage at time t: fills self.acc, self.drho, self.shift[:nf]; returns stage sums."""
@@ -258,8 +266,8 @@ class Solver:
             shift_coef, u_cap = self.shift_coef * self.settle_shift_factor, 0.5 * self.c0 / 10.0
         else:
             shift_coef, u_cap = self.shift_coef, self.u_cap
-        loop_a_gradients(nf, self.start, self.idx, self.pos_all, self.u_fs, self.rho_all,
-                         self.vol_all, self.h, self.kc, self.w_dx, self.les_coef, delta_coef, delta_const,
+        jflat = self.jd.reshape(-1)
+        loop_a_gradients(nf, self.start, self.idx, jflat, self.h, self.kc, self.w_dx, self.les_coef, delta_coef, delta_const,
                          self.nu_delta_cap, shift_coef, self.lam, self.lmat, self.normal, self.shift_raw, self.grad_rho,
                          self.norm_d, self.nu_delta, self.mu_t, self.n_neigh)
         copy_ghost_lambda(nf, self.parent, self.lam)
@@ -269,9 +277,7 @@ class Solver:
         update_ghost_fields(nf, self.parent, self.code, body, self.c0, clone, self.rho_all,
                             self.shift, self.grad_rho, self.nu_delta, self.mu_t)
         pv, pt, pd, psc, psm, pw = self.powers
-        loop_b_rates(nf, self.start, self.idx, self.pos_all, self.u_fs, self.u_vis, self.rho_all,
-                     self.p_all, self.vol_all, self.shift, self.grad_rho, self.nu_delta, self.mu_t,
-                     self.h, self.kc, self.mu, body, self.drho, self.acc, self.wall_acc, pv, pt, pd, psc,
+        loop_b_rates(nf, self.start, self.gstart, self.idx, jflat, self.h, self.kc, self.mu, body, self.drho, self.acc, self.wall_acc, pv, pt, pd, psc,
                      psm, pw)
         sums = dg.stage_sums(pos, vel, rho, mass, self.shift, self.acc, self.wall_acc, self.drho,
                              self.mu_t, self.nu_delta, pv, pt, pd, psc, psm, pw, body, a_tank, G,

@@ -46,12 +46,17 @@ def _counting_sort(cc, ncell):
 
 
 @nb.njit(cache=True, parallel=True)
-def _count_or_fill(pos, nf, cc, ncell, cell_start, order, cut2, start, idx, fill_pass):
+def _count_or_fill(pos, nf, cc, ncell, cell_start, order, cut2, start, n_fluid, idx, fill_pass):
+    """Count pass: neighbours of i (total, and how many are fluid); fill pass: write them, the
+    fluid neighbours (j < nf) first and the ghosts after them."""
     counts = np.zeros(nf, dtype=np.int64)
+    fluid = np.zeros(nf, dtype=np.int64)
     for i in nb.prange(nf):
         xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
-        k = start[i] if fill_pass else 0
+        kf = start[i] if fill_pass else 0
+        kg = start[i] + n_fluid[i] if fill_pass else 0
         cnt = 0
+        cf = 0
         for ax in range(max(cc[i, 0] - 1, 0), min(cc[i, 0] + 2, ncell[0])):
             for ay in range(max(cc[i, 1] - 1, 0), min(cc[i, 1] + 2, ncell[1])):
                 for az in range(max(cc[i, 2] - 1, 0), min(cc[i, 2] + 2, ncell[2])):
@@ -65,18 +70,25 @@ def _count_or_fill(pos, nf, cc, ncell, cell_start, order, cut2, start, idx, fill
                         dz = zi - pos[j, 2]
                         if dx * dx + dy * dy + dz * dz < cut2:
                             if fill_pass:
-                                idx[k] = j
-                                k += 1
+                                if j < nf:
+                                    idx[kf] = j
+                                    kf += 1
+                                else:
+                                    idx[kg] = j
+                                    kg += 1
                             cnt += 1
+                            cf += 1 if j < nf else 0
         counts[i] = cnt
-    return counts
+        fluid[i] = cf
+    return counts, fluid
 
 
-def build_neighbour_list(pos, nf, cutoff, lo, hi):
+def build_neighbour_list_split(pos, nf, cutoff, lo, hi):
     """CSR neighbour list of the first ``nf`` particles of ``pos`` among all of ``pos``.
 
     pos: (n, 3) float64 positions (fluid first, then ghosts); lo, hi: bounding box corners.
-    Returns (start, idx): neighbours of i are idx[start[i]:start[i+1]] (int32).
+    Returns (start, idx, ghost_start): neighbours of i are idx[start[i]:start[i+1]] (int32), the
+    fluid ones first, the ghosts from ghost_start[i] on (the pair loops treat the two apart).
     """
     lo = np.asarray(lo, dtype=np.float64)
     span = np.asarray(hi, dtype=np.float64) - lo
@@ -86,13 +98,18 @@ def build_neighbour_list(pos, nf, cutoff, lo, hi):
     cell_start, order = _counting_sort(cc, ncell)
     dummy_idx = np.empty(0, dtype=np.int32)
     dummy_start = np.zeros(nf + 1, dtype=np.int64)
-    counts = _count_or_fill(pos, nf, cc, ncell, cell_start, order, cutoff * cutoff,
-                            dummy_start, dummy_idx, False)
+    counts, fluid = _count_or_fill(pos, nf, cc, ncell, cell_start, order, cutoff * cutoff,
+                                   dummy_start, dummy_start, dummy_idx, False)
     start = np.zeros(nf + 1, dtype=np.int64)
     np.cumsum(counts, out=start[1:])
     idx = np.empty(start[-1], dtype=np.int32)
-    _count_or_fill(pos, nf, cc, ncell, cell_start, order, cutoff * cutoff, start, idx, True)
-    return start, idx
+    _count_or_fill(pos, nf, cc, ncell, cell_start, order, cutoff * cutoff, start, fluid, idx, True)
+    return start, idx, start[:-1] + fluid
+
+
+def build_neighbour_list(pos, nf, cutoff, lo, hi):
+    """(start, idx) of ``build_neighbour_list_split``."""
+    return build_neighbour_list_split(pos, nf, cutoff, lo, hi)[:2]
 
 
 def brute_force_neighbours(pos, nf, cutoff):

@@ -11,7 +11,9 @@ One RK stage (MODEL.md 6.1, correction 4):
    the per-particle powers of MODEL.md 7.2.
 
 Arrays hold fluid particles in [0, nf) and ghosts after them; every loop is parallel over fluid i
-in gather form (i writes only its own slots), so results do not depend on the thread schedule.
+in gather form (i writes only its own slots), so results do not depend on the thread schedule or
+the thread count.  (Evaluating each fluid pair once, with per-thread buffers for the j side, was
+tried in issue 3 and was slower: the scatter to j stops LLVM from vectorising the pair loop.)
 """
 import math
 
@@ -25,6 +27,11 @@ SHIFT_N = 4  # anti-clumping exponent n
 LAMBDA_SPLASH = 0.4  # lambda below which a particle is isolated (3.2, correction 10)
 LAMBDA_SURFACE = 0.75  # lambda at or below which a particle is at the free surface (3.2)
 MIN_NEIGHBOURS = 10  # fewer neighbours: no LES, no diffusion, no shifting (correction 10)
+
+# Columns of the per-particle row (Solver.jd) that the pair loops read of a neighbour: loop A
+# reads the first 8 (position, velocity, density, volume), loop B all of them.
+J_X, J_U, J_RHO, J_VOL, J_P, J_S, J_GR, J_ND, J_MT, J_UV = 0, 3, 6, 7, 8, 9, 12, 15, 16, 17
+NJ = 20
 
 
 @nb.njit(cache=True, inline="always")
@@ -76,7 +83,7 @@ def invert3(m00, m01, m02, m10, m11, m12, m20, m21, m22):
 
 
 @nb.njit(cache=True, parallel=True, fastmath=True)
-def loop_a_gradients(nf, start, idx, pos, u_fs, rho, vol, h, kc, w_dx,
+def loop_a_gradients(nf, start, idx, jd, h, kc, w_dx,
                      les_coef, delta_coef, delta_const, nu_delta_cap, shift_coef,
                      lam, lmat, normal, shift_raw, grad_rho, norm_d, nu_delta, mu_t, n_neigh):
     """Loop A (MODEL.md 6.1): geometry, gradients, closures and the raw shifting velocity.
@@ -84,41 +91,40 @@ def loop_a_gradients(nf, start, idx, pos, u_fs, rho, vol, h, kc, w_dx,
     les_coef = rho0 (C_s 2h)^2 (mu^T = les_coef ||D||, 4.3); delta_coef = (C_delta l)^2
     (nu^delta = delta_coef ||D||, 2.3); delta_const > 0 selects the constant delta-SPH coefficient
     delta h c0 (2.2); nu_delta_cap caps the dynamic coefficient; shift_coef = U_max 2h (delta u* = -shift_coef sum [1 + R (W/W(dx))^n] grad W V).
-    Scalars instead of small arrays: no heap allocation per particle.
+    Scalars instead of small arrays: no heap allocation per particle.  jd is the flat view of
+    the particle rows (columns J_*); M is symmetric, so 6 of its 9 sums are accumulated.
     """
     two_h = 2.0 * h
     inv_h, aw, af = kc[0], kc[1], kc[2]
     inv_wdx = 1.0 / w_dx
     for i in nb.prange(nf):
         # M_ab = sum V_j (grad W)_a (r_j - r_i)_b ; Gu_ab = sum (u_j - u_i)_a (grad W)_b V_j
-        m00 = m01 = m02 = m10 = m11 = m12 = m20 = m21 = m22 = 0.0
+        m00 = m01 = m02 = m11 = m12 = m22 = 0.0
         u00 = u01 = u02 = u10 = u11 = u12 = u20 = u21 = u22 = 0.0
         g1x = g1y = g1z = 0.0
         gsx = gsy = gsz = 0.0
         grx = gry = grz = 0.0
-        xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
-        uix, uiy, uiz = u_fs[i, 0], u_fs[i, 1], u_fs[i, 2]
-        rhoi = rho[i]
+        bi = i * NJ
+        xi, yi, zi = jd[bi + J_X], jd[bi + J_X + 1], jd[bi + J_X + 2]
+        uix, uiy, uiz = jd[bi + J_U], jd[bi + J_U + 1], jd[bi + J_U + 2]
+        rhoi = jd[bi + J_RHO]
         cnt = 0
         for k in range(start[i], start[i + 1]):
-            j = idx[k]
-            rx = xi - pos[j, 0]
-            ry = yi - pos[j, 1]
-            rz = zi - pos[j, 2]
+            b = idx[k] * NJ
+            rx = xi - jd[b + J_X]
+            ry = yi - jd[b + J_X + 1]
+            rz = zi - jd[b + J_X + 2]
             r = math.sqrt(rx * rx + ry * ry + rz * rz)
             # no "r < 2h" branch: W = F = 0 beyond the support (see wendland_pair)
             cnt += 1 if r < two_h else 0
             w, f = wendland_pair(r, inv_h, aw, af)
-            fv = f * vol[j]
+            fv = f * jd[b + J_VOL]
             gx, gy, gz = fv * rx, fv * ry, fv * rz  # grad_i W_ij V_j
             m00 -= gx * rx
             m01 -= gx * ry
             m02 -= gx * rz
-            m10 -= gy * rx
             m11 -= gy * ry
             m12 -= gy * rz
-            m20 -= gz * rx
-            m21 -= gz * ry
             m22 -= gz * rz
             g1x += gx
             g1y += gy
@@ -129,13 +135,13 @@ def loop_a_gradients(nf, start, idx, pos, u_fs, rho, vol, h, kc, w_dx,
             gsx += anti * gx
             gsy += anti * gy
             gsz += anti * gz
-            drho = rho[j] - rhoi
+            drho = jd[b + J_RHO] - rhoi
             grx += drho * gx
             gry += drho * gy
             grz += drho * gz
-            d0 = u_fs[j, 0] - uix
-            d1 = u_fs[j, 1] - uiy
-            d2 = u_fs[j, 2] - uiz
+            d0 = jd[b + J_U] - uix
+            d1 = jd[b + J_U + 1] - uiy
+            d2 = jd[b + J_U + 2] - uiz
             u00 += d0 * gx
             u01 += d0 * gy
             u02 += d0 * gz
@@ -145,6 +151,7 @@ def loop_a_gradients(nf, start, idx, pos, u_fs, rho, vol, h, kc, w_dx,
             u20 += d2 * gx
             u21 += d2 * gy
             u22 += d2 * gz
+        m10, m20, m21 = m01, m02, m12
         n_neigh[i] = cnt
         e0, e1, e2 = symmetric_eigenvalues(m00, m11, m22, 0.5 * (m01 + m10), 0.5 * (m02 + m20),
                                            0.5 * (m12 + m21))
@@ -278,10 +285,77 @@ def loop_a2_shifting(nf, start, idx, pos, vol, h, kc, lam, lmat, normal, shift_r
         shift[i, 2] = sz
 
 
+@nb.njit(cache=True, inline="always")
+def _loop_b_pairs(i, ka, kb, idx, jd, ghost, eps2, inv_h, aw, af, mu):
+    """Pair sums of loop B for i over idx[ka:kb] (all fluid, or all ghosts when ``ghost``)."""
+    bi = i * NJ
+    xi, yi, zi = jd[bi + J_X], jd[bi + J_X + 1], jd[bi + J_X + 2]
+    uix, uiy, uiz = jd[bi + J_U], jd[bi + J_U + 1], jd[bi + J_U + 2]
+    six, siy, siz = jd[bi + J_S], jd[bi + J_S + 1], jd[bi + J_S + 2]
+    rhoi, pi_, vi = jd[bi + J_RHO], jd[bi + J_P], jd[bi + J_VOL]
+    gix, giy, giz = jd[bi + J_GR], jd[bi + J_GR + 1], jd[bi + J_GR + 2]
+    ndi, mti = jd[bi + J_ND], jd[bi + J_MT]
+    div_u = div_s = shift_c = diff = 0.0  # continuity (C)
+    ax = ay = az = 0.0  # rho_i du_i/dt without the body force
+    s_visc = s_turb = s_shift = 0.0  # u_i . (viscous, turbulent, shifting-momentum) sums
+    pw = 0.0  # wall power (ghost pairs)
+    for k in range(ka, kb):
+        b = idx[k] * NJ
+        rx = xi - jd[b + J_X]
+        ry = yi - jd[b + J_X + 1]
+        rz = zi - jd[b + J_X + 2]
+        r2 = rx * rx + ry * ry + rz * rz
+        inv_r2 = 1.0 / max(r2, eps2)
+        _, f = wendland_pair(math.sqrt(r2), inv_h, aw, af)
+        fv = f * jd[b + J_VOL]
+        gx, gy, gz = fv * rx, fv * ry, fv * rz  # grad_i W_ij V_j (0 beyond 2h)
+        ujx, ujy, ujz = jd[b + J_U], jd[b + J_U + 1], jd[b + J_U + 2]
+        rhoj, pj = jd[b + J_RHO], jd[b + J_P]
+        si_g = six * gx + siy * gy + siz * gz
+        sj_g = jd[b + J_S] * gx + jd[b + J_S + 1] * gy + jd[b + J_S + 2] * gz
+        # continuity (C): -rho_i div(u + du) + div(rho du) + D_i
+        div_u += (ujx - uix) * gx + (ujy - uiy) * gy + (ujz - uiz) * gz
+        div_s += sj_g - si_g
+        shift_c += rhoi * si_g + rhoj * sj_g
+        ndj = jd[b + J_ND]
+        nuij = 2.0 * ndi * ndj / (ndi + ndj + 1e-300)
+        c = -2.0 * (rhoj - rhoi) * inv_r2  # (r_j - r_i) = -r_ij
+        psx = c * rx - (gix + jd[b + J_GR])
+        psy = c * ry - (giy + jd[b + J_GR + 1])
+        psz = c * rz - (giz + jd[b + J_GR + 2])
+        diff += nuij * (psx * gx + psy * gy + psz * gz)
+        # momentum (M): shifting momentum rho_i u_i (du_i . gW) + rho_j u_j (du_j . gW)
+        a_i = rhoi * si_g
+        a_j = rhoj * sj_g
+        smx = a_i * uix + a_j * ujx
+        smy = a_i * uiy + a_j * ujy
+        smz = a_i * uiz + a_j * ujz
+        # viscosity: pi_ij = (u_i - u_j) . r_ij / r^2 with the viscous ghost velocity
+        if ghost:
+            vx, vy, vz = jd[b + J_UV], jd[b + J_UV + 1], jd[b + J_UV + 2]
+        else:
+            vx, vy, vz = ujx, ujy, ujz
+        pij = ((uix - vx) * rx + (uiy - vy) * ry + (uiz - vz) * rz) * inv_r2
+        mtj = jd[b + J_MT]
+        mtij = 2.0 * mti * mtj / (mti + mtj + 1e-300)
+        # pressure + viscous + turbulent, all along grad W
+        cg = K_VISC * pij * (mu + mtij) - (pi_ + pj)
+        ax += cg * gx + smx
+        ay += cg * gy + smy
+        az += cg * gz + smz
+        uig = uix * gx + uiy * gy + uiz * gz
+        s_visc += pij * uig
+        s_turb += mtij * pij * uig
+        s_shift += uix * smx + uiy * smy + uiz * smz
+        if ghost:
+            pw -= vi * ((pj * uix + pi_ * ujx) * gx + (pj * uiy + pi_ * ujy) * gy
+                        + (pj * uiz + pi_ * ujz) * gz)
+    return div_u, div_s, shift_c, diff, ax, ay, az, s_visc, s_turb, s_shift, pw
+
+
 @nb.njit(cache=True, parallel=True, fastmath=True)
-def loop_b_rates(nf, start, idx, pos, u_fs, u_vis, rho, p, vol, shift, grad_rho, nu_delta, mu_t,
-                 h, kc, mu, body, drho_dt, acc, wall_acc, pow_visc, pow_turb, pow_diff, pow_shift_c,
-                 pow_shift_m, pow_wall):
+def loop_b_rates(nf, start, gstart, idx, jd, h, kc, mu, body, drho_dt, acc, wall_acc, pow_visc,
+                 pow_turb, pow_diff, pow_shift_c, pow_shift_m, pow_wall):
     """Loop B: equations (C) and (M) of MODEL.md 0.4 and the per-particle powers of 7.2.
 
     body = g + f_NF(t) (m/s^2).  wall_acc[i] collects the ghost-pair part of du_i/dt, so that the
@@ -291,96 +365,39 @@ def loop_b_rates(nf, start, idx, pos, u_fs, u_vis, rho, p, vol, shift, grad_rho,
     (M)], pow_wall = -V_i sum_{j ghost} V_j (p_j u_i + p_i u_j) . grad W.
 
     Written for speed (issue 3), with the same terms as the equations:
+    * the fluid neighbours and the ghosts of i are two loops (the neighbour list holds them in
+      that order, from gstart[i] on); the ghost loop alone carries the viscous ghost velocity and
+      the wall terms, so the fluid loop has fewer sums and no selection factor;
     * the momentum terms of one pair are summed into one vector, rho_i du_i/dt pair part =
       [K pi_ij (mu + mu^T_ij) - (p_i + p_j)] grad W V_j + shifting-momentum vector, and the powers
-      u_i . (term) are accumulated as scalars: 7 accumulators instead of 16, no register spills;
-    * no data-dependent branch in the pair loop (each one mispredicted often enough to double the
-      loop's cost): pairs beyond 2h give W = F = 0; the harmonic means 2ab/(a + b) get a 1e-300 in
-      the denominator, which is 0 when a = b = 0 and bit-identical otherwise; the ghost-pair
-      part is selected by a 0/1 factor.
+      u_i . (term) are accumulated as scalars;
+    * no data-dependent branch in the pair loops (``ghost`` is a constant of each loop): pairs
+      beyond 2h give W = F = 0; the harmonic means 2ab/(a + b) get a 1e-300 in the denominator,
+      which is 0 when a = b = 0 and bit-identical otherwise;
+    * a neighbour's data is one row of jd (columns J_*): one address per neighbour.
     """
     eps2 = 1e-12 * h * h
     inv_h, aw, af = kc[0], kc[1], kc[2]
     for i in nb.prange(nf):
-        xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
-        uix, uiy, uiz = u_fs[i, 0], u_fs[i, 1], u_fs[i, 2]
-        six, siy, siz = shift[i, 0], shift[i, 1], shift[i, 2]
-        rhoi, pi_, vi = rho[i], p[i], vol[i]
-        gix, giy, giz = grad_rho[i, 0], grad_rho[i, 1], grad_rho[i, 2]
-        ndi, mti = nu_delta[i], mu_t[i]
-        div_u = div_s = shift_c = diff = 0.0  # continuity (C)
-        ax = ay = az = 0.0  # rho_i du_i/dt without the body force
-        s_visc = s_turb = s_shift = 0.0  # u_i . (viscous, turbulent, shifting-momentum) sums
-        wx = wy = wz = 0.0  # ghost-pair (wall) part of rho_i du_i/dt
-        pw = 0.0
-        for k in range(start[i], start[i + 1]):
-            j = idx[k]
-            rx = xi - pos[j, 0]
-            ry = yi - pos[j, 1]
-            rz = zi - pos[j, 2]
-            r2 = rx * rx + ry * ry + rz * rz
-            inv_r2 = 1.0 / max(r2, eps2)
-            _, f = wendland_pair(math.sqrt(r2), inv_h, aw, af)
-            fv = f * vol[j]
-            gx, gy, gz = fv * rx, fv * ry, fv * rz  # grad_i W_ij V_j (0 beyond 2h)
-            ujx, ujy, ujz = u_fs[j, 0], u_fs[j, 1], u_fs[j, 2]
-            sjx, sjy, sjz = shift[j, 0], shift[j, 1], shift[j, 2]
-            rhoj, pj = rho[j], p[j]
-            si_g = six * gx + siy * gy + siz * gz
-            sj_g = sjx * gx + sjy * gy + sjz * gz
-            # continuity (C): -rho_i div(u + du) + div(rho du) + D_i
-            div_u += (ujx - uix) * gx + (ujy - uiy) * gy + (ujz - uiz) * gz
-            div_s += sj_g - si_g
-            shift_c += rhoi * si_g + rhoj * sj_g
-            ndj = nu_delta[j]
-            nuij = 2.0 * ndi * ndj / (ndi + ndj + 1e-300)
-            c = -2.0 * (rhoj - rhoi) * inv_r2  # (r_j - r_i) = -r_ij
-            psx = c * rx - (gix + grad_rho[j, 0])
-            psy = c * ry - (giy + grad_rho[j, 1])
-            psz = c * rz - (giz + grad_rho[j, 2])
-            diff += nuij * (psx * gx + psy * gy + psz * gz)
-            # momentum (M): shifting momentum rho_i u_i (du_i . gW) + rho_j u_j (du_j . gW)
-            a_i = rhoi * si_g
-            a_j = rhoj * sj_g
-            smx = a_i * uix + a_j * ujx
-            smy = a_i * uiy + a_j * ujy
-            smz = a_i * uiz + a_j * ujz
-            # viscosity: pi_ij = (u_i - u_j) . r_ij / r^2 with the viscous ghost velocity
-            pij = ((uix - u_vis[j, 0]) * rx + (uiy - u_vis[j, 1]) * ry
-                   + (uiz - u_vis[j, 2]) * rz) * inv_r2
-            mtj = mu_t[j]
-            mtij = 2.0 * mti * mtj / (mti + mtj + 1e-300)
-            # pressure + viscous + turbulent, all along grad W
-            cg = K_VISC * pij * (mu + mtij) - (pi_ + pj)
-            cx = cg * gx + smx
-            cy = cg * gy + smy
-            cz = cg * gz + smz
-            ax += cx
-            ay += cy
-            az += cz
-            uig = uix * gx + uiy * gy + uiz * gz
-            s_visc += pij * uig
-            s_turb += mtij * pij * uig
-            s_shift += uix * smx + uiy * smy + uiz * smz
-            # the ghost-pair part again, alone: F_tank = -sum m_i wall_acc_i (MODEL.md 8)
-            gh = 1.0 if j >= nf else 0.0
-            wx += gh * cx
-            wy += gh * cy
-            wz += gh * cz
-            pw -= gh * vi * ((pj * uix + pi_ * ujx) * gx + (pj * uiy + pi_ * ujy) * gy
-                             + (pj * uiz + pi_ * ujz) * gz)
+        fl = _loop_b_pairs(i, start[i], gstart[i], idx, jd, False, eps2, inv_h, aw, af, mu)
+        gh = _loop_b_pairs(i, gstart[i], start[i + 1], idx, jd, True, eps2, inv_h, aw, af, mu)
+        bi = i * NJ
+        rhoi, pi_, vi = jd[bi + J_RHO], jd[bi + J_P], jd[bi + J_VOL]
         inv_rho = 1.0 / rhoi
-        acc[i, 0] = ax * inv_rho + body[0]
-        acc[i, 1] = ay * inv_rho + body[1]
-        acc[i, 2] = az * inv_rho + body[2]
-        wall_acc[i, 0] = wx * inv_rho
-        wall_acc[i, 1] = wy * inv_rho
-        wall_acc[i, 2] = wz * inv_rho
+        acc[i, 0] = (fl[4] + gh[4]) * inv_rho + body[0]
+        acc[i, 1] = (fl[5] + gh[5]) * inv_rho + body[1]
+        acc[i, 2] = (fl[6] + gh[6]) * inv_rho + body[2]
+        # the ghost-pair part alone: F_tank = -sum m_i wall_acc_i (MODEL.md 8)
+        wall_acc[i, 0] = gh[4] * inv_rho
+        wall_acc[i, 1] = gh[5] * inv_rho
+        wall_acc[i, 2] = gh[6] * inv_rho
+        div_u, div_s = fl[0] + gh[0], fl[1] + gh[1]
+        shift_c, diff = fl[2] + gh[2], fl[3] + gh[3]
         drho_dt[i] = -rhoi * (div_u + div_s) + shift_c + diff
         # m_i / rho_i = V_i
-        pow_visc[i] = vi * K_VISC * mu * s_visc
-        pow_turb[i] = vi * K_VISC * s_turb
+        pow_visc[i] = vi * K_VISC * mu * (fl[7] + gh[7])
+        pow_turb[i] = vi * K_VISC * (fl[8] + gh[8])
         pow_diff[i] = vi * pi_ * inv_rho * diff
         pow_shift_c[i] = vi * pi_ * inv_rho * (-rhoi * div_s + shift_c)
-        pow_shift_m[i] = vi * s_shift
-        pow_wall[i] = pw
+        pow_shift_m[i] = vi * (fl[9] + gh[9])
+        pow_wall[i] = gh[10]

@@ -1,6 +1,6 @@
 import numpy as np
 
-from solver.neighbors import brute_force_neighbours, build_neighbour_list
+from solver.neighbors import brute_force_neighbours, build_neighbour_list, build_neighbour_list_split
 
 
 def test_neighbour_list_equals_brute_force():
@@ -21,3 +21,16 @@ def test_particles_outside_box_are_clamped_to_edge_cells():
     start, idx = build_neighbour_list(pos, 3, 0.1, np.zeros(3), np.ones(3) * 0.5)
     assert sorted(idx[start[0]:start[1]]) == [1]
     assert sorted(idx[start[2]:start[3]]) == []
+
+
+def test_split_list_puts_fluid_neighbours_before_ghosts():
+    rng = np.random.default_rng(5)
+    n_all, nf, cut = 3000, 1500, 0.08
+    pos = rng.uniform(0.0, 0.5, size=(n_all, 3))
+    start, idx, gstart = build_neighbour_list_split(pos, nf, cut, np.zeros(3), np.ones(3) * 0.5)
+    ref = brute_force_neighbours(pos, nf, cut)
+    for i in range(nf):
+        fl, gh = idx[start[i]:gstart[i]], idx[gstart[i]:start[i + 1]]
+        assert np.all(fl < nf) and np.all(gh >= nf), i
+        assert np.array_equal(np.sort(np.concatenate([fl, gh])), ref[i]), i
+    assert (gstart > start[:-1]).any() and (gstart < start[1:]).any()  # both parts occur
