@@ -271,7 +271,7 @@ class Solver:
                          self.nu_delta_cap, shift_coef, self.lam, self.lmat, self.normal, self.shift_raw, self.grad_rho,
                          self.norm_d, self.nu_delta, self.mu_t, self.n_neigh)
         copy_ghost_lambda(nf, self.parent, self.lam)
-        loop_a2_shifting(nf, self.start, self.idx, self.pos_all, self.vol_all, self.h, self.kc,
+        loop_a2_shifting(nf, self.start, self.idx, jflat, self.h, self.kc,
                          self.lam, self.lmat, self.normal, self.shift_raw, self.n_neigh, u_cap,
                          self.vicinity, self.lambda_normal, self.shifting, self.shift)
         update_ghost_fields(nf, self.parent, self.code, body, self.c0, clone, self.rho_all,

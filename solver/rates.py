@@ -207,8 +207,8 @@ def loop_a_gradients(nf, start, idx, jd, h, kc, w_dx,
             nu_delta[i] = delta_const if delta_const > 0.0 else min(delta_coef * nd, nu_delta_cap)
 
 
-@nb.njit(cache=True, parallel=True)
-def loop_a2_shifting(nf, start, idx, pos, vol, h, kc, lam, lmat, normal, shift_raw, n_neigh, u_cap,
+@nb.njit(cache=True, parallel=True, fastmath=True)
+def loop_a2_shifting(nf, start, idx, jd, h, kc, lam, lmat, normal, shift_raw, n_neigh, u_cap,
                      vicinity, lambda_normal, enabled, shift):
     """Final shifting velocity: free-surface rule first, then the cap |du| <= U_max/2 (3.1-3.2).
 
@@ -220,6 +220,8 @@ def loop_a2_shifting(nf, start, idx, pos, vol, h, kc, lam, lmat, normal, shift_r
     (lambda falls towards the surface; PySPH delta+ practice) instead of the kernel-sum normal of
     loop A: below the top layer the kernel-sum normal is noise, and projecting on it lets the
     outward push leak through (energy injection P_shift_g > 0 measured at rest).
+
+    jd: flat particle rows (columns J_*).
     """
     two_h2 = 4.0 * h * h
     inv_h, aw, af = kc[0], kc[1], kc[2]
@@ -231,33 +233,38 @@ def loop_a2_shifting(nf, start, idx, pos, vol, h, kc, lam, lmat, normal, shift_r
         else:
             band = li <= LAMBDA_SURFACE
             near = band
+            bi = i * NJ
+            xi, yi, zi = jd[bi + J_X], jd[bi + J_X + 1], jd[bi + J_X + 2]
             if (not near) and vicinity:
+                # lambda_j is tested first: for a particle below the surface layer the branch is
+                # almost never taken, so the scan costs a load per neighbour
                 for k in range(start[i], start[i + 1]):
                     j = idx[k]
                     if lam[j] <= LAMBDA_SURFACE:
-                        dx = pos[i, 0] - pos[j, 0]
-                        dy = pos[i, 1] - pos[j, 1]
-                        dz = pos[i, 2] - pos[j, 2]
+                        b = j * NJ
+                        dx = xi - jd[b + J_X]
+                        dy = yi - jd[b + J_X + 1]
+                        dz = zi - jd[b + J_X + 2]
                         if dx * dx + dy * dy + dz * dz < two_h2:
                             near = True
                             break
+            if near and lambda_normal:
+                glx = gly = glz = 0.0
+                for k in range(start[i], start[i + 1]):
+                    j = idx[k]
+                    b = j * NJ
+                    rx = xi - jd[b + J_X]
+                    ry = yi - jd[b + J_X + 1]
+                    rz = zi - jd[b + J_X + 2]
+                    # no "r < 2h" branch: F = 0 beyond the support (the loop vectorises)
+                    _, f = wendland_pair(math.sqrt(rx * rx + ry * ry + rz * rz), inv_h, aw, af)
+                    c = (lam[j] - li) * f * jd[b + J_VOL]
+                    glx += c * rx
+                    gly += c * ry
+                    glz += c * rz
             if near:
                 nx, ny, nz = normal[i, 0], normal[i, 1], normal[i, 2]
                 if lambda_normal:
-                    glx = gly = glz = 0.0
-                    for k in range(start[i], start[i + 1]):
-                        j = idx[k]
-                        rx = pos[i, 0] - pos[j, 0]
-                        ry = pos[i, 1] - pos[j, 1]
-                        rz = pos[i, 2] - pos[j, 2]
-                        r2 = rx * rx + ry * ry + rz * rz
-                        if r2 >= two_h2:
-                            continue
-                        _, f = wendland_pair(math.sqrt(r2), inv_h, aw, af)
-                        c = (lam[j] - li) * f * vol[j]
-                        glx += c * rx
-                        gly += c * ry
-                        glz += c * rz
                     nx = -(lmat[i, 0] * glx + lmat[i, 1] * gly + lmat[i, 2] * glz)
                     ny = -(lmat[i, 3] * glx + lmat[i, 4] * gly + lmat[i, 5] * glz)
                     nz = -(lmat[i, 6] * glx + lmat[i, 7] * gly + lmat[i, 8] * glz)
