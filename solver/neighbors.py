@@ -46,40 +46,57 @@ def _counting_sort(cc, ncell):
 
 
 @nb.njit(cache=True, parallel=True)
-def _count_or_fill(pos, nf, cc, ncell, cell_start, order, cut2, start, n_fluid, idx, fill_pass):
+def _sorted_positions(pos, order):
+    ps = np.empty((order.shape[0], 3))
+    for s in nb.prange(order.shape[0]):
+        p = order[s]
+        ps[s, 0], ps[s, 1], ps[s, 2] = pos[p, 0], pos[p, 1], pos[p, 2]
+    return ps
+
+
+@nb.njit(cache=True, parallel=True)
+def _count_or_fill(pos, ps, order, nf, cc, ncell, cell_start, cut2, start, n_fluid, idx, fill_pass):
     """Count pass: neighbours of i (total, and how many are fluid); fill pass: write them, the
-    fluid neighbours (j < nf) first and the ghosts after them."""
+    fluid neighbours (j < nf) first and the ghosts after them.
+
+    The candidates of i are the 3 x 3 columns of cells around it; along z the three cells of a
+    column are adjacent in the sorted order, so each column is one contiguous range of the
+    cell-sorted positions ``ps`` (streamed, not gathered): 2x faster than reading pos[order[s]]
+    cell by cell (issue 3), which matters because a sloshing run rebuilds the list every few
+    steps.  (A branch-free fill, writing every candidate, measured 3x slower than this.)
+    """
     counts = np.zeros(nf, dtype=np.int64)
     fluid = np.zeros(nf, dtype=np.int64)
     for i in nb.prange(nf):
         xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
         kf = start[i] if fill_pass else 0
         kg = start[i] + n_fluid[i] if fill_pass else 0
-        cnt = 0
-        cf = 0
+        cnt = cf = 0
+        z0 = max(cc[i, 2] - 1, 0)
+        z1 = min(cc[i, 2] + 1, ncell[2] - 1)
         for ax in range(max(cc[i, 0] - 1, 0), min(cc[i, 0] + 2, ncell[0])):
             for ay in range(max(cc[i, 1] - 1, 0), min(cc[i, 1] + 2, ncell[1])):
-                for az in range(max(cc[i, 2] - 1, 0), min(cc[i, 2] + 2, ncell[2])):
-                    c = (ax * ncell[1] + ay) * ncell[2] + az
-                    for s in range(cell_start[c], cell_start[c + 1]):
+                col = (ax * ncell[1] + ay) * ncell[2]
+                for s in range(cell_start[col + z0], cell_start[col + z1 + 1]):
+                    dx = xi - ps[s, 0]
+                    dy = yi - ps[s, 1]
+                    dz = zi - ps[s, 2]
+                    if not fill_pass:  # branch-free count (i itself is counted, see below)
+                        inside = np.int64(dx * dx + dy * dy + dz * dz < cut2)
+                        cnt += inside
+                        cf += inside & np.int64(order[s] < nf)
+                    elif dx * dx + dy * dy + dz * dz < cut2:
                         j = order[s]
-                        if j == i:
-                            continue
-                        dx = xi - pos[j, 0]
-                        dy = yi - pos[j, 1]
-                        dz = zi - pos[j, 2]
-                        if dx * dx + dy * dy + dz * dz < cut2:
-                            if fill_pass:
-                                if j < nf:
-                                    idx[kf] = j
-                                    kf += 1
-                                else:
-                                    idx[kg] = j
-                                    kg += 1
-                            cnt += 1
-                            cf += 1 if j < nf else 0
-        counts[i] = cnt
-        fluid[i] = cf
+                        if j != i:
+                            if j < nf:
+                                idx[kf] = j
+                                kf += 1
+                            else:
+                                idx[kg] = j
+                                kg += 1
+        if not fill_pass:  # i is its own candidate (distance 0) and is fluid
+            counts[i] = cnt - 1
+            fluid[i] = cf - 1
     return counts, fluid
 
 
@@ -96,14 +113,15 @@ def build_neighbour_list_split(pos, nf, cutoff, lo, hi):
     inv_cell = ncell / span  # cell edge span/ncell >= cutoff along every axis
     cc = _cell_coords(pos, lo, inv_cell, ncell)
     cell_start, order = _counting_sort(cc, ncell)
+    ps = _sorted_positions(pos, order)
     dummy_idx = np.empty(0, dtype=np.int32)
     dummy_start = np.zeros(nf + 1, dtype=np.int64)
-    counts, fluid = _count_or_fill(pos, nf, cc, ncell, cell_start, order, cutoff * cutoff,
+    counts, fluid = _count_or_fill(pos, ps, order, nf, cc, ncell, cell_start, cutoff * cutoff,
                                    dummy_start, dummy_start, dummy_idx, False)
     start = np.zeros(nf + 1, dtype=np.int64)
     np.cumsum(counts, out=start[1:])
     idx = np.empty(start[-1], dtype=np.int32)
-    _count_or_fill(pos, nf, cc, ncell, cell_start, order, cutoff * cutoff, start, fluid, idx, True)
+    _count_or_fill(pos, ps, order, nf, cc, ncell, cell_start, cutoff * cutoff, start, fluid, idx, True)
     return start, idx, start[:-1] + fluid
 
 
