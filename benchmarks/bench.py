@@ -69,6 +69,7 @@ def profile(case):
                       (integrate, "loop_b_rates"), (integrate, "update_ghost_state"),
                       (integrate, "update_ghost_fields"), (integrate, "copy_ghost_lambda"),
                       (integrate, "build_neighbour_list_split"), (integrate, "generate_ghosts"),
+                      (integrate, "compact_neighbour_list"),
                       (integrate, "_load_fluid"), (integrate, "_axpy_state"),
                       (integrate, "_accumulate"), (integrate.dg, "stage_sums")):
         saved.append((mod, name, wrap(mod, name)))
@@ -76,7 +77,8 @@ def profile(case):
     for mod, name, f in saved:
         setattr(mod, name, f)
     print(f"\nprofile N={case.resolution}: wall {wall:.2f} s, {r['stats']['steps']} steps, "
-          f"{r['stats']['n_rebuilds']} neighbour-list rebuilds")
+          f"{r['stats']['n_rebuilds']} neighbour-list rebuilds, "
+          f"{r['stats']['n_inner_rebuilds']} inner-list refreshes")
     acc = 0.0
     for name, t in sorted(totals.items(), key=lambda kv: -kv[1]):
         acc += t
@@ -113,6 +115,7 @@ def single(N, sim_time, threads, repeat):
         "fps": case.n_fluid * steps / wall, "wall_per_sim": wall / sim_time, "walls": walls,
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
         "rss_after_runs_mb": rss_mid, "rebuilds": r["stats"]["n_rebuilds"],
+        "inner_rebuilds": r["stats"]["n_inner_rebuilds"],
         "load": os.getloadavg()[0]}))
 
 

@@ -53,6 +53,7 @@ MODEL_SCHEMA = {
     "settling_time": ("number_or_auto", ">=0", "auto"),
     "settling_jitter": ("number", ">=0", 0.1),
     "neighbour_skin": ("number", ">=0", 0.1),
+    "neighbour_inner_skin": ("number", ">=0", 0.03),
 }
 
 OUTPUT_SCHEMA = {
@@ -372,6 +373,9 @@ def _derive(case: Case, sigma1: float, T1: float) -> None:
     case.dx_h, case.dy_h = L / case.nx, W / case.ny
     case.dx = (case.dx_h * case.dy_h * case.dz) ** (1.0 / 3.0)  # MODEL.md correction 2
     case.h = 0.5 * m["kernel_support"] * case.dx
+    if m["neighbour_inner_skin"] > m["neighbour_skin"]:
+        _fail("model.neighbour_inner_skin", m["neighbour_inner_skin"],
+              f"allowed: 0 <= neighbour_inner_skin <= neighbour_skin ({m['neighbour_skin']})")
     dec = {}
 
     # Expected maximum flow speed (MODEL.md correction 5): linear theory, capped at sqrt(2 g H).

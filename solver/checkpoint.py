@@ -26,7 +26,7 @@ import numpy as np
 
 from . import __version__
 
-FORMAT = 1
+FORMAT = 2  # 2: the inner neighbour list (inner_ref, n_inner_rebuilds)
 
 
 # output keys that do not change the computed solution (they may change between two attempts)
@@ -62,6 +62,8 @@ def write_checkpoint(path, case, state, solver, loop, series, threads):
         for k in ("pos", "vel", "rho", "mass"):
             f.create_dataset(k, data=getattr(state, k))
         f.create_dataset("ref_pos", data=solver.ref_pos)
+        f.create_dataset("inner_ref", data=solver.inner_ref)
+        a["n_inner_rebuilds"] = solver.n_inner_rebuilds
         g = f.create_group("series")
         for k, v in series.items():
             g.create_dataset(k, data=np.asarray(v, dtype=np.float64))
@@ -81,7 +83,8 @@ def read_checkpoint(path):
             "dt_limit_counts": json.loads(a["dt_limit_counts"]), "loop": json.loads(a["loop"]),
             "solver_version": str(a["solver_version"]),
         }
-        for k in ("pos", "vel", "rho", "mass", "ref_pos"):
+        out["n_inner_rebuilds"] = int(a["n_inner_rebuilds"])
+        for k in ("pos", "vel", "rho", "mass", "ref_pos", "inner_ref"):
             out[k] = f[k][()]
         out["series"] = {k: list(f["series"][k][()]) for k in f["series"]}
     return out

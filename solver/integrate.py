@@ -17,7 +17,7 @@ from . import diagnostics as dg
 from .case import G, Case
 from .diagnostics import S
 from .kernels import wendland_constants, wendland_w
-from .neighbors import build_neighbour_list_split
+from .neighbors import build_neighbour_list_split, compact_neighbour_list
 from .rates import (J_GR, J_MT, J_ND, J_P, J_RHO, J_S, J_U, J_UV, J_VOL, J_X, NJ, loop_a2_shifting,
                     loop_a_gradients, loop_b_rates)
 from .walls import copy_ghost_lambda, generate_ghosts, update_ghost_fields, update_ghost_state
@@ -157,6 +157,7 @@ class Solver:
         self.h = case.h
         self.two_h = 2.0 * case.h
         self.skin = m["neighbour_skin"] * self.two_h
+        self.inner_skin = m["neighbour_inner_skin"] * self.two_h
         self.bounds = np.array([case.length, case.width, case.height])
         self.c0 = case.c0
         self.rho0 = case.rho0
@@ -182,7 +183,9 @@ class Solver:
                                case.transverse_perturbation, case.perturbation_periods)
         self.g_vec = np.array([0.0, 0.0, -G])
         self.ref_pos = None
+        self.inner_ref = None
         self.n_rebuilds = 0
+        self.n_inner_rebuilds = 0
         self.settling = False
         self.dt_limit_counts = dict.fromkeys(DT_LIMITS, 0)
 
@@ -217,18 +220,30 @@ class Solver:
         self.ref_pos = pos.copy()
         self.n_rebuilds += 1
 
-    def restore_neighbour_list(self, ref_pos, rho, mass):
-        """Rebuild the ghost set and neighbour list exactly as they were built at ``ref_pos``
-        (resume from a checkpoint, issue 5): both depend only on those positions."""
+    def restore_neighbour_list(self, ref_pos, inner_ref, rho, mass):
+        """Rebuild the ghost set, the Verlet list and the inner list exactly as they were built at
+        ``ref_pos`` and ``inner_ref`` (resume from a checkpoint, issue 5): they depend only on
+        those positions."""
         self._rebuild(ref_pos)
         self.n_rebuilds -= 1
         vel = np.zeros_like(ref_pos)
-        _load_fluid(ref_pos, vel, rho, mass, self.c0, self.rho0, self.pos_all, self.u_fs,
-                    self.u_vis, self.rho_all, self.p_all, self.vol_all)
-        update_ghost_state(self.nf, self.parent, self.code, self.bounds, self.g_vec, self.c0,
-                           self.rho0, self.no_slip, False, self.pos_all, self.u_fs, self.u_vis,
-                           self.rho_all, self.p_all, self.vol_all)
-        self._build_list()
+        for p in (ref_pos, inner_ref):
+            _load_fluid(p, vel, rho, mass, self.c0, self.rho0, self.pos_all, self.u_fs,
+                        self.u_vis, self.rho_all, self.p_all, self.vol_all)
+            update_ghost_state(self.nf, self.parent, self.code, self.bounds, self.g_vec, self.c0,
+                               self.rho0, self.no_slip, False, self.pos_all, self.u_fs, self.u_vis,
+                               self.rho_all, self.p_all, self.vol_all)
+            if p is ref_pos:
+                self._build_list()
+        self._compact_list(inner_ref)
+        self.n_inner_rebuilds -= 1
+
+    def _compact_list(self, pos):
+        cut = self.two_h + self.inner_skin
+        compact_neighbour_list(self.nf, self.start, self.gstart, self.idx, self.pos_all, cut * cut,
+                               self.cidx, self.cgstart, self.cend)
+        self.inner_ref = pos.copy()
+        self.n_inner_rebuilds += 1
 
     def _build_list(self):
         reach = self.two_h + self.skin
@@ -236,11 +251,24 @@ class Solver:
         hi = self.bounds + reach
         self.start, self.idx, self.gstart = build_neighbour_list_split(self.pos_all, self.nf, reach,
                                                                        lo, hi)
+        self.cidx = np.empty_like(self.idx)
+        self.cgstart = np.empty(self.nf, np.int64)
+        self.cend = np.empty(self.nf, np.int64)
 
     def rates(self, t, pos, vel, rho, mass):
         """One RK stage at time t: fills self.acc, self.drho, self.shift[:nf]; returns stage sums."""
-        rebuild = (self.ref_pos is None or self.ref_pos.shape != pos.shape
-                   or _max_displacement2(pos, self.ref_pos) > (0.5 * self.skin) ** 2)
+        # Two lists (issue 3): the Verlet list (2h + skin, cell-list build, with the ghost set) and
+        # the inner list the pair loops use (2h + inner skin, compacted from the Verlet list).  The
+        # inner one is refreshed when a particle has moved half the inner skin; it is complete
+        # only if the Verlet list still holds every pair within 2h + inner skin, i.e. no particle
+        # has moved more than (skin - inner skin) / 2 since the Verlet build.
+        rebuild = self.ref_pos is None or self.ref_pos.shape != pos.shape
+        d_outer = 0.0 if rebuild else _max_displacement2(pos, self.ref_pos)
+        rebuild = rebuild or d_outer > (0.5 * self.skin) ** 2
+        inner = (rebuild or self.inner_ref is None
+                 or _max_displacement2(pos, self.inner_ref) > (0.5 * self.inner_skin) ** 2)
+        if inner and d_outer > (0.5 * (self.skin - self.inner_skin)) ** 2:
+            rebuild = True
         if rebuild:
             self._rebuild(pos)
         nf = self.nf
@@ -254,6 +282,8 @@ class Solver:
                            self.rho_all, self.p_all, self.vol_all)
         if rebuild:
             self._build_list()
+        if inner:
+            self._compact_list(pos)
         if self.settling:
             delta_const, delta_coef = 0.1 * self.h * self.c0, 0.0
         elif self.diffusion == "constant":
@@ -267,17 +297,17 @@ class Solver:
         else:
             shift_coef, u_cap = self.shift_coef, self.u_cap
         jflat = self.jd.reshape(-1)
-        loop_a_gradients(nf, self.start, self.idx, jflat, self.h, self.kc, self.w_dx, self.les_coef, delta_coef, delta_const,
+        loop_a_gradients(nf, self.start, self.cend, self.cidx, jflat, self.h, self.kc, self.w_dx, self.les_coef, delta_coef, delta_const,
                          self.nu_delta_cap, shift_coef, self.lam, self.lmat, self.normal, self.shift_raw, self.grad_rho,
                          self.norm_d, self.nu_delta, self.mu_t, self.n_neigh)
         copy_ghost_lambda(nf, self.parent, self.lam)
-        loop_a2_shifting(nf, self.start, self.idx, jflat, self.h, self.kc,
+        loop_a2_shifting(nf, self.start, self.cend, self.cidx, jflat, self.h, self.kc,
                          self.lam, self.lmat, self.normal, self.shift_raw, self.n_neigh, u_cap,
                          self.vicinity, self.lambda_normal, self.shifting, self.shift)
         update_ghost_fields(nf, self.parent, self.code, body, self.c0, clone, self.rho_all,
                             self.shift, self.grad_rho, self.nu_delta, self.mu_t)
         pv, pt, pd, psc, psm, pw = self.powers
-        loop_b_rates(nf, self.start, self.gstart, self.idx, jflat, self.h, self.kc, self.mu, body, self.drho, self.acc, self.wall_acc, pv, pt, pd, psc,
+        loop_b_rates(nf, self.start, self.cgstart, self.cend, self.cidx, jflat, self.h, self.kc, self.mu, body, self.drho, self.acc, self.wall_acc, pv, pt, pd, psc,
                      psm, pw)
         sums = dg.stage_sums(pos, vel, rho, mass, self.shift, self.acc, self.wall_acc, self.drho,
                              self.mu_t, self.nu_delta, pv, pt, pd, psc, psm, pw, body, a_tank, G,

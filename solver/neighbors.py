@@ -4,6 +4,8 @@ The list holds, for every fluid particle i, the indices j of all particles (flui
 combined arrays) with |r_i - r_j| < cutoff, j != i.  cutoff = 2h + skin, so the same list can be
 reused over several RK stages and steps until some particle has moved more than skin/2
 (MODEL.md 6.1).  Both passes are parallel over i in gather form (each i writes only its own slots).
+The pair loops use a second, inner list with a smaller skin, compacted from this one
+(``compact_neighbour_list``): fewer pairs per stage, and cheap to refresh.
 """
 import numba as nb
 import numpy as np
@@ -138,3 +140,28 @@ def brute_force_neighbours(pos, nf, cutoff):
         nb_ = np.nonzero(d2 < cutoff * cutoff)[0]
         out.append(nb_[nb_ != i])
     return out
+
+
+@nb.njit(cache=True, parallel=True)
+def compact_neighbour_list(nf, start, gstart, idx, pos, cut2, cidx, cgstart, cend):
+    """The inner list: the pairs of the Verlet list (start, gstart, idx) closer than sqrt(cut2),
+    in the same slots and order, fluid ones in cidx[start[i]:cgstart[i]], ghosts in
+    cidx[cgstart[i]:cend[i]].  The pair loops run over it; it is rebuilt from the Verlet list
+    (a pass over the list, ~10x cheaper than a cell-list build) whenever a particle has moved
+    half the inner skin (Solver.rates)."""
+    for i in nb.prange(nf):
+        xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
+        c = start[i]
+        for k in range(start[i], start[i + 1]):
+            if k == gstart[i]:
+                cgstart[i] = c
+            j = idx[k]
+            dx = xi - pos[j, 0]
+            dy = yi - pos[j, 1]
+            dz = zi - pos[j, 2]
+            if dx * dx + dy * dy + dz * dz < cut2:
+                cidx[c] = j
+                c += 1
+        if gstart[i] == start[i + 1]:
+            cgstart[i] = c
+        cend[i] = c

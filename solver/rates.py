@@ -10,6 +10,8 @@ One RK stage (MODEL.md 6.1, correction 4):
    gradient, the shifting-momentum term and the viscous term, plus the ghost-pair (wall) force and
    the per-particle powers of MODEL.md 7.2.
 
+Neighbours of i: idx[start[i]:end[i]] (the inner list of neighbors.compact_neighbour_list), fluid
+ones first, ghosts from gstart[i] on.
 Arrays hold fluid particles in [0, nf) and ghosts after them; every loop is parallel over fluid i
 in gather form (i writes only its own slots), so results do not depend on the thread schedule or
 the thread count.  (Evaluating each fluid pair once, with per-thread buffers for the j side, was
@@ -83,7 +85,7 @@ def invert3(m00, m01, m02, m10, m11, m12, m20, m21, m22):
 
 
 @nb.njit(cache=True, parallel=True, fastmath=True)
-def loop_a_gradients(nf, start, idx, jd, h, kc, w_dx,
+def loop_a_gradients(nf, start, end, idx, jd, h, kc, w_dx,
                      les_coef, delta_coef, delta_const, nu_delta_cap, shift_coef,
                      lam, lmat, normal, shift_raw, grad_rho, norm_d, nu_delta, mu_t, n_neigh):
     """Loop A (MODEL.md 6.1): geometry, gradients, closures and the raw shifting velocity.
@@ -109,7 +111,7 @@ def loop_a_gradients(nf, start, idx, jd, h, kc, w_dx,
         uix, uiy, uiz = jd[bi + J_U], jd[bi + J_U + 1], jd[bi + J_U + 2]
         rhoi = jd[bi + J_RHO]
         cnt = 0
-        for k in range(start[i], start[i + 1]):
+        for k in range(start[i], end[i]):
             b = idx[k] * NJ
             rx = xi - jd[b + J_X]
             ry = yi - jd[b + J_X + 1]
@@ -208,7 +210,7 @@ def loop_a_gradients(nf, start, idx, jd, h, kc, w_dx,
 
 
 @nb.njit(cache=True, parallel=True, fastmath=True)
-def loop_a2_shifting(nf, start, idx, jd, h, kc, lam, lmat, normal, shift_raw, n_neigh, u_cap,
+def loop_a2_shifting(nf, start, end, idx, jd, h, kc, lam, lmat, normal, shift_raw, n_neigh, u_cap,
                      vicinity, lambda_normal, enabled, shift):
     """Final shifting velocity: free-surface rule first, then the cap |du| <= U_max/2 (3.1-3.2).
 
@@ -238,7 +240,7 @@ def loop_a2_shifting(nf, start, idx, jd, h, kc, lam, lmat, normal, shift_raw, n_
             if (not near) and vicinity:
                 # lambda_j is tested first: for a particle below the surface layer the branch is
                 # almost never taken, so the scan costs a load per neighbour
-                for k in range(start[i], start[i + 1]):
+                for k in range(start[i], end[i]):
                     j = idx[k]
                     if lam[j] <= LAMBDA_SURFACE:
                         b = j * NJ
@@ -250,7 +252,7 @@ def loop_a2_shifting(nf, start, idx, jd, h, kc, lam, lmat, normal, shift_raw, n_
                             break
             if near and lambda_normal:
                 glx = gly = glz = 0.0
-                for k in range(start[i], start[i + 1]):
+                for k in range(start[i], end[i]):
                     j = idx[k]
                     b = j * NJ
                     rx = xi - jd[b + J_X]
@@ -361,7 +363,7 @@ def _loop_b_pairs(i, ka, kb, idx, jd, ghost, eps2, inv_h, aw, af, mu):
 
 
 @nb.njit(cache=True, parallel=True, fastmath=True)
-def loop_b_rates(nf, start, gstart, idx, jd, h, kc, mu, body, drho_dt, acc, wall_acc, pow_visc,
+def loop_b_rates(nf, start, gstart, end, idx, jd, h, kc, mu, body, drho_dt, acc, wall_acc, pow_visc,
                  pow_turb, pow_diff, pow_shift_c, pow_shift_m, pow_wall):
     """Loop B: equations (C) and (M) of MODEL.md 0.4 and the per-particle powers of 7.2.
 
@@ -387,7 +389,7 @@ def loop_b_rates(nf, start, gstart, idx, jd, h, kc, mu, body, drho_dt, acc, wall
     inv_h, aw, af = kc[0], kc[1], kc[2]
     for i in nb.prange(nf):
         fl = _loop_b_pairs(i, start[i], gstart[i], idx, jd, False, eps2, inv_h, aw, af, mu)
-        gh = _loop_b_pairs(i, gstart[i], start[i + 1], idx, jd, True, eps2, inv_h, aw, af, mu)
+        gh = _loop_b_pairs(i, gstart[i], end[i], idx, jd, True, eps2, inv_h, aw, af, mu)
         bi = i * NJ
         rhoi, pi_, vi = jd[bi + J_RHO], jd[bi + J_P], jd[bi + J_VOL]
         inv_rho = 1.0 / rhoi

@@ -314,8 +314,9 @@ def run_case(case: Case, out_path=None, progress=False, snapshot_extra=False, re
     else:
         state = State(ck["pos"], ck["vel"], ck["rho"], ck["mass"], ck["t"], ck["step"],
                       ck["works"], ck["n_reflections"])
-        solver.restore_neighbour_list(ck["ref_pos"], state.rho, state.mass)
+        solver.restore_neighbour_list(ck["ref_pos"], ck["inner_ref"], state.rho, state.mass)
         solver.n_rebuilds = ck["n_rebuilds"]
+        solver.n_inner_rebuilds = ck["n_inner_rebuilds"]
         solver.dt_limit_counts.update(ck["dt_limit_counts"])
         loop = ck["loop"]
         n_settle = loop.get("settling_steps", 0)
@@ -409,6 +410,7 @@ def run_case(case: Case, out_path=None, progress=False, snapshot_extra=False, re
         prog(state, force=True)
         z_max = rec.series.get("z_max", [np.nan])
         stats = {"steps": state.step, "wall_seconds": wall, "n_rebuilds": solver.n_rebuilds,
+                 "n_inner_rebuilds": solver.n_inner_rebuilds,
                  "max_z": float(np.max(z_max)) if len(z_max) else np.nan,
                  "settling_steps": n_settle, "n_reflections": state.n_reflections,
                  "dt_limit_counts": dict(solver.dt_limit_counts), "resumed": ck is not None}
@@ -416,7 +418,8 @@ def run_case(case: Case, out_path=None, progress=False, snapshot_extra=False, re
             governing = max(solver.dt_limit_counts, key=solver.dt_limit_counts.get)
             try:
                 out.close(status, reason=reason, steps=state.step, wall_seconds=wall,
-                          n_rebuilds=solver.n_rebuilds, n_reflections=state.n_reflections,
+                          n_rebuilds=solver.n_rebuilds, n_inner_rebuilds=solver.n_inner_rebuilds,
+                          n_reflections=state.n_reflections,
                           dt_governing_limit=governing,
                           dt_limit_counts=str(dict(solver.dt_limit_counts)))
             except OSError as exc:  # disk full while closing: keep the checkpoint, report
