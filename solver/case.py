@@ -53,7 +53,7 @@ MODEL_SCHEMA = {
     "settling_time": ("number_or_auto", ">=0", "auto"),
     "settling_jitter": ("number", ">=0", 0.1),
     "neighbour_skin": ("number", ">=0", 0.1),
-    "neighbour_inner_skin": ("number", ">=0", 0.015),
+    "neighbour_inner_skin": ("number", ">=0", 0.03),
 }
 
 OUTPUT_SCHEMA = {

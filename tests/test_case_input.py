@@ -33,6 +33,8 @@ BAD = [
     ("bad wave mode", {"initial_wave": {"mode": [0, 0], "amplitude": 0.01}}, "initial_wave.mode"),
     ("negative c0", {"model": {"sound_speed": -3}}, "model.sound_speed"),
     ("bool as number", {"model": {"cfl": True}}, "model.cfl"),
+    ("inner skin above skin", {"model": {"neighbour_skin": 0.1, "neighbour_inner_skin": 0.2}},
+     "model.neighbour_inner_skin"),
 ]
 
 

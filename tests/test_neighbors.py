@@ -1,6 +1,7 @@
 import numpy as np
 
-from solver.neighbors import brute_force_neighbours, build_neighbour_list, build_neighbour_list_split
+from solver.neighbors import (brute_force_neighbours, build_neighbour_list, build_neighbour_list_split,
+                              compact_neighbour_list)
 
 
 def test_neighbour_list_equals_brute_force():
@@ -34,3 +35,25 @@ def test_split_list_puts_fluid_neighbours_before_ghosts():
         assert np.all(fl < nf) and np.all(gh >= nf), i
         assert np.array_equal(np.sort(np.concatenate([fl, gh])), ref[i]), i
     assert (gstart > start[:-1]).any() and (gstart < start[1:]).any()  # both parts occur
+
+
+def test_inner_list_is_the_verlet_list_cut_at_the_inner_radius():
+    """The inner list (pair loops) holds exactly the pairs within the inner cutoff, fluid first,
+    in the Verlet list's order, after the particles have moved less than the skin allows."""
+    rng = np.random.default_rng(7)
+    n_all, nf, cut, inner = 3000, 1500, 0.08, 0.07
+    pos = rng.uniform(0.0, 0.5, size=(n_all, 3))
+    start, idx, gstart = build_neighbour_list_split(pos, nf, cut, np.zeros(3), np.ones(3) * 0.5)
+    moved = pos + rng.uniform(-0.002, 0.002, size=pos.shape)  # < (cut - inner) / 2 per particle
+    cidx = np.empty_like(idx)
+    cg, ce = np.empty(nf, np.int64), np.empty(nf, np.int64)
+    compact_neighbour_list(nf, start, gstart, idx, moved, inner * inner, cidx, cg, ce)
+    ref = brute_force_neighbours(moved, nf, inner)
+    for i in range(nf):
+        fl, gh = cidx[start[i]:cg[i]], cidx[cg[i]:ce[i]]
+        assert np.all(fl < nf) and np.all(gh >= nf), i
+        got = np.concatenate([fl, gh])
+        assert np.array_equal(np.sort(got), ref[i]), i
+        verlet = idx[start[i]:start[i + 1]]
+        assert np.array_equal(got, verlet[np.isin(verlet, got)]), i  # same order
+    assert (ce - start[:-1]).sum() < (start[1:] - start[:-1]).sum()  # the cut removes pairs
