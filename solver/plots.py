@@ -47,6 +47,19 @@ def _ref_energy(case):
     return m, m * G * case["depth"] / 2
 
 
+def save_figure(fig, path, dpi=120):
+    fig.tight_layout()
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+
+
+def finish_log_panel(fig, ax, path):
+    """Grid on both decades, legend, and save: the single-panel log-axis figures."""
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    save_figure(fig, path)
+
+
 def _per_liquid(runs, path, draw, legend_size=8):
     """One panel per liquid; ``draw(fig, ax, liquid)`` plots it and returns its title."""
     liquids = _liquids(runs)
@@ -56,9 +69,7 @@ def _per_liquid(runs, path, draw, legend_size=8):
         ax.grid(alpha=0.3)
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=legend_size)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def _finest_run(runs, liquid):
@@ -145,11 +156,7 @@ def pdiss_vs_re(table, paper, path):
     ax.set_xlabel(r"Re = $\sqrt{gH}\,H/\nu$")
     ax.set_ylabel(r"$P_{diss}$ [W]")
     ax.set_title("dissipation rate in the quasi-periodic window")
-    ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    finish_log_panel(fig, ax, path)
 
 
 def free_surface_view(pos, vel, t_over_T, case, path, title=""):
@@ -167,6 +174,4 @@ def free_surface_view(pos, vel, t_over_T, case, path, title=""):
     ax.set_zlabel("z [m]")
     fig.colorbar(sc, ax=ax, shrink=0.6, label="|u| [m/s]")
     ax.set_title(title or f"t = {t_over_T:.2f} T")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path, dpi=110)

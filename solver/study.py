@@ -140,9 +140,7 @@ def convergence(df, study):
 
 
 def pareto_figure(df, path, metric="err_P_diss_W"):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from .plots import finish_log_panel, plt  # matplotlib (Agg) only when a figure is drawn
     d = df[df["status"] == "complete"].copy()
     d = d[d["name"] != d["reference"]]
     fig, ax = plt.subplots(figsize=(7, 4.8))
@@ -161,11 +159,7 @@ def pareto_figure(df, path, metric="err_P_diss_W"):
     ax.set_xlabel("wall time of the run [s] (this machine, 1 thread)")
     ax.set_ylabel(f"relative error of P_diss vs {d['reference'].iloc[0] if len(d) else 'reference'}")
     ax.set_title("speed against accuracy (errors below 1e-4 drawn at 1e-4)")
-    ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    finish_log_panel(fig, ax, path)
 
 
 def stability_table(rows):
