@@ -70,12 +70,17 @@ def write_checkpoint(path, case, state, solver, loop, series, threads):
     os.replace(tmp, path)
 
 
+class CheckpointFormatError(OSError):
+    """A checkpoint written by a solver with another checkpoint format."""
+
+
 def read_checkpoint(path):
     """The checkpoint as a dict (raises OSError if it cannot be read)."""
     with h5py.File(path, "r") as f:
         a = f.attrs
         if int(a["format"]) != FORMAT:
-            raise OSError(f"{path}: checkpoint format {a['format']} (this solver reads {FORMAT})")
+            raise CheckpointFormatError(f"checkpoint '{path}' has format {a['format']} (this solver "
+                                        f"reads {FORMAT})")
         out = {
             "case_hash": str(a["case_hash"]), "t": float(a["t"]), "step": int(a["step"]),
             "n_reflections": int(a["n_reflections"]), "works": json.loads(a["works"]),

@@ -282,7 +282,7 @@ def run_case(case: Case, out_path=None, progress=False, snapshot_extra=False, re
     when the run goes unstable, Interrupted after a stop request, ResumeError for a checkpoint of
     another case.
     """
-    from .checkpoint import case_hash, read_checkpoint, write_checkpoint
+    from .checkpoint import CheckpointFormatError, case_hash, read_checkpoint, write_checkpoint
 
     wall0 = time.perf_counter()
     solver = Solver(case)
@@ -294,7 +294,10 @@ def run_case(case: Case, out_path=None, progress=False, snapshot_extra=False, re
         if restart:
             os.remove(ckpt_path)
         else:
-            ck = read_checkpoint(ckpt_path)
+            try:
+                ck = read_checkpoint(ckpt_path)
+            except CheckpointFormatError as exc:
+                raise ResumeError(f"{exc}; rerun with --restart to start over") from None
             if ck["case_hash"] != case_hash(case):
                 raise ResumeError(
                     f"checkpoint '{ckpt_path}' was written for a different case (the case file or "

@@ -122,6 +122,22 @@ def test_restart_ignores_the_checkpoint(reference, tmp_path):
         assert f.attrs["status"] == "complete" and f.attrs["steps"] > 0
 
 
+def test_checkpoint_of_another_format_is_refused_with_the_way_out(reference, tmp_path):
+    """A checkpoint from a solver with another checkpoint format: exit 2, the message names the
+    file and --restart, nothing is touched (the output does not appear, the checkpoint stays)."""
+    case, _ = reference
+    out = tmp_path / "run.h5"
+    ckpt = str(out) + ".ckpt"
+    with h5py.File(ckpt, "w") as f:
+        f.attrs["format"] = 1
+    r = subprocess.run(_cmd(case, out), capture_output=True, text=True, timeout=600, env=_env())
+    assert r.returncode == 2, r.stderr
+    errors = [ln for ln in r.stderr.splitlines() if "error" in ln]
+    assert len(errors) == 1  # one line
+    assert "format 1" in errors[0] and "--restart" in errors[0] and ckpt in errors[0]
+    assert not out.exists() and os.path.exists(ckpt)
+
+
 def test_unstable_run_names_cause_step_and_particle(tmp_path):
     raw = make_raw(resolution=4, duration_periods=2, model={"settling_time": 0, "sound_speed": 1.5},
                    forcing={"amplitude": 0.01, "period": 0.8})
