@@ -226,17 +226,19 @@ class Solver:
         those positions."""
         self._rebuild(ref_pos)
         self.n_rebuilds -= 1
-        vel = np.zeros_like(ref_pos)
-        for p in (ref_pos, inner_ref):
-            _load_fluid(p, vel, rho, mass, self.c0, self.rho0, self.pos_all, self.u_fs,
-                        self.u_vis, self.rho_all, self.p_all, self.vol_all)
-            update_ghost_state(self.nf, self.parent, self.code, self.bounds, self.g_vec, self.c0,
-                               self.rho0, self.no_slip, False, self.pos_all, self.u_fs, self.u_vis,
-                               self.rho_all, self.p_all, self.vol_all)
-            if p is ref_pos:
-                self._build_list()
+        self._place(ref_pos, rho, mass)
+        self._build_list()
+        self._place(inner_ref, rho, mass)
         self._compact_list(inner_ref)
         self.n_inner_rebuilds -= 1
+
+    def _place(self, pos, rho, mass):
+        """Fluid and ghost positions (and a state at rest) for the list builds of a restore."""
+        _load_fluid(pos, np.zeros_like(pos), rho, mass, self.c0, self.rho0, self.pos_all,
+                    self.u_fs, self.u_vis, self.rho_all, self.p_all, self.vol_all)
+        update_ghost_state(self.nf, self.parent, self.code, self.bounds, self.g_vec, self.c0,
+                           self.rho0, self.no_slip, False, self.pos_all, self.u_fs, self.u_vis,
+                           self.rho_all, self.p_all, self.vol_all)
 
     def _compact_list(self, pos):
         cut = self.two_h + self.inner_skin
@@ -297,8 +299,9 @@ class Solver:
         else:
             shift_coef, u_cap = self.shift_coef, self.u_cap
         jflat = self.jd.reshape(-1)
-        loop_a_gradients(nf, self.start, self.cend, self.cidx, jflat, self.h, self.kc, self.w_dx, self.les_coef, delta_coef, delta_const,
-                         self.nu_delta_cap, shift_coef, self.lam, self.lmat, self.normal, self.shift_raw, self.grad_rho,
+        loop_a_gradients(nf, self.start, self.cend, self.cidx, jflat, self.h, self.kc, self.w_dx,
+                         self.les_coef, delta_coef, delta_const, self.nu_delta_cap, shift_coef,
+                         self.lam, self.lmat, self.normal, self.shift_raw, self.grad_rho,
                          self.norm_d, self.nu_delta, self.mu_t, self.n_neigh)
         copy_ghost_lambda(nf, self.parent, self.lam)
         loop_a2_shifting(nf, self.start, self.cend, self.cidx, jflat, self.h, self.kc,
@@ -307,8 +310,8 @@ class Solver:
         update_ghost_fields(nf, self.parent, self.code, body, self.c0, clone, self.rho_all,
                             self.shift, self.grad_rho, self.nu_delta, self.mu_t)
         pv, pt, pd, psc, psm, pw = self.powers
-        loop_b_rates(nf, self.start, self.cgstart, self.cend, self.cidx, jflat, self.h, self.kc, self.mu, body, self.drho, self.acc, self.wall_acc, pv, pt, pd, psc,
-                     psm, pw)
+        loop_b_rates(nf, self.start, self.cgstart, self.cend, self.cidx, jflat, self.h, self.kc,
+                     self.mu, body, self.drho, self.acc, self.wall_acc, pv, pt, pd, psc, psm, pw)
         sums = dg.stage_sums(pos, vel, rho, mass, self.shift, self.acc, self.wall_acc, self.drho,
                              self.mu_t, self.nu_delta, pv, pt, pd, psc, psm, pw, body, a_tank, G,
                              self.c0, self.rho0, self.mu, self.two_h, self.bounds, self.two_h)

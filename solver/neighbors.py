@@ -127,11 +127,6 @@ def build_neighbour_list_split(pos, nf, cutoff, lo, hi):
     return start, idx, start[:-1] + fluid
 
 
-def build_neighbour_list(pos, nf, cutoff, lo, hi):
-    """(start, idx) of ``build_neighbour_list_split``."""
-    return build_neighbour_list_split(pos, nf, cutoff, lo, hi)[:2]
-
-
 def brute_force_neighbours(pos, nf, cutoff):
     """Reference O(n^2) search (tests only): list of sorted neighbour arrays."""
     out = []

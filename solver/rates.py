@@ -153,17 +153,15 @@ def loop_a_gradients(nf, start, end, idx, jd, h, kc, w_dx,
             u20 += d2 * gx
             u21 += d2 * gy
             u22 += d2 * gz
-        m10, m20, m21 = m01, m02, m12
         n_neigh[i] = cnt
-        e0, e1, e2 = symmetric_eigenvalues(m00, m11, m22, 0.5 * (m01 + m10), 0.5 * (m02 + m20),
-                                           0.5 * (m12 + m21))
+        e0, e1, e2 = symmetric_eigenvalues(m00, m11, m22, m01, m02, m12)
         lam[i] = e0
         # Renormalisation L = M^-1, or I where M is ill-conditioned (MODEL.md 2.1).
         if e0 < 0.05 or e2 > 1e3 * e0:
             l00, l01, l02, l10, l11, l12, l20, l21, l22 = 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0
         else:
-            l00, l01, l02, l10, l11, l12, l20, l21, l22 = invert3(m00, m01, m02, m10, m11, m12,
-                                                                  m20, m21, m22)
+            l00, l01, l02, l10, l11, l12, l20, l21, l22 = invert3(m00, m01, m02, m01, m11, m12,
+                                                                  m02, m12, m22)
         lmat[i, 0], lmat[i, 1], lmat[i, 2] = l00, l01, l02
         lmat[i, 3], lmat[i, 4], lmat[i, 5] = l10, l11, l12
         lmat[i, 6], lmat[i, 7], lmat[i, 8] = l20, l21, l22

@@ -1,14 +1,13 @@
 import numpy as np
 
-from solver.neighbors import (brute_force_neighbours, build_neighbour_list, build_neighbour_list_split,
-                              compact_neighbour_list)
+from solver.neighbors import brute_force_neighbours, build_neighbour_list_split, compact_neighbour_list
 
 
 def test_neighbour_list_equals_brute_force():
     rng = np.random.default_rng(3)
     n_all, nf, cut = 3000, 2000, 0.07
     pos = rng.uniform(-0.1, 0.5, size=(n_all, 3))
-    start, idx = build_neighbour_list(pos, nf, cut, pos.min(0) - 1e-9, pos.max(0) + 1e-9)
+    start, idx, _ = build_neighbour_list_split(pos, nf, cut, pos.min(0) - 1e-9, pos.max(0) + 1e-9)
     ref = brute_force_neighbours(pos, nf, cut)
     assert start.shape == (nf + 1,)
     for i in range(nf):
@@ -19,7 +18,7 @@ def test_neighbour_list_equals_brute_force():
 
 def test_particles_outside_box_are_clamped_to_edge_cells():
     pos = np.array([[0.0, 0.0, 0.0], [0.05, 0.0, 0.0], [-0.3, 0.0, 0.0], [1.0, 1.0, 1.0]])
-    start, idx = build_neighbour_list(pos, 3, 0.1, np.zeros(3), np.ones(3) * 0.5)
+    start, idx, _ = build_neighbour_list_split(pos, 3, 0.1, np.zeros(3), np.ones(3) * 0.5)
     assert sorted(idx[start[0]:start[1]]) == [1]
     assert sorted(idx[start[2]:start[3]]) == []
 
