@@ -1,7 +1,7 @@
 """Speed benchmark: the seed paper's tank (water, resonant forcing) at several resolutions.
 
 usage: python benchmarks/bench.py [--N 10 15 20 40] [--time 0.2] [--time40 0.02] [--threads 2]
-                                   [--repeat 3] [--profile]
+                                   [--repeat 3] [--precision float64|float32] [--profile]
 
 Prints, per N: fluid particles, steps, mean dt, fluid-particle-steps per second, wall seconds per
 simulated second, peak RSS, the RSS after each repeated run (equal values: no allocation that grows
@@ -35,8 +35,12 @@ PAPER = {
 }
 
 
+PRECISION = "float64"  # model.precision of the benchmark cases (--precision)
+
+
 def case_for(N, sim_time):
     raw = dict(PAPER, resolution=N, end_time=sim_time)
+    raw["model"] = dict(PAPER["model"], precision=PRECISION)
     return resolve(raw)
 
 
@@ -66,12 +70,12 @@ def profile(case):
 
     saved = []
     for mod, name in ((integrate, "loop_a_gradients"), (integrate, "loop_a2_shifting"),
-                      (integrate, "loop_b_rates"), (integrate, "update_ghost_state"),
-                      (integrate, "update_ghost_fields"), (integrate, "copy_ghost_lambda"),
+                      (integrate, "loop_b_rates"), (integrate, "_load_stage"),
+                      (integrate, "_finish_rows"), (integrate, "copy_ghost_lambda"),
                       (integrate, "build_neighbour_list_split"), (integrate, "generate_ghosts"),
                       (integrate, "compact_neighbour_list"),
-                      (integrate, "_load_fluid"), (integrate, "_axpy_state"),
-                      (integrate, "_accumulate"), (integrate.dg, "stage_sums")):
+                      (integrate, "_axpy_state"), (integrate, "_accumulate"),
+                      (integrate.dg, "stage_sums")):
         saved.append((mod, name, wrap(mod, name)))
     wall, r = timed(case)
     for mod, name, f in saved:
@@ -131,21 +135,25 @@ def main(argv=None):
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--profile", action="store_true")
+    ap.add_argument("--precision", choices=("float64", "float32"), default="float64",
+                    help="model.precision of the pair loops")
     ap.add_argument("--single", type=int, default=None, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    global PRECISION
+    PRECISION = args.precision
     if args.single is not None:
         single(args.single, args.time, args.threads, args.repeat)
         return
     numba.set_num_threads(args.threads)
     print(f"threads {args.threads} (layer {numba.config.THREADING_LAYER}, OMP_WAIT_POLICY="
-          f"{os.environ.get('OMP_WAIT_POLICY')}), cpus {os.cpu_count()}, "
+          f"{os.environ.get('OMP_WAIT_POLICY')}), precision {args.precision}, cpus {os.cpu_count()}, "
           f"load before {os.getloadavg()[0]:.2f}")
     print(f"{'N':>4} {'fluid':>8} {'steps':>6} {'dt[s]':>9} {'fps/s':>10} {'wall/sim':>9} "
           f"{'peakRSS[MB]':>11} {'RSS/run[MB]':>14} {'load':>5}")
     for N in args.N:
         t = args.time40 if N >= 40 else args.time
         cmd = [sys.executable, __file__, "--single", str(N), "--time", str(t), "--threads",
-               str(args.threads), "--repeat", str(args.repeat)]
+               str(args.threads), "--repeat", str(args.repeat), "--precision", args.precision]
         out = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
         d = json.loads(out.strip().splitlines()[-1])
         print(f"{N:4d} {d['fluid']:8d} {d['steps']:6d} {d['dt']:9.3e} {d['fps']:10.3e} "

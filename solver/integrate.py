@@ -16,11 +16,11 @@ import numpy as np
 from . import diagnostics as dg
 from .case import G, Case
 from .diagnostics import S
-from .kernels import wendland_constants, wendland_w
+from .kernels import wendland_w
 from .neighbors import build_neighbour_list_split, compact_neighbour_list
 from .rates import (J_GR, J_MT, J_ND, J_P, J_RHO, J_S, J_U, J_UV, J_VOL, J_X, NJ, loop_a2_shifting,
-                    loop_a_gradients, loop_b_rates)
-from .walls import copy_ghost_lambda, generate_ghosts, update_ghost_fields, update_ghost_state
+                    loop_a_gradients, loop_b_rates, loop_constants)
+from .walls import copy_ghost_lambda, generate_ghosts, ghost_fields_row, ghost_state_row
 
 
 # ----------------------------------------------------------------------------------------------
@@ -88,31 +88,81 @@ INTEGRATED = ("W_NF", "E_V", "E_V_turb", "E_N", "E_D", "E_shift_C", "E_shift_M",
 DT_LIMITS = ("acoustic", "viscous", "force", "diffusion")
 
 
+@nb.njit(cache=True, inline="always")
+def _pack_row(jd, k, c0, c1, x_off, rho_off, out):
+    """out[k, c0:c1] = jd[k, c0:c1] in out's precision (model.precision = float32), positions
+    relative to x_off (the tank centre) and density as rho - rho_off: the pair loops use only
+    differences of positions, and rho_j - rho_i (~1e-3 rho) keeps its digits."""
+    for c in range(c0, c1):
+        v = jd[k, c]
+        if c < J_X + 3:
+            v -= x_off[c]
+        elif c == J_RHO:
+            v -= rho_off
+        out[k, c] = v
+
+
 @nb.njit(cache=True, parallel=True)
-def _load_fluid(pos, vel, rho, mass, c0, rho0, pos_all, u_fs, u_vis, rho_all, p_all, vol_all):
-    """Fluid part of the combined (fluid + ghost) arrays from the stage state."""
+def _load_stage(pos, vel, rho, mass, c0, rho0, parent, code, bounds, g_eff, no_slip, clone,
+                pos_all, u_fs, u_vis, rho_all, p_all, vol_all, jd, single, x_off, jd32):
+    """Rows of the stage state: fluid rows [0, nf) from (pos, vel, rho, mass), pressure from the
+    EOS, and the ghost rows from their parents (walls.ghost_state_row, MODEL.md 5.2-5.3); with
+    ``single`` also the float32 copy of the columns known before loop A (all but J_S..J_MT).
+    One parallel loop for the three (issue 3: each parallel region costs a thread wake-up)."""
+    nf = pos.shape[0]
     c2 = c0 * c0
-    for i in nb.prange(pos.shape[0]):
-        for a in range(3):
-            pos_all[i, a] = pos[i, a]
-            u_fs[i, a] = vel[i, a]
-            u_vis[i, a] = vel[i, a]
-        rho_all[i] = rho[i]
-        p_all[i] = c2 * (rho[i] - rho0)
-        vol_all[i] = mass[i] / rho[i]
+    inv_c2 = 1.0 / c2
+    for k in nb.prange(nf + parent.shape[0]):
+        if k < nf:
+            for a in range(3):
+                pos_all[k, a] = pos[k, a]
+                u_fs[k, a] = vel[k, a]
+                u_vis[k, a] = vel[k, a]
+            rho_all[k] = rho[k]
+            p_all[k] = c2 * (rho[k] - rho0)
+            vol_all[k] = mass[k] / rho[k]
+        else:
+            g = k - nf
+            i = parent[g]
+            ghost_state_row(g, k, i, code, bounds, g_eff, inv_c2, rho0, no_slip, clone, pos, vel,
+                            c2 * (rho[i] - rho0), rho[i], mass[i] / rho[i], pos_all, u_fs, u_vis,
+                            rho_all, p_all, vol_all)
+        if single:
+            _pack_row(jd, k, J_X, J_P + 1, x_off, rho0, jd32)
+            _pack_row(jd, k, J_UV, NJ, x_off, rho0, jd32)
 
 
 @nb.njit(cache=True, parallel=True)
-def _max_displacement2(pos, ref):
+def _finish_rows(nf, parent, code, g_eff, c0, clone, rho_all, shift, grad_rho, nu_delta, mu_t,
+                 jd, single, x_off, rho0, jd32):
+    """Ghost rows of the loop-A fields (walls.ghost_fields_row); with ``single`` the float32 copy
+    of those columns (J_S..J_MT) for every row."""
+    inv_c2 = 1.0 / (c0 * c0)
+    for k in nb.prange(0 if single else nf, nf + parent.shape[0]):
+        if k >= nf:
+            ghost_fields_row(k - nf, k, parent[k - nf], code, g_eff, inv_c2, clone, rho_all,
+                             shift, grad_rho, nu_delta, mu_t)
+        if single:
+            _pack_row(jd, k, J_S, J_MT + 1, x_off, rho0, jd32)
+
+
+@nb.njit(cache=True, parallel=True)
+def _max_displacements2(pos, ref, ref2):
+    """Largest squared displacement of a particle from ref and from ref2 (one parallel pass)."""
     n = pos.shape[0]
-    best = np.zeros(n)
+    best = np.zeros((n, 2))
     for i in nb.prange(n):
-        d = 0.0
+        d = d2 = 0.0
         for a in range(3):
             e = pos[i, a] - ref[i, a]
+            e2 = pos[i, a] - ref2[i, a]
             d += e * e
-        best[i] = d
-    return best.max() if n > 0 else 0.0
+            d2 += e2 * e2
+        best[i, 0] = d
+        best[i, 1] = d2
+    if n == 0:
+        return 0.0, 0.0
+    return best[:, 0].max(), best[:, 1].max()
 
 
 @nb.njit(cache=True, parallel=True)
@@ -142,6 +192,31 @@ def _accumulate(w, vel, shift, acc, drho, kpos, kvel, krho, reset):
             krho[i] = w * drho[i]
         else:
             krho[i] += w * drho[i]
+
+
+@nb.njit(cache=True, parallel=True)
+def _accumulate_next(w, reset, vel, shift, acc, drho, kpos, kvel, krho, c, pos0, vel0, rho0_,
+                     ypos, yvel, yrho):
+    """_accumulate(w, ...) of the latest stage and the next stage state y = y0 + c k of that
+    stage (k = (u + du, du/dt, drho/dt)) in one parallel loop.  vel may be yvel: each element is
+    read before it is overwritten."""
+    for i in nb.prange(vel.shape[0]):
+        for a in range(3):
+            vp = vel[i, a] + shift[i, a]
+            va = acc[i, a]
+            if reset:
+                kpos[i, a] = w * vp
+                kvel[i, a] = w * va
+            else:
+                kpos[i, a] += w * vp
+                kvel[i, a] += w * va
+            ypos[i, a] = pos0[i, a] + c * vp
+            yvel[i, a] = vel0[i, a] + c * va
+        if reset:
+            krho[i] = w * drho[i]
+        else:
+            krho[i] += w * drho[i]
+        yrho[i] = rho0_[i] + c * drho[i]
 
 
 class SolverError(RuntimeError):
@@ -178,7 +253,15 @@ class Solver:
         self.u_cap = 0.5 * case.u_max
         self.settle_shift_factor = (self.c0 / 10.0) / case.u_max
         self.w_dx = wendland_w(case.dx, self.h)
-        self.kc = np.array(wendland_constants(self.h))
+        # model.precision: the pair loops run on self.jd (float64) or on a float32 copy of it
+        self.single = m["precision"] == "float32"
+        ftype = np.float32 if self.single else np.float64
+        self.ftype = ftype
+        self.kc = loop_constants(self.h, ftype)
+        self.w_dx_c = ftype(self.w_dx)
+        self.mu_c = ftype(self.mu)
+        self.rho_off = ftype(self.rho0 if self.single else 0.0)
+        self.x_off = 0.5 * self.bounds
         self.forcing = Forcing(case.amplitude, case.period, case.ramp_periods,
                                case.transverse_perturbation, case.perturbation_periods)
         self.g_vec = np.array([0.0, 0.0, -G])
@@ -203,6 +286,8 @@ class Solver:
         self.rho_all, self.p_all, self.vol_all = jd[:, J_RHO], jd[:, J_P], jd[:, J_VOL]
         self.shift, self.grad_rho = jd[:, J_S:J_S + 3], jd[:, J_GR:J_GR + 3]
         self.nu_delta, self.mu_t = jd[:, J_ND], jd[:, J_MT]
+        # the rows the pair loops read: jd itself, or its float32 copy (packed before each loop)
+        self.jd_loops = np.zeros((nt, NJ), np.float32) if self.single else jd
         self.lam, self.normal = np.zeros(nt), z3(nt)
         self.lmat = np.zeros((nf, 9))
         self.shift_raw = z3(nt)
@@ -234,11 +319,12 @@ class Solver:
 
     def _place(self, pos, rho, mass):
         """Fluid and ghost positions (and a state at rest) for the list builds of a restore."""
-        _load_fluid(pos, np.zeros_like(pos), rho, mass, self.c0, self.rho0, self.pos_all,
-                    self.u_fs, self.u_vis, self.rho_all, self.p_all, self.vol_all)
-        update_ghost_state(self.nf, self.parent, self.code, self.bounds, self.g_vec, self.c0,
-                           self.rho0, self.no_slip, False, self.pos_all, self.u_fs, self.u_vis,
-                           self.rho_all, self.p_all, self.vol_all)
+        self._load(pos, np.zeros_like(pos), rho, mass, self.g_vec, False)
+
+    def _load(self, pos, vel, rho, mass, body, clone):
+        _load_stage(pos, vel, rho, mass, self.c0, self.rho0, self.parent, self.code, self.bounds,
+                    body, self.no_slip, clone, self.pos_all, self.u_fs, self.u_vis, self.rho_all,
+                    self.p_all, self.vol_all, self.jd, self.single, self.x_off, self.jd_loops)
 
     def _compact_list(self, pos):
         cut = self.two_h + self.inner_skin
@@ -264,11 +350,12 @@ class Solver:
         # inner one is refreshed when a particle has moved half the inner skin; it is complete
         # only if the Verlet list still holds every pair within 2h + inner skin, i.e. no particle
         # has moved more than (skin - inner skin) / 2 since the Verlet build.
-        rebuild = self.ref_pos is None or self.ref_pos.shape != pos.shape
-        d_outer = 0.0 if rebuild else _max_displacement2(pos, self.ref_pos)
+        rebuild = (self.ref_pos is None or self.ref_pos.shape != pos.shape
+                   or self.inner_ref is None)
+        d_outer, d_inner = (0.0, 0.0) if rebuild else _max_displacements2(pos, self.ref_pos,
+                                                                          self.inner_ref)
         rebuild = rebuild or d_outer > (0.5 * self.skin) ** 2
-        inner = (rebuild or self.inner_ref is None
-                 or _max_displacement2(pos, self.inner_ref) > (0.5 * self.inner_skin) ** 2)
+        inner = rebuild or d_inner > (0.5 * self.inner_skin) ** 2
         if inner and d_outer > (0.5 * (self.skin - self.inner_skin)) ** 2:
             rebuild = True
         if rebuild:
@@ -276,12 +363,8 @@ class Solver:
         nf = self.nf
         a_tank = np.zeros(3) if self.settling else self.forcing.acceleration(t)
         body = self.g_vec - a_tank
-        _load_fluid(pos, vel, rho, mass, self.c0, self.rho0, self.pos_all, self.u_fs, self.u_vis,
-                    self.rho_all, self.p_all, self.vol_all)
         clone = False
-        update_ghost_state(nf, self.parent, self.code, self.bounds, body, self.c0, self.rho0,
-                           self.no_slip, clone, self.pos_all, self.u_fs, self.u_vis,
-                           self.rho_all, self.p_all, self.vol_all)
+        self._load(pos, vel, rho, mass, body, clone)
         if rebuild:
             self._build_list()
         if inner:
@@ -298,20 +381,22 @@ class Solver:
             shift_coef, u_cap = self.shift_coef * self.settle_shift_factor, 0.5 * self.c0 / 10.0
         else:
             shift_coef, u_cap = self.shift_coef, self.u_cap
-        jflat = self.jd.reshape(-1)
-        loop_a_gradients(nf, self.start, self.cend, self.cidx, jflat, self.h, self.kc, self.w_dx,
+        jflat = self.jd_loops.reshape(-1)
+        loop_a_gradients(nf, self.start, self.cend, self.cidx, jflat, self.kc, self.w_dx_c,
                          self.les_coef, delta_coef, delta_const, self.nu_delta_cap, shift_coef,
                          self.lam, self.lmat, self.normal, self.shift_raw, self.grad_rho,
                          self.norm_d, self.nu_delta, self.mu_t, self.n_neigh)
         copy_ghost_lambda(nf, self.parent, self.lam)
-        loop_a2_shifting(nf, self.start, self.cend, self.cidx, jflat, self.h, self.kc,
+        loop_a2_shifting(nf, self.start, self.cend, self.cidx, jflat, self.kc,
                          self.lam, self.lmat, self.normal, self.shift_raw, self.n_neigh, u_cap,
                          self.vicinity, self.lambda_normal, self.shifting, self.shift)
-        update_ghost_fields(nf, self.parent, self.code, body, self.c0, clone, self.rho_all,
-                            self.shift, self.grad_rho, self.nu_delta, self.mu_t)
+        _finish_rows(nf, self.parent, self.code, body, self.c0, clone, self.rho_all, self.shift,
+                     self.grad_rho, self.nu_delta, self.mu_t, self.jd, self.single, self.x_off,
+                     self.rho0, self.jd_loops)
         pv, pt, pd, psc, psm, pw = self.powers
-        loop_b_rates(nf, self.start, self.cgstart, self.cend, self.cidx, jflat, self.h, self.kc,
-                     self.mu, body, self.drho, self.acc, self.wall_acc, pv, pt, pd, psc, psm, pw)
+        loop_b_rates(nf, self.start, self.cgstart, self.cend, self.cidx, jflat, self.kc, self.mu_c,
+                     self.rho_off, body, self.drho, self.acc, self.wall_acc, pv, pt, pd, psc, psm,
+                     pw)
         sums = dg.stage_sums(pos, vel, rho, mass, self.shift, self.acc, self.wall_acc, self.drho,
                              self.mu_t, self.nu_delta, pv, pt, pd, psc, psm, pw, body, a_tank, G,
                              self.c0, self.rho0, self.mu, self.two_h, self.bounds, self.two_h)
@@ -345,11 +430,13 @@ class Solver:
         ypos, yvel, yrho = self._y
         t0 = state.t
         p_sum = _stage_powers(sums1)
-        _accumulate(1.0, state.vel, self.shift, self.acc, self.drho, kpos, kvel, krho, True)
+        w_prev, vel_prev = 1.0, state.vel
         for c, w, tc in ((0.5, 2.0, t0 + 0.5 * dt), (0.5, 2.0, t0 + 0.5 * dt), (1.0, 1.0, t0 + dt)):
-            # y = y0 + c dt k_prev, where k_prev is the latest stage's rates
-            _axpy_state(state.pos, state.vel, state.rho, c * dt, self._last_pos_rate(state),
-                        self.acc, self.drho, ypos, yvel, yrho)
+            # k_sum (+)= w_prev k_prev and y = y0 + c dt k_prev (k_prev: the latest stage's rates)
+            _accumulate_next(w_prev, vel_prev is state.vel, vel_prev, self.shift, self.acc,
+                             self.drho, kpos, kvel, krho, c * dt, state.pos, state.vel, state.rho,
+                             ypos, yvel, yrho)
+            w_prev, vel_prev = w, yvel
             sums = self.rates(tc, ypos, yvel, yrho, state.mass)
             if sums[S["finite"]] == 0.0:
                 bad = ~(np.isfinite(self.acc).all(axis=1) & np.isfinite(self.drho)
@@ -361,7 +448,7 @@ class Solver:
             ps = _stage_powers(sums)
             for k in p_sum:
                 p_sum[k] += w * ps[k]
-            _accumulate(w, yvel, self.shift, self.acc, self.drho, kpos, kvel, krho, False)
+        _accumulate(1.0, yvel, self.shift, self.acc, self.drho, kpos, kvel, krho, False)
         _axpy_state(state.pos, state.vel, state.rho, dt / 6.0, kpos, kvel, krho,
                     state.pos, state.vel, state.rho)
         for k in p_sum:
@@ -369,14 +456,6 @@ class Solver:
         state.t = t0 + dt
         state.step += 1
         state.n_reflections += _reflect_inside(state.pos, state.vel, self.bounds)
-
-    def _last_pos_rate(self, state):
-        # position rate of the latest stage: u_stage + du_stage; u_stage is in self.u_fs[:nf]
-        nf = self.nf
-        if not hasattr(self, "_prate") or self._prate.shape[0] != nf:
-            self._prate = np.zeros((nf, 3))
-        np.add(self.u_fs[:nf], self.shift[:nf], out=self._prate)
-        return self._prate
 
 
 def _stage_powers(s):

@@ -15,8 +15,11 @@ def wendland_alpha(h):
 
 
 @nb.njit(cache=True, inline="always")
-def wendland_pair(r, inv_h, aw, af):
+def wendland_pair(r, inv_h, aw, af, zero, half, one, two):
     """(W, F) for one pair with precomputed constants: aw = alpha, af = -5 alpha / h^2.
+
+    zero, half, one, two: the literals in the working precision of the caller (a float64 literal
+    would promote a float32 pair loop to float64, see rates.loop_constants).
 
     Used in the pair loops, where the divisions of ``wendland_w`` per pair would cost more than the
     rest of the kernel evaluation.  Both are exactly 0 for r >= 2h (t is clamped at 0), so a pair
@@ -25,9 +28,9 @@ def wendland_pair(r, inv_h, aw, af):
     faster at N = 10 (issue 3).
     """
     q = r * inv_h
-    t = max(1.0 - 0.5 * q, 0.0)
+    t = max(one - half * q, zero)
     t3 = t * t * t
-    return aw * t3 * t * (2.0 * q + 1.0), af * t3
+    return aw * t3 * t * (two * q + one), af * t3
 
 
 
@@ -37,7 +40,7 @@ def wendland_w(r, h):
     if r >= 2.0 * h:
         return 0.0
     alpha = wendland_alpha(h)
-    return wendland_pair(r, 1.0 / h, alpha, -5.0 * alpha / (h * h))[0]
+    return wendland_pair(r, 1.0 / h, alpha, -5.0 * alpha / (h * h), 0.0, 0.5, 1.0, 2.0)[0]
 
 
 @nb.njit(cache=True, inline="always")
@@ -46,7 +49,7 @@ def wendland_gradient_factor(r, h):
     if r >= 2.0 * h:
         return 0.0
     alpha = wendland_alpha(h)
-    return wendland_pair(r, 1.0 / h, alpha, -5.0 * alpha / (h * h))[1]
+    return wendland_pair(r, 1.0 / h, alpha, -5.0 * alpha / (h * h), 0.0, 0.5, 1.0, 2.0)[1]
 
 
 @nb.njit(cache=True)

@@ -20,6 +20,7 @@ tried in issue 3 and was slower: the scatter to j stops LLVM from vectorising th
 import math
 
 import numba as nb
+import numpy as np
 
 from .kernels import wendland_pair
 
@@ -34,6 +35,22 @@ MIN_NEIGHBOURS = 10  # fewer neighbours: no LES, no diffusion, no shifting (corr
 # reads the first 8 (position, velocity, density, volume), loop B all of them.
 J_X, J_U, J_RHO, J_VOL, J_P, J_S, J_GR, J_ND, J_MT, J_UV = 0, 3, 6, 7, 8, 9, 12, 15, 16, 17
 NJ = 20
+
+# The pair loops run in the precision of the rows they are given (Solver.jd, float64, or its
+# float32 copy: model.precision).  Every constant a pair loop uses comes from ``kc``, an array of
+# that precision, so that no float64 literal promotes a float32 pair computation to float64.
+(KC_INV_H, KC_AW, KC_AF, KC_TWO_H, KC_EPS2, KC_ZERO, KC_HALF, KC_ONE, KC_TWO, KC_TINY, KC_KVISC,
+ KC_SHIFT_R) = range(12)
+
+
+def loop_constants(h, dtype=np.float64):
+    """``kc`` of the pair loops in ``dtype``: Wendland constants (1/h, alpha, -5 alpha/h^2), 2h,
+    the r^2 floor 1e-12 h^2, the literals 0, 1/2, 1, 2, the denominator guard of the harmonic means
+    (1e-300 in float64, 1e-30 in float32: a + b + tiny is 0 only if a = b = 0), K_VISC, SHIFT_R."""
+    alpha = 21.0 / (16.0 * math.pi * h ** 3)
+    tiny = 1e-300 if np.dtype(dtype) == np.float64 else 1e-30
+    return np.array([1.0 / h, alpha, -5.0 * alpha / h ** 2, 2.0 * h, 1e-12 * h * h, 0.0, 0.5, 1.0,
+                     2.0, tiny, K_VISC, SHIFT_R], dtype=dtype)
 
 
 @nb.njit(cache=True, inline="always")
@@ -85,7 +102,7 @@ def invert3(m00, m01, m02, m10, m11, m12, m20, m21, m22):
 
 
 @nb.njit(cache=True, parallel=True, fastmath=True)
-def loop_a_gradients(nf, start, end, idx, jd, h, kc, w_dx,
+def loop_a_gradients(nf, start, end, idx, jd, kc, w_dx,
                      les_coef, delta_coef, delta_const, nu_delta_cap, shift_coef,
                      lam, lmat, normal, shift_raw, grad_rho, norm_d, nu_delta, mu_t, n_neigh):
     """Loop A (MODEL.md 6.1): geometry, gradients, closures and the raw shifting velocity.
@@ -94,18 +111,19 @@ def loop_a_gradients(nf, start, end, idx, jd, h, kc, w_dx,
     (nu^delta = delta_coef ||D||, 2.3); delta_const > 0 selects the constant delta-SPH coefficient
     delta h c0 (2.2); nu_delta_cap caps the dynamic coefficient; shift_coef = U_max 2h (delta u* = -shift_coef sum [1 + R (W/W(dx))^n] grad W V).
     Scalars instead of small arrays: no heap allocation per particle.  jd is the flat view of
-    the particle rows (columns J_*); M is symmetric, so 6 of its 9 sums are accumulated.
+    the particle rows (columns J_*); M is symmetric, so 6 of its 9 sums are accumulated.  The
+    pair sums are in the precision of jd and kc; w_dx has it too.
     """
-    two_h = 2.0 * h
-    inv_h, aw, af = kc[0], kc[1], kc[2]
-    inv_wdx = 1.0 / w_dx
+    inv_h, aw, af, two_h = kc[KC_INV_H], kc[KC_AW], kc[KC_AF], kc[KC_TWO_H]
+    zero, half, one, two, shift_r = kc[KC_ZERO], kc[KC_HALF], kc[KC_ONE], kc[KC_TWO], kc[KC_SHIFT_R]
+    inv_wdx = one / w_dx
     for i in nb.prange(nf):
         # M_ab = sum V_j (grad W)_a (r_j - r_i)_b ; Gu_ab = sum (u_j - u_i)_a (grad W)_b V_j
-        m00 = m01 = m02 = m11 = m12 = m22 = 0.0
-        u00 = u01 = u02 = u10 = u11 = u12 = u20 = u21 = u22 = 0.0
-        g1x = g1y = g1z = 0.0
-        gsx = gsy = gsz = 0.0
-        grx = gry = grz = 0.0
+        m00 = m01 = m02 = m11 = m12 = m22 = zero
+        u00 = u01 = u02 = u10 = u11 = u12 = u20 = u21 = u22 = zero
+        g1x = g1y = g1z = zero
+        gsx = gsy = gsz = zero
+        grx = gry = grz = zero
         bi = i * NJ
         xi, yi, zi = jd[bi + J_X], jd[bi + J_X + 1], jd[bi + J_X + 2]
         uix, uiy, uiz = jd[bi + J_U], jd[bi + J_U + 1], jd[bi + J_U + 2]
@@ -119,7 +137,7 @@ def loop_a_gradients(nf, start, end, idx, jd, h, kc, w_dx,
             r = math.sqrt(rx * rx + ry * ry + rz * rz)
             # no "r < 2h" branch: W = F = 0 beyond the support (see wendland_pair)
             cnt += 1 if r < two_h else 0
-            w, f = wendland_pair(r, inv_h, aw, af)
+            w, f = wendland_pair(r, inv_h, aw, af, zero, half, one, two)
             fv = f * jd[b + J_VOL]
             gx, gy, gz = fv * rx, fv * ry, fv * rz  # grad_i W_ij V_j
             m00 -= gx * rx
@@ -133,7 +151,7 @@ def loop_a_gradients(nf, start, end, idx, jd, h, kc, w_dx,
             g1z += gz
             wr = w * inv_wdx
             wr2 = wr * wr
-            anti = 1.0 + SHIFT_R * wr2 * wr2
+            anti = one + shift_r * wr2 * wr2
             gsx += anti * gx
             gsy += anti * gy
             gsz += anti * gz
@@ -208,7 +226,7 @@ def loop_a_gradients(nf, start, end, idx, jd, h, kc, w_dx,
 
 
 @nb.njit(cache=True, parallel=True, fastmath=True)
-def loop_a2_shifting(nf, start, end, idx, jd, h, kc, lam, lmat, normal, shift_raw, n_neigh, u_cap,
+def loop_a2_shifting(nf, start, end, idx, jd, kc, lam, lmat, normal, shift_raw, n_neigh, u_cap,
                      vicinity, lambda_normal, enabled, shift):
     """Final shifting velocity: free-surface rule first, then the cap |du| <= U_max/2 (3.1-3.2).
 
@@ -221,10 +239,11 @@ def loop_a2_shifting(nf, start, end, idx, jd, h, kc, lam, lmat, normal, shift_ra
     loop A: below the top layer the kernel-sum normal is noise, and projecting on it lets the
     outward push leak through (energy injection P_shift_g > 0 measured at rest).
 
-    jd: flat particle rows (columns J_*).
+    jd: flat particle rows (columns J_*), kc: loop_constants in jd's precision.
     """
-    two_h2 = 4.0 * h * h
-    inv_h, aw, af = kc[0], kc[1], kc[2]
+    inv_h, aw, af, two_h = kc[KC_INV_H], kc[KC_AW], kc[KC_AF], kc[KC_TWO_H]
+    zero, half, one, two = kc[KC_ZERO], kc[KC_HALF], kc[KC_ONE], kc[KC_TWO]
+    two_h2 = two_h * two_h
     for i in nb.prange(nf):
         sx, sy, sz = shift_raw[i, 0], shift_raw[i, 1], shift_raw[i, 2]
         li = lam[i]
@@ -257,7 +276,8 @@ def loop_a2_shifting(nf, start, end, idx, jd, h, kc, lam, lmat, normal, shift_ra
                     ry = yi - jd[b + J_X + 1]
                     rz = zi - jd[b + J_X + 2]
                     # no "r < 2h" branch: F = 0 beyond the support (the loop vectorises)
-                    _, f = wendland_pair(math.sqrt(rx * rx + ry * ry + rz * rz), inv_h, aw, af)
+                    _, f = wendland_pair(math.sqrt(rx * rx + ry * ry + rz * rz), inv_h, aw, af,
+                                         zero, half, one, two)
                     c = (lam[j] - li) * f * jd[b + J_VOL]
                     glx += c * rx
                     gly += c * ry
@@ -293,31 +313,39 @@ def loop_a2_shifting(nf, start, end, idx, jd, h, kc, lam, lmat, normal, shift_ra
 
 
 @nb.njit(cache=True, inline="always")
-def _loop_b_pairs(i, ka, kb, idx, jd, ghost, eps2, inv_h, aw, af, mu):
-    """Pair sums of loop B for i over idx[ka:kb] (all fluid, or all ghosts when ``ghost``)."""
+def _loop_b_pairs(i, ka, kb, idx, jd, ghost, kc, mu, rho_off):
+    """Pair sums of loop B for i over idx[ka:kb] (all fluid, or all ghosts when ``ghost``).
+
+    jd's density column holds rho - rho_off (rho_off = 0 in float64; rho0 in float32, so that the
+    differences rho_j - rho_i keep their digits); rho_i, rho_j below are the densities."""
+    inv_h, aw, af, eps2 = kc[KC_INV_H], kc[KC_AW], kc[KC_AF], kc[KC_EPS2]
+    zero, half, one, two = kc[KC_ZERO], kc[KC_HALF], kc[KC_ONE], kc[KC_TWO]
+    tiny, k_visc = kc[KC_TINY], kc[KC_KVISC]
     bi = i * NJ
     xi, yi, zi = jd[bi + J_X], jd[bi + J_X + 1], jd[bi + J_X + 2]
     uix, uiy, uiz = jd[bi + J_U], jd[bi + J_U + 1], jd[bi + J_U + 2]
     six, siy, siz = jd[bi + J_S], jd[bi + J_S + 1], jd[bi + J_S + 2]
-    rhoi, pi_, vi = jd[bi + J_RHO], jd[bi + J_P], jd[bi + J_VOL]
+    rhoi_s, pi_, vi = jd[bi + J_RHO], jd[bi + J_P], jd[bi + J_VOL]
+    rhoi = rhoi_s + rho_off
     gix, giy, giz = jd[bi + J_GR], jd[bi + J_GR + 1], jd[bi + J_GR + 2]
     ndi, mti = jd[bi + J_ND], jd[bi + J_MT]
-    div_u = div_s = shift_c = diff = 0.0  # continuity (C)
-    ax = ay = az = 0.0  # rho_i du_i/dt without the body force
-    s_visc = s_turb = s_shift = 0.0  # u_i . (viscous, turbulent, shifting-momentum) sums
-    pw = 0.0  # wall power (ghost pairs)
+    div_u = div_s = shift_c = diff = zero  # continuity (C)
+    ax = ay = az = zero  # rho_i du_i/dt without the body force
+    s_visc = s_turb = s_shift = zero  # u_i . (viscous, turbulent, shifting-momentum) sums
+    pw = zero  # wall power (ghost pairs)
     for k in range(ka, kb):
         b = idx[k] * NJ
         rx = xi - jd[b + J_X]
         ry = yi - jd[b + J_X + 1]
         rz = zi - jd[b + J_X + 2]
         r2 = rx * rx + ry * ry + rz * rz
-        inv_r2 = 1.0 / max(r2, eps2)
-        _, f = wendland_pair(math.sqrt(r2), inv_h, aw, af)
+        inv_r2 = one / max(r2, eps2)
+        _, f = wendland_pair(math.sqrt(r2), inv_h, aw, af, zero, half, one, two)
         fv = f * jd[b + J_VOL]
         gx, gy, gz = fv * rx, fv * ry, fv * rz  # grad_i W_ij V_j (0 beyond 2h)
         ujx, ujy, ujz = jd[b + J_U], jd[b + J_U + 1], jd[b + J_U + 2]
-        rhoj, pj = jd[b + J_RHO], jd[b + J_P]
+        rhoj_s, pj = jd[b + J_RHO], jd[b + J_P]
+        rhoj = rhoj_s + rho_off
         si_g = six * gx + siy * gy + siz * gz
         sj_g = jd[b + J_S] * gx + jd[b + J_S + 1] * gy + jd[b + J_S + 2] * gz
         # continuity (C): -rho_i div(u + du) + div(rho du) + D_i
@@ -325,8 +353,8 @@ def _loop_b_pairs(i, ka, kb, idx, jd, ghost, eps2, inv_h, aw, af, mu):
         div_s += sj_g - si_g
         shift_c += rhoi * si_g + rhoj * sj_g
         ndj = jd[b + J_ND]
-        nuij = 2.0 * ndi * ndj / (ndi + ndj + 1e-300)
-        c = -2.0 * (rhoj - rhoi) * inv_r2  # (r_j - r_i) = -r_ij
+        nuij = two * ndi * ndj / (ndi + ndj + tiny)
+        c = -two * (rhoj_s - rhoi_s) * inv_r2  # (r_j - r_i) = -r_ij
         psx = c * rx - (gix + jd[b + J_GR])
         psy = c * ry - (giy + jd[b + J_GR + 1])
         psz = c * rz - (giz + jd[b + J_GR + 2])
@@ -344,9 +372,9 @@ def _loop_b_pairs(i, ka, kb, idx, jd, ghost, eps2, inv_h, aw, af, mu):
             vx, vy, vz = ujx, ujy, ujz
         pij = ((uix - vx) * rx + (uiy - vy) * ry + (uiz - vz) * rz) * inv_r2
         mtj = jd[b + J_MT]
-        mtij = 2.0 * mti * mtj / (mti + mtj + 1e-300)
+        mtij = two * mti * mtj / (mti + mtj + tiny)
         # pressure + viscous + turbulent, all along grad W
-        cg = K_VISC * pij * (mu + mtij) - (pi_ + pj)
+        cg = k_visc * pij * (mu + mtij) - (pi_ + pj)
         ax += cg * gx + smx
         ay += cg * gy + smy
         az += cg * gz + smz
@@ -361,7 +389,7 @@ def _loop_b_pairs(i, ka, kb, idx, jd, ghost, eps2, inv_h, aw, af, mu):
 
 
 @nb.njit(cache=True, parallel=True, fastmath=True)
-def loop_b_rates(nf, start, gstart, end, idx, jd, h, kc, mu, body, drho_dt, acc, wall_acc, pow_visc,
+def loop_b_rates(nf, start, gstart, end, idx, jd, kc, mu, rho_off, body, drho_dt, acc, wall_acc, pow_visc,
                  pow_turb, pow_diff, pow_shift_c, pow_shift_m, pow_wall):
     """Loop B: equations (C) and (M) of MODEL.md 0.4 and the per-particle powers of 7.2.
 
@@ -381,15 +409,16 @@ def loop_b_rates(nf, start, gstart, end, idx, jd, h, kc, mu, body, drho_dt, acc,
     * no data-dependent branch in the pair loops (``ghost`` is a constant of each loop): pairs
       beyond 2h give W = F = 0; the harmonic means 2ab/(a + b) get a 1e-300 in the denominator,
       which is 0 when a = b = 0 and bit-identical otherwise;
-    * a neighbour's data is one row of jd (columns J_*): one address per neighbour.
+    * a neighbour's data is one row of jd (columns J_*): one address per neighbour;
+    * the pair sums are in jd's precision (kc, mu and rho_off have it too); see _loop_b_pairs for
+      the density column.
     """
-    eps2 = 1e-12 * h * h
-    inv_h, aw, af = kc[0], kc[1], kc[2]
     for i in nb.prange(nf):
-        fl = _loop_b_pairs(i, start[i], gstart[i], idx, jd, False, eps2, inv_h, aw, af, mu)
-        gh = _loop_b_pairs(i, gstart[i], end[i], idx, jd, True, eps2, inv_h, aw, af, mu)
+        fl = _loop_b_pairs(i, start[i], gstart[i], idx, jd, False, kc, mu, rho_off)
+        gh = _loop_b_pairs(i, gstart[i], end[i], idx, jd, True, kc, mu, rho_off)
         bi = i * NJ
-        rhoi, pi_, vi = jd[bi + J_RHO], jd[bi + J_P], jd[bi + J_VOL]
+        pi_, vi = jd[bi + J_P], jd[bi + J_VOL]
+        rhoi = jd[bi + J_RHO] + rho_off
         inv_rho = 1.0 / rhoi
         acc[i, 0] = (fl[4] + gh[4]) * inv_rho + body[0]
         acc[i, 1] = (fl[5] + gh[5]) * inv_rho + body[1]

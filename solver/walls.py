@@ -76,6 +76,39 @@ def _mirror(x, c, bound):
     return x
 
 
+@nb.njit(cache=True, inline="always")
+def ghost_state_row(g, j, i, code, bounds, g_eff, inv_c2, rho0, no_slip, clone,
+                    ppos, pvel, pp, prho, pvol, pos, u_fs, u_vis, rho, p, vol):
+    """Row j of ghost g from its parent i: position ppos[i], velocity pvel[i], pressure pp,
+    density prho and volume pvol of the parent (MODEL.md 5.2-5.3)."""
+    nref = 0
+    dp = 0.0
+    for a in range(3):
+        c = code[g, a]
+        xg = _mirror(ppos[i, a], c, bounds[a])
+        pos[j, a] = xg
+        dp += g_eff[a] * (xg - ppos[i, a])
+        if c != 0:
+            nref += 1
+            u_fs[j, a] = -pvel[i, a]
+        else:
+            u_fs[j, a] = pvel[i, a]
+    sign = -1.0 if nref % 2 == 1 else 1.0
+    for a in range(3):
+        u_vis[j, a] = sign * pvel[i, a] if no_slip else u_fs[j, a]
+    if clone:
+        pg = pp
+        rg = prho
+    else:
+        pg = pp + prho * dp
+        if code[g, 2] == 2 and pg < 0.0:  # roof ghost: no suction (MODEL.md correction 7)
+            pg = 0.0
+        rg = rho0 + pg * inv_c2
+    p[j] = pg
+    rho[j] = rg
+    vol[j] = pvol
+
+
 @nb.njit(cache=True, parallel=True)
 def update_ghost_state(nf, parent, code, bounds, g_eff, c0, rho0, no_slip, clone,
                        pos, u_fs, u_vis, rho, p, vol):
@@ -88,33 +121,8 @@ def update_ghost_state(nf, parent, code, bounds, g_eff, c0, rho0, no_slip, clone
     inv_c2 = 1.0 / (c0 * c0)
     for g in nb.prange(ng):
         i = parent[g]
-        j = nf + g
-        nref = 0
-        dp = 0.0
-        for a in range(3):
-            c = code[g, a]
-            xg = _mirror(pos[i, a], c, bounds[a])
-            pos[j, a] = xg
-            dp += g_eff[a] * (xg - pos[i, a])
-            if c != 0:
-                nref += 1
-                u_fs[j, a] = -u_fs[i, a]
-            else:
-                u_fs[j, a] = u_fs[i, a]
-        sign = -1.0 if nref % 2 == 1 else 1.0
-        for a in range(3):
-            u_vis[j, a] = sign * u_fs[i, a] if no_slip else u_fs[j, a]
-        if clone:
-            pg = p[i]
-            rg = rho[i]
-        else:
-            pg = p[i] + rho[i] * dp
-            if code[g, 2] == 2 and pg < 0.0:  # roof ghost: no suction (MODEL.md correction 7)
-                pg = 0.0
-            rg = rho0 + pg * inv_c2
-        p[j] = pg
-        rho[j] = rg
-        vol[j] = vol[i]
+        ghost_state_row(g, nf + g, i, code, bounds, g_eff, inv_c2, rho0, no_slip, clone,
+                        pos, u_fs, p[i], rho[i], vol[i], pos, u_fs, u_vis, rho, p, vol)
 
 
 @nb.njit(cache=True, parallel=True)
@@ -123,20 +131,25 @@ def copy_ghost_lambda(nf, parent, lam):
         lam[nf + g] = lam[parent[g]]
 
 
+@nb.njit(cache=True, inline="always")
+def ghost_fields_row(g, j, i, code, g_eff, inv_c2, clone, rho, shift, grad_rho, nu_delta, mu_t):
+    """Row j of ghost g: the loop-A fields of its parent i, mirrored or copied (MODEL.md 5.2)."""
+    for a in range(3):
+        gh = 0.0 if clone else rho[i] * g_eff[a] * inv_c2
+        if code[g, a] != 0:
+            shift[j, a] = -shift[i, a]
+            grad_rho[j, a] = -(grad_rho[i, a] - gh) + gh
+        else:
+            shift[j, a] = shift[i, a]
+            grad_rho[j, a] = grad_rho[i, a]
+    nu_delta[j] = nu_delta[i]
+    mu_t[j] = mu_t[i]
+
+
 @nb.njit(cache=True, parallel=True)
 def update_ghost_fields(nf, parent, code, g_eff, c0, clone, rho, shift, grad_rho, nu_delta, mu_t):
     """Fields computed in loop A, mirrored or copied to the ghosts (MODEL.md 5.2)."""
     inv_c2 = 1.0 / (c0 * c0)
     for g in nb.prange(parent.shape[0]):
-        i = parent[g]
-        j = nf + g
-        for a in range(3):
-            gh = 0.0 if clone else rho[i] * g_eff[a] * inv_c2
-            if code[g, a] != 0:
-                shift[j, a] = -shift[i, a]
-                grad_rho[j, a] = -(grad_rho[i, a] - gh) + gh
-            else:
-                shift[j, a] = shift[i, a]
-                grad_rho[j, a] = grad_rho[i, a]
-        nu_delta[j] = nu_delta[i]
-        mu_t[j] = mu_t[i]
+        ghost_fields_row(g, nf + g, parent[g], code, g_eff, inv_c2, clone, rho, shift, grad_rho,
+                         nu_delta, mu_t)

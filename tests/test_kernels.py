@@ -27,7 +27,7 @@ def test_gradient_is_derivative():
     assert np.allclose(wendland_gradient_factor_array(r, h) * r, dw, rtol=1e-5, atol=1e-8)
     inv_h, aw, af = wendland_constants(h)
     for rr in r[::7]:
-        w, f = wendland_pair(rr, inv_h, aw, af)
+        w, f = wendland_pair(rr, inv_h, aw, af, 0.0, 0.5, 1.0, 2.0)
         assert w == pytest.approx(wendland_w(rr, h)) and f == pytest.approx(
             wendland_gradient_factor_array(np.array([rr]), h)[0])
 
