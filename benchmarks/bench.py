@@ -75,6 +75,7 @@ def profile(case):
                       (integrate, "build_neighbour_list_split"), (integrate, "generate_ghosts"),
                       (integrate, "compact_neighbour_list"),
                       (integrate, "_axpy_state"), (integrate, "_accumulate"),
+                      (integrate, "_accumulate_next"),
                       (integrate.dg, "stage_sums")):
         saved.append((mod, name, wrap(mod, name)))
     wall, r = timed(case)
