@@ -25,18 +25,58 @@ for _name, _k in S.items():
     globals()[f"I_{_name}"] = _k
 
 
-@nb.njit(cache=True)
+N_BLOCKS = 16  # stage_sums: fixed particle blocks, so the sums do not depend on the thread count
+I_MASS = len(SUMS)  # the block's mass, after the SUMS slots of a block row
+
+
+@nb.njit(cache=True, parallel=True)
 def stage_sums(pos, vel, rho, mass, shift, acc, wall_acc, drho_dt, mu_t, nu_delta,
                pow_visc, pow_turb, pow_diff, pow_shift_c, pow_shift_m, pow_wall,
                body, a_tank, g, c0, rho0, mu, two_h, bounds, tol):
+    """The SUMS of one stage: N_BLOCKS fixed blocks of particles summed in parallel (each in
+    particle order), then combined in block order (sums), or by max / min."""
     nf = pos.shape[0]
-    out = np.zeros(len(SUMS))
+    part = np.zeros((N_BLOCKS, I_MASS + 1))
+    for blk in nb.prange(N_BLOCKS):
+        _block_sums(blk * nf // N_BLOCKS, (blk + 1) * nf // N_BLOCKS, pos, vel, rho, mass, shift,
+                    acc, wall_acc, drho_dt, mu_t, nu_delta, pow_visc, pow_turb, pow_diff,
+                    pow_shift_c, pow_shift_m, pow_wall, body, g, c0, rho0, mu, two_h, bounds, tol,
+                    part[blk])
+    out = np.zeros(I_MASS)
+    mtot = 0.0
+    for blk in range(N_BLOCKS):
+        row = part[blk]
+        mtot += row[I_MASS]
+        for k in range(I_MASS):
+            if blk == 0:
+                out[k] = row[k]
+            elif (k == I_max_speed or k == I_max_acc or k == I_rho_max or k == I_nu_t_max
+                  or k == I_nu_delta_max):
+                out[k] = max(out[k], row[k])
+            elif k == I_rho_min or k == I_visc_dt_min or k == I_finite:
+                out[k] = min(out[k], row[k])
+            else:
+                out[k] += row[k]
+    # P_NF = sum m_i f_NF . u_i = -a_tank . sum m u (MODEL.md 7.2)
+    out[I_P_NF] = -(a_tank[0] * out[I_mom_x] + a_tank[1] * out[I_mom_y]
+                       + a_tank[2] * out[I_mom_z])
+    out[I_x_cm] /= mtot
+    out[I_y_cm] /= mtot
+    out[I_z_cm] /= mtot
+    return out
+
+
+@nb.njit(cache=True, inline="always")
+def _block_sums(lo, hi, pos, vel, rho, mass, shift, acc, wall_acc, drho_dt, mu_t, nu_delta,
+                pow_visc, pow_turb, pow_diff, pow_shift_c, pow_shift_m, pow_wall,
+                body, g, c0, rho0, mu, two_h, bounds, tol, out):
+    """Sums of particles [lo, hi) into out (a zeroed row of SUMS slots + the mass)."""
     out[I_rho_min] = np.inf
     out[I_visc_dt_min] = np.inf
     c2 = c0 * c0
     finite = True
     mtot = 0.0
-    for i in range(nf):
+    for i in range(lo, hi):
         m = mass[i]
         r = rho[i]
         ux, uy, uz = vel[i, 0], vel[i, 1], vel[i, 2]
@@ -95,14 +135,8 @@ def stage_sums(pos, vel, rho, mass, shift, acc, wall_acc, drho_dt, mu_t, nu_delt
                 and math.isfinite(pos[i, 1]) and math.isfinite(pos[i, 2])
                 and math.isfinite(acc[i, 0] + acc[i, 1] + acc[i, 2] + drho_dt[i])):
             finite = False
-    # P_NF = sum m_i f_NF . u_i = -a_tank . sum m u (MODEL.md 7.2)
-    out[I_P_NF] = -(a_tank[0] * out[I_mom_x] + a_tank[1] * out[I_mom_y]
-                       + a_tank[2] * out[I_mom_z])
-    out[I_x_cm] /= mtot
-    out[I_y_cm] /= mtot
-    out[I_z_cm] /= mtot
     out[I_finite] = 1.0 if finite else 0.0
-    return out
+    out[I_MASS] = mtot
 
 
 def derived_powers(s):

@@ -149,20 +149,17 @@ def _finish_rows(nf, parent, code, g_eff, c0, clone, rho_all, shift, grad_rho, n
 @nb.njit(cache=True, parallel=True)
 def _max_displacements2(pos, ref, ref2):
     """Largest squared displacement of a particle from ref and from ref2 (one parallel pass)."""
-    n = pos.shape[0]
-    best = np.zeros((n, 2))
-    for i in nb.prange(n):
+    m1 = m2 = 0.0
+    for i in nb.prange(pos.shape[0]):
         d = d2 = 0.0
         for a in range(3):
             e = pos[i, a] - ref[i, a]
             e2 = pos[i, a] - ref2[i, a]
             d += e * e
             d2 += e2 * e2
-        best[i, 0] = d
-        best[i, 1] = d2
-    if n == 0:
-        return 0.0, 0.0
-    return best[:, 0].max(), best[:, 1].max()
+        m1 = max(m1, d)
+        m2 = max(m2, d2)
+    return m1, m2
 
 
 @nb.njit(cache=True, parallel=True)
