@@ -54,7 +54,7 @@ MODEL_SCHEMA = {
     "settling_jitter": ("number", ">=0", 0.1),
     "neighbour_skin": ("number", ">=0", 0.1),
     "neighbour_inner_skin": ("number", ">=0", 0.03),
-    "precision": ("choice", ("float64", "float32"), "float64"),
+    "precision": ("choice", ("float32", "float64"), "float32"),
 }
 
 OUTPUT_SCHEMA = {

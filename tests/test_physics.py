@@ -64,9 +64,13 @@ def test_mass_is_exact_and_weight_on_tank(rest_run):
 
 
 def test_stage_energy_identity_and_force_equivalence():
-    """P_N explicit sum equals the residual form; wall-sum force equals the global balance."""
+    """P_N explicit sum equals the residual form; wall-sum force equals the global balance.
+
+    Identities of the scheme, to float64 round-off: run with float64 pair loops (float32 holds
+    them to float32 round-off, tests/test_precision.py)."""
     case = resolve(make_raw(liquid="castor_oil", forcing={"amplitude": 0.01, "period": 0.8},
-                            duration_periods=0.5, model={"boundary": "no-slip"}))
+                            duration_periods=0.5, model={"boundary": "no-slip",
+                                                         "precision": "float64"}))
     r = run_case(case)
     s = r["series"]
     scale = np.max(np.abs(s["P_V"])) + np.max(np.abs(s["P_NF"]))
@@ -78,10 +82,11 @@ def test_stage_energy_identity_and_force_equivalence():
 
 @pytest.fixture(scope="module")
 def forced_viscous_run():
-    # no-slip imposed: the wall layer (3.6 mm = 0.12 dx at N = 5) is below the auto threshold
+    # no-slip imposed: the wall layer (3.6 mm = 0.12 dx at N = 5) is below the auto threshold;
+    # float64 pair loops: the force identity below is checked to float64 round-off
     case = resolve(make_raw(liquid="castor_oil", duration_periods=10,
                             forcing={"amplitude": 0.006, "period": 0.82, "ramp_periods": 2},
-                            model={"boundary": "no-slip"}))
+                            model={"boundary": "no-slip", "precision": "float64"}))
     return case, run_case(case)
 
 
