@@ -32,16 +32,20 @@ I_MASS = len(SUMS)  # the block's mass, after the SUMS slots of a block row
 @nb.njit(cache=True, parallel=True)
 def stage_sums(pos, vel, rho, mass, shift, acc, wall_acc, drho_dt, mu_t, nu_delta,
                pow_visc, pow_turb, pow_diff, pow_shift_c, pow_shift_m, pow_wall,
-               body, a_tank, g, c0, rho0, mu, two_h, bounds, tol):
+               body, a_tank, g, c0, rho0, mu, two_h, bounds, tol, full=True):
     """The SUMS of one stage: N_BLOCKS fixed blocks of particles summed in parallel (each in
-    particle order), then combined in block order (sums), or by max / min."""
+    particle order), then combined in block order (sums), or by max / min.
+
+    ``full=False`` (RK stages 2-4, whose sums only feed the powers integrated over the step and
+    the finiteness check): the energies, forces, centre of mass, extrema and time-step sums are
+    left at 0 (they cost a log, two square roots and a division per particle)."""
     nf = pos.shape[0]
     part = np.zeros((N_BLOCKS, I_MASS + 1))
     for blk in nb.prange(N_BLOCKS):
         _block_sums(blk * nf // N_BLOCKS, (blk + 1) * nf // N_BLOCKS, pos, vel, rho, mass, shift,
                     acc, wall_acc, drho_dt, mu_t, nu_delta, pow_visc, pow_turb, pow_diff,
                     pow_shift_c, pow_shift_m, pow_wall, body, g, c0, rho0, mu, two_h, bounds, tol,
-                    part[blk])
+                    full, part[blk])
     out = np.zeros(I_MASS)
     mtot = 0.0
     for blk in range(N_BLOCKS):
@@ -69,72 +73,81 @@ def stage_sums(pos, vel, rho, mass, shift, acc, wall_acc, drho_dt, mu_t, nu_delt
 @nb.njit(cache=True, inline="always")
 def _block_sums(lo, hi, pos, vel, rho, mass, shift, acc, wall_acc, drho_dt, mu_t, nu_delta,
                 pow_visc, pow_turb, pow_diff, pow_shift_c, pow_shift_m, pow_wall,
-                body, g, c0, rho0, mu, two_h, bounds, tol, out):
-    """Sums of particles [lo, hi) into out (a zeroed row of SUMS slots + the mass)."""
-    out[I_rho_min] = np.inf
-    out[I_visc_dt_min] = np.inf
+                body, g, c0, rho0, mu, two_h, bounds, tol, full, out):
+    """Sums of particles [lo, hi) into out (a row of SUMS slots + the mass).
+
+    Local accumulators, stored once at the end: accumulating into out[k] directly chains every
+    addition through memory (out may alias the inputs for the compiler) and was 4x slower."""
     c2 = c0 * c0
     finite = True
-    mtot = 0.0
+    mtot = e_k = e_p = e_c = mom_x = mom_y = mom_z = 0.0
+    p_v = p_vt = p_d = p_sc = p_sm = p_sg = p_w = de_k = de_p = de_c = 0.0
+    f_x = f_y = f_z = fg_x = fg_y = fg_z = x_cm = y_cm = z_cm = n_out = 0.0
+    max_speed = max_acc = rho_max = nu_t_max = nu_delta_max = 0.0
+    rho_min = visc_dt_min = np.inf
     for i in range(lo, hi):
         m = mass[i]
         r = rho[i]
         ux, uy, uz = vel[i, 0], vel[i, 1], vel[i, 2]
         mtot += m
         u2 = ux * ux + uy * uy + uz * uz
-        out[I_E_K] += 0.5 * m * u2
-        out[I_E_P] += m * g * pos[i, 2]
-        out[I_E_C] += m * c2 * (math.log(r / rho0) + rho0 / r - 1.0)
-        out[I_mom_x] += m * ux
-        out[I_mom_y] += m * uy
-        out[I_mom_z] += m * uz
-        out[I_P_V] += pow_visc[i]
-        out[I_P_V_turb] += pow_turb[i]
-        out[I_P_D] += pow_diff[i]
-        out[I_P_shift_C] += pow_shift_c[i]
-        out[I_P_shift_M] += pow_shift_m[i]
-        out[I_P_shift_g] += m * g * shift[i, 2]
-        out[I_P_wall] += pow_wall[i]
-        out[I_dE_K] += m * (ux * acc[i, 0] + uy * acc[i, 1] + uz * acc[i, 2])
-        out[I_dE_P] += m * g * (uz + shift[i, 2])
+        mom_x += m * ux
+        mom_y += m * uy
+        mom_z += m * uz
+        p_v += pow_visc[i]
+        p_vt += pow_turb[i]
+        p_d += pow_diff[i]
+        p_sc += pow_shift_c[i]
+        p_sm += pow_shift_m[i]
+        p_sg += m * g * shift[i, 2]
+        p_w += pow_wall[i]
+        de_k += m * (ux * acc[i, 0] + uy * acc[i, 1] + uz * acc[i, 2])
+        de_p += m * g * (uz + shift[i, 2])
         p = c2 * (r - rho0)
-        out[I_dE_C] += m / r * p / r * drho_dt[i]
-        out[I_F_x] -= m * wall_acc[i, 0]
-        out[I_F_y] -= m * wall_acc[i, 1]
-        out[I_F_z] -= m * wall_acc[i, 2]
-        out[I_Fg_x] -= m * (acc[i, 0] - body[0])
-        out[I_Fg_y] -= m * (acc[i, 1] - body[1])
-        out[I_Fg_z] -= m * (acc[i, 2] - body[2])
-        out[I_x_cm] += m * pos[i, 0]
-        out[I_y_cm] += m * pos[i, 1]
-        out[I_z_cm] += m * pos[i, 2]
-        sp = math.sqrt(u2)
-        if sp > out[I_max_speed]:
-            out[I_max_speed] = sp
-        a = math.sqrt(acc[i, 0] ** 2 + acc[i, 1] ** 2 + acc[i, 2] ** 2)
-        if a > out[I_max_acc]:
-            out[I_max_acc] = a
-        if r < out[I_rho_min]:
-            out[I_rho_min] = r
-        if r > out[I_rho_max]:
-            out[I_rho_max] = r
-        nt = mu_t[i] / rho0
-        if nt > out[I_nu_t_max]:
-            out[I_nu_t_max] = nt
-        if nu_delta[i] > out[I_nu_delta_max]:
-            out[I_nu_delta_max] = nu_delta[i]
-        vd = two_h * two_h * r / (mu + mu_t[i]) if (mu + mu_t[i]) > 0.0 else np.inf
-        if vd < out[I_visc_dt_min]:
-            out[I_visc_dt_min] = vd
-        for ax in range(3):
-            x = pos[i, ax]
-            if x < -tol or x > bounds[ax] + tol:
-                out[I_n_outside] += 1.0
-                break
+        de_c += m / r * p / r * drho_dt[i]
         if not (math.isfinite(u2) and math.isfinite(r) and math.isfinite(pos[i, 0])
                 and math.isfinite(pos[i, 1]) and math.isfinite(pos[i, 2])
                 and math.isfinite(acc[i, 0] + acc[i, 1] + acc[i, 2] + drho_dt[i])):
             finite = False
+        if not full:
+            continue
+        e_k += 0.5 * m * u2
+        e_p += m * g * pos[i, 2]
+        e_c += m * c2 * (math.log(r / rho0) + rho0 / r - 1.0)
+        f_x -= m * wall_acc[i, 0]
+        f_y -= m * wall_acc[i, 1]
+        f_z -= m * wall_acc[i, 2]
+        fg_x -= m * (acc[i, 0] - body[0])
+        fg_y -= m * (acc[i, 1] - body[1])
+        fg_z -= m * (acc[i, 2] - body[2])
+        x_cm += m * pos[i, 0]
+        y_cm += m * pos[i, 1]
+        z_cm += m * pos[i, 2]
+        max_speed = max(max_speed, math.sqrt(u2))
+        max_acc = max(max_acc, math.sqrt(acc[i, 0] ** 2 + acc[i, 1] ** 2 + acc[i, 2] ** 2))
+        rho_min = min(rho_min, r)
+        rho_max = max(rho_max, r)
+        nu_t_max = max(nu_t_max, mu_t[i] / rho0)
+        nu_delta_max = max(nu_delta_max, nu_delta[i])
+        if (mu + mu_t[i]) > 0.0:
+            visc_dt_min = min(visc_dt_min, two_h * two_h * r / (mu + mu_t[i]))
+        for ax in range(3):
+            x = pos[i, ax]
+            if x < -tol or x > bounds[ax] + tol:
+                n_out += 1.0
+                break
+    out[I_E_K], out[I_E_P], out[I_E_C] = e_k, e_p, e_c
+    out[I_mom_x], out[I_mom_y], out[I_mom_z] = mom_x, mom_y, mom_z
+    out[I_P_V], out[I_P_V_turb], out[I_P_D] = p_v, p_vt, p_d
+    out[I_P_shift_C], out[I_P_shift_M], out[I_P_shift_g], out[I_P_wall] = p_sc, p_sm, p_sg, p_w
+    out[I_dE_K], out[I_dE_P], out[I_dE_C] = de_k, de_p, de_c
+    out[I_F_x], out[I_F_y], out[I_F_z] = f_x, f_y, f_z
+    out[I_Fg_x], out[I_Fg_y], out[I_Fg_z] = fg_x, fg_y, fg_z
+    out[I_x_cm], out[I_y_cm], out[I_z_cm] = x_cm, y_cm, z_cm
+    out[I_max_speed], out[I_max_acc] = max_speed, max_acc
+    out[I_rho_min], out[I_rho_max] = rho_min, rho_max
+    out[I_nu_t_max], out[I_nu_delta_max], out[I_visc_dt_min] = nu_t_max, nu_delta_max, visc_dt_min
+    out[I_n_outside] = n_out
     out[I_finite] = 1.0 if finite else 0.0
     out[I_MASS] = mtot
 

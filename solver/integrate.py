@@ -146,11 +146,12 @@ def _finish_rows(nf, parent, code, g_eff, c0, clone, rho_all, shift, grad_rho, n
             _pack_row(jd, k, J_S, J_MT + 1, x_off, rho0, jd32)
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True)
 def _max_displacements2(pos, ref, ref2):
-    """Largest squared displacement of a particle from ref and from ref2 (one parallel pass)."""
+    """Largest squared displacement of a particle from ref and from ref2 (one pass; serial: a
+    parallel region costs ~20 us to start, more than this pass at N = 10-20)."""
     m1 = m2 = 0.0
-    for i in nb.prange(pos.shape[0]):
+    for i in range(pos.shape[0]):
         d = d2 = 0.0
         for a in range(3):
             e = pos[i, a] - ref[i, a]
@@ -340,8 +341,9 @@ class Solver:
         self.cgstart = np.empty(self.nf, np.int64)
         self.cend = np.empty(self.nf, np.int64)
 
-    def rates(self, t, pos, vel, rho, mass):
-        """One RK stage at time t: fills self.acc, self.drho, self.shift[:nf]; returns stage sums."""
+    def rates(self, t, pos, vel, rho, mass, full=True):
+        """One RK stage at time t: fills self.acc, self.drho, self.shift[:nf]; returns stage sums
+        (with ``full=False`` only the powers and the finiteness flag: diagnostics.stage_sums)."""
         # Two lists (issue 3): the Verlet list (2h + skin, cell-list build, with the ghost set) and
         # the inner list the pair loops use (2h + inner skin, compacted from the Verlet list).  The
         # inner one is refreshed when a particle has moved half the inner skin; it is complete
@@ -396,7 +398,7 @@ class Solver:
                      pw)
         sums = dg.stage_sums(pos, vel, rho, mass, self.shift, self.acc, self.wall_acc, self.drho,
                              self.mu_t, self.nu_delta, pv, pt, pd, psc, psm, pw, body, a_tank, G,
-                             self.c0, self.rho0, self.mu, self.two_h, self.bounds, self.two_h)
+                             self.c0, self.rho0, self.mu, self.two_h, self.bounds, self.two_h, full)
         return sums
 
     # -- time step ---------------------------------------------------------------------------
@@ -434,7 +436,7 @@ class Solver:
                              self.drho, kpos, kvel, krho, c * dt, state.pos, state.vel, state.rho,
                              ypos, yvel, yrho)
             w_prev, vel_prev = w, yvel
-            sums = self.rates(tc, ypos, yvel, yrho, state.mass)
+            sums = self.rates(tc, ypos, yvel, yrho, state.mass, full=False)
             if sums[S["finite"]] == 0.0:
                 bad = ~(np.isfinite(self.acc).all(axis=1) & np.isfinite(self.drho)
                         & np.isfinite(ypos).all(axis=1))

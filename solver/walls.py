@@ -125,9 +125,10 @@ def update_ghost_state(nf, parent, code, bounds, g_eff, c0, rho0, no_slip, clone
                         pos, u_fs, p[i], rho[i], vol[i], pos, u_fs, u_vis, rho, p, vol)
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True)
 def copy_ghost_lambda(nf, parent, lam):
-    for g in nb.prange(parent.shape[0]):
+    # serial: a parallel region costs ~20 us to start, more than this copy at N = 10-20
+    for g in range(parent.shape[0]):
         lam[nf + g] = lam[parent[g]]
 
 
