@@ -19,7 +19,7 @@ from .diagnostics import S
 from .kernels import wendland_w
 from .neighbors import build_neighbour_list_split, compact_neighbour_list
 from .rates import (J_GR, J_MT, J_ND, J_P, J_RHO, J_S, J_U, J_UV, J_VOL, J_X, NJ, loop_a2_shifting,
-                    loop_a_gradients, loop_b_rates, loop_constants)
+                    loop_a_gradients, loop_b_rates, loop_constants, mark_surface_vicinity)
 from .walls import copy_ghost_lambda, generate_ghosts, ghost_fields_row, ghost_state_row
 
 
@@ -132,13 +132,14 @@ def _load_stage(pos, vel, rho, mass, c0, rho0, parent, code, bounds, g_eff, no_s
             _pack_row(jd, k, J_UV, NJ, x_off, rho0, jd32)
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True)
 def _finish_rows(nf, parent, code, g_eff, c0, clone, rho_all, shift, grad_rho, nu_delta, mu_t,
                  jd, single, x_off, rho0, jd32):
     """Ghost rows of the loop-A fields (walls.ghost_fields_row); with ``single`` the float32 copy
-    of those columns (J_S..J_MT) for every row."""
+    of those columns (J_S..J_MT) for every row.  Serial: memory-bound, and as fast as a parallel
+    loop at N = 10 (0.10 vs 0.12 ms), < 1 % of a stage at N = 40."""
     inv_c2 = 1.0 / (c0 * c0)
-    for k in nb.prange(0 if single else nf, nf + parent.shape[0]):
+    for k in range(0 if single else nf, nf + parent.shape[0]):
         if k >= nf:
             ghost_fields_row(k - nf, k, parent[k - nf], code, g_eff, inv_c2, clone, rho_all,
                              shift, grad_rho, nu_delta, mu_t)
@@ -291,6 +292,7 @@ class Solver:
         self.shift_raw = z3(nt)
         self.norm_d = np.zeros(nt)
         self.n_neigh = np.zeros(nf, np.int64)
+        self.near_surface = np.zeros(nf, np.bool_)
         if not hasattr(self, "acc") or self.acc.shape[0] != nf:
             self.acc, self.wall_acc, self.drho = z3(nf), z3(nf), np.zeros(nf)
             self.powers = [np.zeros(nf) for _ in range(6)]
@@ -386,9 +388,13 @@ class Solver:
                          self.lam, self.lmat, self.normal, self.shift_raw, self.grad_rho,
                          self.norm_d, self.nu_delta, self.mu_t, self.n_neigh)
         copy_ghost_lambda(nf, self.parent, self.lam)
+        if self.vicinity and self.shifting:
+            mark_surface_vicinity(nf, self.start, self.cend, self.cidx, jflat, self.kc, self.lam,
+                                  self.parent, self.near_surface)
         loop_a2_shifting(nf, self.start, self.cend, self.cidx, jflat, self.kc,
                          self.lam, self.lmat, self.normal, self.shift_raw, self.n_neigh, u_cap,
-                         self.vicinity, self.lambda_normal, self.shifting, self.shift)
+                         self.vicinity, self.near_surface, self.lambda_normal, self.shifting,
+                         self.shift)
         _finish_rows(nf, self.parent, self.code, body, self.c0, clone, self.rho_all, self.shift,
                      self.grad_rho, self.nu_delta, self.mu_t, self.jd, self.single, self.x_off,
                      self.rho0, self.jd_loops)

@@ -226,13 +226,44 @@ def loop_a_gradients(nf, start, end, idx, jd, kc, w_dx,
 
 
 @nb.njit(cache=True, parallel=True, fastmath=True)
+def mark_surface_vicinity(nf, start, end, idx, jd, kc, lam, parent, near):
+    """near[i] = True for every fluid i within 2h of a particle with lambda <= 0.75 (the
+    vicinity rule of MODEL.md 3.2, correction 4), marked from the surface particles' side.
+
+    The rule is symmetric in the pair, so each fluid p with lambda_p <= 0.75 marks its fluid
+    neighbours within 2h, and for a ghost neighbour (an image of fluid i) marks i: i is within 2h
+    of p's image exactly when p is within 2h of i's (same mirror), and i's image is in p's list.
+    Marking from the ~10 % surface particles replaces a scan of every particle's neighbours
+    (issue 3).  Concurrent stores write the same value (True).
+    """
+    two_h = kc[KC_TWO_H]
+    two_h2 = two_h * two_h
+    for i in nb.prange(nf):
+        near[i] = False
+    for p in nb.prange(nf):
+        if lam[p] <= LAMBDA_SURFACE:
+            near[p] = True
+            bp = p * NJ
+            xp, yp, zp = jd[bp + J_X], jd[bp + J_X + 1], jd[bp + J_X + 2]
+            for k in range(start[p], end[p]):
+                j = idx[k]
+                b = j * NJ
+                dx = xp - jd[b + J_X]
+                dy = yp - jd[b + J_X + 1]
+                dz = zp - jd[b + J_X + 2]
+                if dx * dx + dy * dy + dz * dz < two_h2:
+                    near[j if j < nf else parent[j - nf]] = True
+
+
+@nb.njit(cache=True, parallel=True, fastmath=True)
 def loop_a2_shifting(nf, start, end, idx, jd, kc, lam, lmat, normal, shift_raw, n_neigh, u_cap,
-                     vicinity, lambda_normal, enabled, shift):
+                     vicinity, near_surface, lambda_normal, enabled, shift):
     """Final shifting velocity: free-surface rule first, then the cap |du| <= U_max/2 (3.1-3.2).
 
     Band rule: 0.4 <= lambda_i <= 0.75 keeps only the tangential part; lambda_i < 0.4 or fewer than
     10 neighbours gives du = 0.  Vicinity rule (default, correction 4): a particle with a neighbour
-    of lambda_j <= 0.75 also loses its outward normal component (kept when it points inwards).
+    of lambda_j <= 0.75 (near_surface[i], from mark_surface_vicinity) also loses its outward normal
+    component (kept when it points inwards).
 
     With ``lambda_normal`` the normal of a particle to be projected is n = -<grad lambda>^L / |.|
     (lambda falls towards the surface; PySPH delta+ practice) instead of the kernel-sum normal of
@@ -241,9 +272,8 @@ def loop_a2_shifting(nf, start, end, idx, jd, kc, lam, lmat, normal, shift_raw, 
 
     jd: flat particle rows (columns J_*), kc: loop_constants in jd's precision.
     """
-    inv_h, aw, af, two_h = kc[KC_INV_H], kc[KC_AW], kc[KC_AF], kc[KC_TWO_H]
+    inv_h, aw, af = kc[KC_INV_H], kc[KC_AW], kc[KC_AF]
     zero, half, one, two = kc[KC_ZERO], kc[KC_HALF], kc[KC_ONE], kc[KC_TWO]
-    two_h2 = two_h * two_h
     for i in nb.prange(nf):
         sx, sy, sz = shift_raw[i, 0], shift_raw[i, 1], shift_raw[i, 2]
         li = lam[i]
@@ -251,22 +281,9 @@ def loop_a2_shifting(nf, start, end, idx, jd, kc, lam, lmat, normal, shift_raw, 
             sx = sy = sz = 0.0
         else:
             band = li <= LAMBDA_SURFACE
-            near = band
+            near = band or (vicinity and near_surface[i])
             bi = i * NJ
             xi, yi, zi = jd[bi + J_X], jd[bi + J_X + 1], jd[bi + J_X + 2]
-            if (not near) and vicinity:
-                # lambda_j is tested first: for a particle below the surface layer the branch is
-                # almost never taken, so the scan costs a load per neighbour
-                for k in range(start[i], end[i]):
-                    j = idx[k]
-                    if lam[j] <= LAMBDA_SURFACE:
-                        b = j * NJ
-                        dx = xi - jd[b + J_X]
-                        dy = yi - jd[b + J_X + 1]
-                        dz = zi - jd[b + J_X + 2]
-                        if dx * dx + dy * dy + dz * dz < two_h2:
-                            near = True
-                            break
             if near and lambda_normal:
                 glx = gly = glz = 0.0
                 for k in range(start[i], end[i]):
