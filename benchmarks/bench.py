@@ -35,12 +35,13 @@ PAPER = {
 }
 
 
-PRECISION = "float64"  # model.precision of the benchmark cases (--precision)
+PRECISION = None  # model.precision of the benchmark cases (--precision; None: the model default)
 
 
 def case_for(N, sim_time):
     raw = dict(PAPER, resolution=N, end_time=sim_time)
-    raw["model"] = dict(PAPER["model"], precision=PRECISION)
+    if PRECISION is not None:
+        raw["model"] = dict(PAPER["model"], precision=PRECISION)
     return resolve(raw)
 
 
@@ -70,6 +71,7 @@ def profile(case):
 
     saved = []
     for mod, name in ((integrate, "loop_a_gradients"), (integrate, "loop_a2_shifting"),
+                      (integrate, "mark_surface_vicinity"),
                       (integrate, "loop_b_rates"), (integrate, "_load_stage"),
                       (integrate, "_finish_rows"), (integrate, "copy_ghost_lambda"),
                       (integrate, "build_neighbour_list_split"), (integrate, "generate_ghosts"),
@@ -136,8 +138,8 @@ def main(argv=None):
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--profile", action="store_true")
-    ap.add_argument("--precision", choices=("float64", "float32"), default="float64",
-                    help="model.precision of the pair loops")
+    ap.add_argument("--precision", choices=("float64", "float32"), default=None,
+                    help="model.precision of the pair loops (default: the model's default)")
     ap.add_argument("--single", type=int, default=None, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     global PRECISION
@@ -147,14 +149,17 @@ def main(argv=None):
         return
     numba.set_num_threads(args.threads)
     print(f"threads {args.threads} (layer {numba.config.THREADING_LAYER}, OMP_WAIT_POLICY="
-          f"{os.environ.get('OMP_WAIT_POLICY')}), precision {args.precision}, cpus {os.cpu_count()}, "
+          f"{os.environ.get('OMP_WAIT_POLICY')}), precision {case_for(10, 0.1).model['precision']}, "
+          f"cpus {os.cpu_count()}, "
           f"load before {os.getloadavg()[0]:.2f}")
     print(f"{'N':>4} {'fluid':>8} {'steps':>6} {'dt[s]':>9} {'fps/s':>10} {'wall/sim':>9} "
           f"{'peakRSS[MB]':>11} {'RSS/run[MB]':>14} {'load':>5}")
     for N in args.N:
         t = args.time40 if N >= 40 else args.time
         cmd = [sys.executable, __file__, "--single", str(N), "--time", str(t), "--threads",
-               str(args.threads), "--repeat", str(args.repeat), "--precision", args.precision]
+               str(args.threads), "--repeat", str(args.repeat)]
+        if args.precision is not None:
+            cmd += ["--precision", args.precision]
         out = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
         d = json.loads(out.strip().splitlines()[-1])
         print(f"{N:4d} {d['fluid']:8d} {d['steps']:6d} {d['dt']:9.3e} {d['fps']:10.3e} "

@@ -132,14 +132,13 @@ def _load_stage(pos, vel, rho, mass, c0, rho0, parent, code, bounds, g_eff, no_s
             _pack_row(jd, k, J_UV, NJ, x_off, rho0, jd32)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, parallel=True)
 def _finish_rows(nf, parent, code, g_eff, c0, clone, rho_all, shift, grad_rho, nu_delta, mu_t,
                  jd, single, x_off, rho0, jd32):
     """Ghost rows of the loop-A fields (walls.ghost_fields_row); with ``single`` the float32 copy
-    of those columns (J_S..J_MT) for every row.  Serial: memory-bound, and as fast as a parallel
-    loop at N = 10 (0.10 vs 0.12 ms), < 1 % of a stage at N = 40."""
+    of those columns (J_S..J_MT) for every row."""
     inv_c2 = 1.0 / (c0 * c0)
-    for k in range(0 if single else nf, nf + parent.shape[0]):
+    for k in nb.prange(nf + parent.shape[0]):
         if k >= nf:
             ghost_fields_row(k - nf, k, parent[k - nf], code, g_eff, inv_c2, clone, rho_all,
                              shift, grad_rho, nu_delta, mu_t)

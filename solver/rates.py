@@ -238,8 +238,7 @@ def mark_surface_vicinity(nf, start, end, idx, jd, kc, lam, parent, near):
     """
     two_h = kc[KC_TWO_H]
     two_h2 = two_h * two_h
-    for i in nb.prange(nf):
-        near[i] = False
+    near[:] = False
     for p in nb.prange(nf):
         if lam[p] <= LAMBDA_SURFACE:
             near[p] = True
