@@ -19,7 +19,7 @@ from .case import CaseError, load_raw, natural_frequency, resolve
 # Measured throughput (fluid-particle-steps per second per thread, benchmarks/bench.py at N = 10-40,
 # 2-core machine, 2026-12-13, after the issue-3 speed work) used only for the wall-time estimate of
 # `info` (from the lattice; a sloshing run costs more: the neighbour list is rebuilt more often).
-ESTIMATE_PARTICLE_STEPS_PER_S_PER_THREAD = 8.3e4  # 1.66e5 on 2 threads at N = 10
+ESTIMATE_PARTICLE_STEPS_PER_S_PER_THREAD = 1.07e5  # 2.14e5 on 2 threads at N = 10 (float32 loops)
 
 
 def _parser():
