@@ -173,23 +173,29 @@ def _axpy_state(pos0, vel0, rho0_, c, dpos, dvel, drho, pos, vel, rho):
         rho[i] = rho0_[i] + c * drho[i]
 
 
+@nb.njit(cache=True, inline="always")
+def _accumulate_row(i, w, reset, vel, shift, acc, drho, kpos, kvel, krho):
+    """Row i of k_sum (+)= w k for the RK4 combination; position rate is u + du."""
+    for a in range(3):
+        vp = w * (vel[i, a] + shift[i, a])
+        va = w * acc[i, a]
+        if reset:
+            kpos[i, a] = vp
+            kvel[i, a] = va
+        else:
+            kpos[i, a] += vp
+            kvel[i, a] += va
+    if reset:
+        krho[i] = w * drho[i]
+    else:
+        krho[i] += w * drho[i]
+
+
 @nb.njit(cache=True, parallel=True)
 def _accumulate(w, vel, shift, acc, drho, kpos, kvel, krho, reset):
-    """k_sum (+)= w k for the RK4 combination; position rate is u + du."""
+    """k_sum (+)= w k for the RK4 combination (the last stage of a step)."""
     for i in nb.prange(vel.shape[0]):
-        for a in range(3):
-            vp = w * (vel[i, a] + shift[i, a])
-            va = w * acc[i, a]
-            if reset:
-                kpos[i, a] = vp
-                kvel[i, a] = va
-            else:
-                kpos[i, a] += vp
-                kvel[i, a] += va
-        if reset:
-            krho[i] = w * drho[i]
-        else:
-            krho[i] += w * drho[i]
+        _accumulate_row(i, w, reset, vel, shift, acc, drho, kpos, kvel, krho)
 
 
 @nb.njit(cache=True, parallel=True)
@@ -199,21 +205,10 @@ def _accumulate_next(w, reset, vel, shift, acc, drho, kpos, kvel, krho, c, pos0,
     stage (k = (u + du, du/dt, drho/dt)) in one parallel loop.  vel may be yvel: each element is
     read before it is overwritten."""
     for i in nb.prange(vel.shape[0]):
+        _accumulate_row(i, w, reset, vel, shift, acc, drho, kpos, kvel, krho)
         for a in range(3):
-            vp = vel[i, a] + shift[i, a]
-            va = acc[i, a]
-            if reset:
-                kpos[i, a] = w * vp
-                kvel[i, a] = w * va
-            else:
-                kpos[i, a] += w * vp
-                kvel[i, a] += w * va
-            ypos[i, a] = pos0[i, a] + c * vp
-            yvel[i, a] = vel0[i, a] + c * va
-        if reset:
-            krho[i] = w * drho[i]
-        else:
-            krho[i] += w * drho[i]
+            ypos[i, a] = pos0[i, a] + c * (vel[i, a] + shift[i, a])
+            yvel[i, a] = vel0[i, a] + c * acc[i, a]
         yrho[i] = rho0_[i] + c * drho[i]
 
 
@@ -254,7 +249,6 @@ class Solver:
         # model.precision: the pair loops run on self.jd (float64) or on a float32 copy of it
         self.single = m["precision"] == "float32"
         ftype = np.float32 if self.single else np.float64
-        self.ftype = ftype
         self.kc = loop_constants(self.h, ftype)
         self.w_dx_c = ftype(self.w_dx)
         self.mu_c = ftype(self.mu)

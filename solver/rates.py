@@ -22,7 +22,7 @@ import math
 import numba as nb
 import numpy as np
 
-from .kernels import wendland_pair
+from .kernels import wendland_constants, wendland_pair
 
 K_VISC = 10.0  # 2 (d + 2) for d = 3 (MODEL.md 4.4)
 SHIFT_R = 0.2  # anti-clumping coefficient R (MODEL.md 3.1)
@@ -47,10 +47,10 @@ def loop_constants(h, dtype=np.float64):
     """``kc`` of the pair loops in ``dtype``: Wendland constants (1/h, alpha, -5 alpha/h^2), 2h,
     the r^2 floor 1e-12 h^2, the literals 0, 1/2, 1, 2, the denominator guard of the harmonic means
     (1e-300 in float64, 1e-30 in float32: a + b + tiny is 0 only if a = b = 0), K_VISC, SHIFT_R."""
-    alpha = 21.0 / (16.0 * math.pi * h ** 3)
+    inv_h, aw, af = wendland_constants(h)
     tiny = 1e-300 if np.dtype(dtype) == np.float64 else 1e-30
-    return np.array([1.0 / h, alpha, -5.0 * alpha / h ** 2, 2.0 * h, 1e-12 * h * h, 0.0, 0.5, 1.0,
-                     2.0, tiny, K_VISC, SHIFT_R], dtype=dtype)
+    return np.array([inv_h, aw, af, 2.0 * h, 1e-12 * h * h, 0.0, 0.5, 1.0, 2.0, tiny, K_VISC,
+                     SHIFT_R], dtype=dtype)
 
 
 @nb.njit(cache=True, inline="always")
