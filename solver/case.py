@@ -59,7 +59,7 @@ MODEL_SCHEMA = {
 
 OUTPUT_SCHEMA = {
     "sample_every_periods": ("number", ">0", 0.025),
-    "snapshot_every_periods": ("number_or_none", ">0", None),
+    "snapshot_every_periods": ("number_auto_or_null", ">0", "auto"),
     "snapshot_periods": ("list", ">=0", []),
     "snapshot_times": ("list", ">=0", []),
     "progress_every_seconds": ("number", ">0", 5.0),
@@ -108,6 +108,12 @@ def _check_value(key, value, kind, constraint):
         return value
     if kind == "number_or_none" and value is None:
         return value
+    if kind == "number_auto_or_null":
+        if value is None or value == "auto":
+            return value
+        if value == "none":
+            return None
+        kind = "number_or_auto_or_null"
     if kind == "number_or_auto_or_none":
         if value is None or value == "none" or value == "auto":
             return "none" if value is None else value
@@ -122,7 +128,8 @@ def _check_value(key, value, kind, constraint):
         if not isinstance(value, int) or isinstance(value, bool):
             _fail(key, value, "allowed: an integer")
     elif not _is_number(value):
-        what = {"number_or_auto": "a number or 'auto'", "number_or_none": "a number or null"}
+        what = {"number_or_auto": "a number or 'auto'", "number_or_none": "a number or null",
+                "number_or_auto_or_null": "a number, 'auto' or null"}
         _fail(key, value, "allowed: " + what.get(kind, "a number"))
     if constraint == ">0" and not value > 0:
         _fail(key, value, "allowed: a number > 0")

@@ -1,4 +1,4 @@
-"""Command line: ``sph-slosh run CASE.yaml -o OUT.h5`` and ``sph-slosh info CASE.yaml`` (DESIGN.md 3).
+"""Command line: ``sph-slosh run CASE.yaml -o OUT.h5`` and ``sph-slosh info CASE.yaml`` (docs/case-file.md).
 
 Exit codes: 0 done; 2 invalid input (nothing written), including an output folder that cannot be
 written, too little disk space, or a checkpoint of a different case; 3 the run went unstable (the
@@ -14,30 +14,47 @@ import math
 import os
 import sys
 
+from . import __version__
 from .case import CaseError, load_raw, natural_frequency, resolve
 
-# Measured throughput (fluid-particle-steps per second per thread, benchmarks/bench.py at N = 10-40,
-# 2-core machine, 2026-12-13, after the issue-3 speed work) used only for the wall-time estimate of
-# `info` (from the lattice; a sloshing run costs more: the neighbour list is rebuilt more often).
-ESTIMATE_PARTICLE_STEPS_PER_S_PER_THREAD = 1.07e5  # 2.14e5 on 2 threads at N = 10 (float32 loops)
+DESCRIPTION = ("sph-slosh: 3-D delta-LES-SPH simulation of sloshing in box tanks. 'sph-slosh run "
+               "CASE.yaml -o OUT.h5' runs one case, 'sph-slosh info CASE.yaml' shows what a run "
+               "would do and cost. The case-file keys, outputs and exit codes are described in "
+               "docs/case-file.md and docs/output.md of the project.")
+OUTPUT_SUFFIXES = (".h5", ".hdf5")
 
 
 def _parser():
-    p = argparse.ArgumentParser(prog="sph-slosh", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(prog="sph-slosh", description=DESCRIPTION)
+    p.add_argument("--version", action="version", version=f"sph-slosh {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
-    r = sub.add_parser("run", help="run one case and write an HDF5 file")
+    r = sub.add_parser("run", help="run one case and write an HDF5 file",
+                       description="Run one case and write an HDF5 file (exit codes: 0 done, 2 "
+                                   "invalid input, 3 unstable run, 4 I/O error, 130/143 stopped "
+                                   "by a signal after a checkpoint).")
     r.add_argument("case", help="case file (YAML)")
-    r.add_argument("-o", "--output", required=True, help="output HDF5 file")
+    r.add_argument("-o", "--output", required=True, help="output HDF5 file (.h5 or .hdf5)")
     r.add_argument("--threads", type=int, default=None, help="numba threads (default: all cores)")
     r.add_argument("--set", action="append", default=[], metavar="KEY.PATH=VALUE",
                    help="override a case key, e.g. --set model.boundary=no-slip (repeatable)")
     r.add_argument("--quiet", action="store_true", help="no progress line")
     r.add_argument("--restart", action="store_true",
                    help="ignore (delete) a checkpoint of an earlier attempt and start from t = 0")
-    i = sub.add_parser("info", help="derived numbers and model choices, before running")
-    i.add_argument("case")
+    r.add_argument("--overwrite", action="store_true",
+                   help="replace an existing output file (otherwise the run refuses to start)")
+    g = r.add_mutually_exclusive_group()
+    g.add_argument("--settle-cache", metavar="DIR", default=None,
+                   help="folder of cached settled states (default: $SPH_SLOSH_SETTLE_CACHE or "
+                        "~/.cache/sph-slosh/settled)")
+    g.add_argument("--no-settle-cache", action="store_true",
+                   help="settle from the lattice and store nothing")
+    i = sub.add_parser("info", help="derived numbers, model choices and cost, before running")
+    i.add_argument("case", help="case file (YAML)")
     i.add_argument("--set", action="append", default=[], metavar="KEY.PATH=VALUE")
-    i.add_argument("--threads", type=int, default=None)
+    i.add_argument("--threads", type=int, default=None, help="threads of the run (default: all cores)")
+    i.add_argument("--jobs", type=int, default=1,
+                   help="runs sharing the machine at once, for the wall-time estimate (a campaign "
+                        "runs cores / threads_per_run of them; default 1)")
     return p
 
 
@@ -46,18 +63,25 @@ def _error(msg, code=2):
     return code
 
 
-def _check_output_path(path, case=None):
-    """Fail at once (CaseError -> exit 2) if the result cannot be written: missing or read-only
-    folder (probed by creating a file: permission bits alone say nothing for root), a folder given
-    as the file, or less free disk space than the run needs."""
+def _check_output_path(path, case=None, overwrite=False):
+    """Fail at once (CaseError -> exit 2) if the result cannot be written: a name that is not an
+    HDF5 file name, an existing result (unless ``overwrite``), missing or read-only folder (probed
+    by creating a file: permission bits alone say nothing for root), a folder given as the file,
+    or less free disk space than the run needs."""
     import shutil
     import tempfile
 
     folder = os.path.dirname(os.path.abspath(path))
-    if not os.path.isdir(folder):
-        raise CaseError(f"output '{path}': folder '{folder}' does not exist")
     if os.path.isdir(path):
         raise CaseError(f"output '{path}': is a folder, expected a file name")
+    if not path.lower().endswith(OUTPUT_SUFFIXES):
+        raise CaseError(f"output '{path}': allowed: a file name ending in "
+                        + " or ".join(OUTPUT_SUFFIXES) + " (the result is an HDF5 file)")
+    if not os.path.isdir(folder):
+        raise CaseError(f"output '{path}': folder '{folder}' does not exist")
+    if os.path.exists(path) and not overwrite:
+        raise CaseError(f"output '{path}': exists already; pass --overwrite to replace it, or "
+                        "choose another name")
     try:
         with tempfile.NamedTemporaryFile(dir=folder, prefix=".sph-slosh-probe-"):
             pass
@@ -73,13 +97,12 @@ def _check_output_path(path, case=None):
 
 def estimated_output_bytes(case):
     """Rough size of the output file plus one checkpoint [bytes]."""
+    from .simulation import snapshot_times
     n = case.n_fluid
-    samples = case.end_time / (case.output["sample_every_periods"] * case.period) + 1
-    n_snap = len(case.output["snapshot_periods"]) + len(case.output["snapshot_times"])
-    if case.output["snapshot_every_periods"]:
-        n_snap += case.end_time / (case.output["snapshot_every_periods"] * case.period) + 1
-    series = 60 * 8 * samples
-    return int(2 * series + n_snap * n * 12 * 8 + n * 11 * 8 + 1e6)
+    samples = case.end_time / (case.output["sample_every_periods"] * case.period) + 2
+    n_snap = len(snapshot_times(case)[0])
+    series = 70 * 8 * samples
+    return int(2 * series + n_snap * n * 9 * 8 + n * 11 * 8 + 1e6)
 
 
 def _set_threads(threads):
@@ -94,9 +117,11 @@ def _set_threads(threads):
     return n
 
 
-def info_text(case, threads=1):
-    from .walls import generate_ghosts
+def info_text(case, threads=1, jobs=1):
+    from .cost import estimate, format_seconds
     from .initial import lattice
+    from .simulation import case_warnings, settling_time, snapshot_cadence, snapshot_times
+    from .walls import generate_ghosts
     import numpy as np
 
     pos, _ = lattice(case)
@@ -107,8 +132,9 @@ def info_text(case, threads=1):
     dt_ac = m["cfl"] * two_h / case.c0
     dt_visc = m["dt_viscous_factor"] * two_h ** 2 / case.nu
     dt = min(dt_ac, dt_visc)
-    steps = math.ceil(case.end_time / dt)
-    est = case.n_fluid * steps / (ESTIMATE_PARTICLE_STEPS_PER_S_PER_THREAD * max(1, threads))
+    est = estimate(case, threads, jobs)
+    snaps = snapshot_times(case)[0]
+    cadence = snapshot_cadence(case)
     lines = [
         f"case           {case.name}: {case.liquid_name} (rho0 = {case.rho0} kg/m^3, nu = {case.nu:.4g} m^2/s)",
         f"tank           L x W x D = {case.length} x {case.width} x {case.height} m, fill H = {case.depth} m",
@@ -119,13 +145,18 @@ def info_text(case, threads=1):
         f"kernel         Wendland C2, 2h = {m['kernel_support']} dx = {two_h * 1e3:.3f} mm",
         f"sound speed    c0 = {case.c0:.4g} m/s",
         f"time step      acoustic {dt_ac:.4g} s, viscous {dt_visc:.4g} s -> <= {dt:.4g} s "
-        f"({'viscous' if dt_visc < dt_ac else 'acoustic'} governs at start); ~{steps} steps",
+        f"({'viscous' if dt_visc < dt_ac else 'acoustic'} governs at start); ~{est['steps']} steps",
+        f"settling       {settling_time(case):.4g} s before t = 0, ~{est['settle_steps']} steps "
+        "(cached: runs that share its inputs settle once)",
         f"duration       {case.end_time:.4g} s = {case.end_time / case.period:.4g} forcing periods",
         f"forcing        A = {case.amplitude} m, T = {case.period:.5g} s (T/T1 = "
         f"{case.period / case.T1:.4g}), ramp {case.ramp_periods} T",
         f"Reynolds       Re = sqrt(gH) H / nu = {case.reynolds:.4g}",
         f"boundary layer Stokes sqrt(2 nu/sigma1) = {case.stokes_layer * 1e3:.3f} mm "
         f"= {case.stokes_layer / case.dx:.3f} dx",
+        f"snapshots      {len(snaps)} ("
+        + (f"every {cadence / case.period:.4g} T, " if cadence else "")
+        + f"the final state included), {len(snaps) * case.n_fluid * 72 / 1e6:.3g} MB",
     ]
     for mn in ((1, 0), (0, 1), (1, 1), (2, 0)):
         s, _ = natural_frequency(case.length, case.width, case.depth, *mn)
@@ -136,7 +167,17 @@ def info_text(case, threads=1):
     lines.append("decisions:")
     for k, v in case.decisions.items():
         lines.append(f"  {k:26s} {v}")
-    lines.append(f"wall-time estimate  ~{est:.0f} s on {threads} thread(s) (rough; see README)")
+    u = est["uncertainty"]
+    lines.append(
+        f"wall-time estimate  ~{format_seconds(est['wall_s'])} (-{100 * u:.0f} %/+{100 * u:.0f} %) "
+        f"on {threads} thread(s){f', {jobs} runs sharing the machine' if jobs > 1 else ''}: kernels "
+        f"{format_seconds(est['compile_s'])} ({'cached' if est['cached'] else 'first compilation'}), "
+        f"settling {format_seconds(est['settle_s'])} (none if cached), run "
+        f"{format_seconds(est['run_s'])}; calibrated on the development machine "
+        "(docs/performance.md; SPH_SLOSH_SPEED_FACTOR rescales it)")
+    lines.append(f"memory estimate     ~{est['memory_mb']:.0f} MB peak")
+    for w in case_warnings(case):
+        lines.append(f"warning: {w}")
     return "\n".join(lines)
 
 
@@ -147,11 +188,18 @@ def main(argv=None):
         case = resolve(load_raw(args.case, args.set))
         threads = _set_threads(args.threads)
         if args.command == "info":
-            print(info_text(case, threads))
+            if args.jobs < 1:
+                raise CaseError(f"--jobs: got {args.jobs}; allowed: an integer >= 1")
+            print(info_text(case, threads, args.jobs))
             return 0
-        _check_output_path(args.output, case)
+        _check_output_path(args.output, case, overwrite=args.overwrite)
     except CaseError as exc:
         return _error(str(exc))
+    from .settle_cache import default_dir
+    from .simulation import case_warnings
+    for w in case_warnings(case):
+        sys.stderr.write(f"sph-slosh: warning: {w}\n")
+    settle_cache = None if args.no_settle_cache else (args.settle_cache or default_dir())
     import signal
 
     from .integrate import SolverError
@@ -164,7 +212,8 @@ def main(argv=None):
                      f"{case.end_time:.4g} s simulated, {threads} thread(s)\n")
     try:
         result = run_case(case, out_path=args.output, progress=not args.quiet,
-                          restart=args.restart, stop=stop, threads=threads)
+                          restart=args.restart, stop=stop, threads=threads,
+                          settle_cache=settle_cache)
     except ResumeError as exc:
         return _error(str(exc))
     except SolverError as exc:

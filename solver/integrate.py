@@ -244,7 +244,9 @@ class Solver:
         shift_len = self.two_h if m["shifting_length"] == "2h" else case.dx
         self.shift_coef = case.u_max * shift_len
         self.u_cap = 0.5 * case.u_max
-        self.settle_shift_factor = (self.c0 / 10.0) / case.u_max
+        # settling (docs/model.md 6.3): shifting at the resonant-scene strength U_max = c0/10 whatever
+        # the scene, so that the settled state does not depend on the forcing
+        self.settle_shift_coef = (self.c0 / 10.0) * shift_len
         self.w_dx = wendland_w(case.dx, self.h)
         # model.precision: the pair loops run on self.jd (float64) or on a float32 copy of it
         self.single = m["precision"] == "float32"
@@ -315,8 +317,9 @@ class Solver:
         self._load(pos, np.zeros_like(pos), rho, mass, self.g_vec, False)
 
     def _load(self, pos, vel, rho, mass, body, clone):
+        no_slip = self.no_slip and not self.settling  # the settling phase has free-slip walls
         _load_stage(pos, vel, rho, mass, self.c0, self.rho0, self.parent, self.code, self.bounds,
-                    body, self.no_slip, clone, self.pos_all, self.u_fs, self.u_vis, self.rho_all,
+                    body, no_slip, clone, self.pos_all, self.u_fs, self.u_vis, self.rho_all,
                     self.p_all, self.vol_all, self.jd, self.single, self.x_off, self.jd_loops)
 
     def _compact_list(self, pos):
@@ -371,13 +374,18 @@ class Solver:
             delta_const, delta_coef = 0.0, 0.0
         else:
             delta_const, delta_coef = 0.0, self.delta_coef
-        if self.settling:  # rearrange the lattice with the resonant-scene shifting strength
-            shift_coef, u_cap = self.shift_coef * self.settle_shift_factor, 0.5 * self.c0 / 10.0
+        if self.settling:
+            # rearrange the lattice with the resonant-scene shifting strength; no viscous or eddy
+            # viscosity term, free-slip walls: the settled state depends on neither the viscosity
+            # nor the wall condition (docs/model.md 6.3), so runs of one density share it
+            shift_coef, u_cap = self.settle_shift_coef, 0.5 * self.c0 / 10.0
+            les_coef, mu, mu_c = 0.0, 0.0, self.mu_c * 0
         else:
             shift_coef, u_cap = self.shift_coef, self.u_cap
+            les_coef, mu, mu_c = self.les_coef, self.mu, self.mu_c
         jflat = self.jd_loops.reshape(-1)
         loop_a_gradients(nf, self.start, self.cend, self.cidx, jflat, self.kc, self.w_dx_c,
-                         self.les_coef, delta_coef, delta_const, self.nu_delta_cap, shift_coef,
+                         les_coef, delta_coef, delta_const, self.nu_delta_cap, shift_coef,
                          self.lam, self.lmat, self.normal, self.shift_raw, self.grad_rho,
                          self.norm_d, self.nu_delta, self.mu_t, self.n_neigh)
         copy_ghost_lambda(nf, self.parent, self.lam)
@@ -392,12 +400,12 @@ class Solver:
                      self.grad_rho, self.nu_delta, self.mu_t, self.jd, self.single, self.x_off,
                      self.rho0, self.jd_loops)
         pv, pt, pd, psc, psm, pw = self.powers
-        loop_b_rates(nf, self.start, self.cgstart, self.cend, self.cidx, jflat, self.kc, self.mu_c,
+        loop_b_rates(nf, self.start, self.cgstart, self.cend, self.cidx, jflat, self.kc, mu_c,
                      self.rho_off, body, self.drho, self.acc, self.wall_acc, pv, pt, pd, psc, psm,
                      pw)
         sums = dg.stage_sums(pos, vel, rho, mass, self.shift, self.acc, self.wall_acc, self.drho,
                              self.mu_t, self.nu_delta, pv, pt, pd, psc, psm, pw, body, a_tank, G,
-                             self.c0, self.rho0, self.mu, self.two_h, self.bounds, self.two_h, full)
+                             self.c0, self.rho0, mu, self.two_h, self.bounds, self.two_h, full)
         return sums
 
     # -- time step ---------------------------------------------------------------------------

@@ -25,38 +25,43 @@ log = logging.getLogger(__name__)
 
 RHO_BAND = (0.5, 2.0)  # densities outside rho0 * band mean the run has gone unstable
 DT_COLLAPSE = 1e-3  # a step below this fraction of the acoustic step means collapse
-SETTLE_MAX_STEPS = 300  # cost cap of the auto settling phase (very viscous liquids)
 SETTLE_DAMPING = 2.0  # velocity damping time of the settling phase, in units of 1/sigma1
 
 
-def settle(solver: Solver, state: State, duration, damping_time):
-    """Settling before t = 0 (MODEL.md correction 9): constant delta = 0.1, velocity damping.
+def settle(solver: Solver, state: State, damping_time, after_step=None):
+    """Settling before t = 0 (docs/model.md 6.3): constant delta = 0.1, velocity damping, no viscous
+    term, free-slip walls, zero tank acceleration; from ``state.t`` (< 0) to t = 0.
 
-    Positions and densities are kept, velocities are zeroed at the end.
+    ``after_step(state)`` is called after every step (progress, stop requests, checkpoints: it may
+    raise to stop the phase, leaving ``state`` resumable: the settling continues from it).  At the
+    end positions and densities are kept, velocities zeroed, and t, step, works and reflections
+    reset.  Returns the number of settling steps (``state.step`` counts them during the phase).
     """
-    if duration <= 0:
-        return 0
     solver.settling = True
-    t_end = state.t + duration
-    n = 0
-    sums = solver.rates(state.t, state.pos, state.vel, state.rho, state.mass)
-    while state.t < t_end - 1e-12:
-        dt, _ = solver.time_step(sums)
-        dt = min(dt, t_end - state.t)
-        solver.step(state, dt, sums)
-        state.vel *= math.exp(-dt / damping_time)
-        sums = solver.rates(state.t, state.pos, state.vel, state.rho, state.mass)
-        if sums[S["finite"]] == 0.0:
-            raise SolverError("non-finite values during the settling phase")
-        n += 1
-    solver.settling = False
+    try:
+        if state.t < -1e-12:
+            sums = solver.rates(state.t, state.pos, state.vel, state.rho, state.mass)
+        while state.t < -1e-12:
+            dt, _ = solver.time_step(sums)
+            dt = min(dt, 0.0 - state.t)
+            solver.step(state, dt, sums)
+            state.vel *= math.exp(-dt / damping_time)
+            sums = solver.rates(state.t, state.pos, state.vel, state.rho, state.mass)
+            if sums[S["finite"]] == 0.0:
+                raise SolverError(f"non-finite values during the settling phase at t = {state.t:.6g} s "
+                                  f"(step {state.step})")
+            if after_step is not None:
+                after_step(state)
+    finally:
+        solver.settling = False
+    n = state.step
     state.vel[:] = 0.0
     state.t, state.step, state.works, state.n_reflections = 0.0, 0, {}, 0
     return n
 
 
 def settling_time(case: Case):
-    """Duration of the settling phase [s] (MODEL.md correction 9).
+    """Duration of the settling phase [s] (docs/model.md 6.3).
 
     The cubic lattice is not a stable arrangement under gravity (and under the shifting law): left
     alone it rearranges, disorder growing from round-off for ~4 s and then releasing ~1e-4 m g H/2
@@ -64,35 +69,48 @@ def settling_time(case: Case):
     N = 5).  The settling phase makes it happen first: the lattice is jittered by
     ``settling_jitter`` dx, shifting (if on) acts with the resonant-scene strength U_max = c0/10,
     velocities are damped with time constant 2/sigma1.  auto: two natural periods T1, at least
-    500 dx/c0, at most 300 initial time steps where the viscous limit governs; 10 acoustic periods H/c0 without jitter.
+    500 dx/c0; 10 acoustic periods H/c0 without jitter.  (The phase has no viscous term, so its
+    step is the acoustic one whatever the liquid.)
     """
     st = case.model["settling_time"]
     if st != "auto":
         return float(st)
     if case.model["settling_jitter"] == 0:
         return 10.0 * case.depth / case.c0
-    dt0 = min(case.model["cfl"] * 2 * case.h / case.c0,
-              case.model["dt_viscous_factor"] * (2 * case.h) ** 2 / case.nu)
-    t_settle = max(2.0 * case.T1, 500.0 * case.dx / case.c0)
-    if dt0 < case.model["cfl"] * 2 * case.h / case.c0:  # viscous step governs: cap the cost
-        t_settle = min(t_settle, SETTLE_MAX_STEPS * dt0)
-    return t_settle
+    return max(2.0 * case.T1, 500.0 * case.dx / case.c0)
+
+
+SETTLE_JITTER_SEED = 12345
+
+
+def settling_start(case: Case):
+    """The jittered hydrostatic lattice at t = -settling_time (the start of the settling phase)."""
+    pos, vel, rho, mass = hydrostatic_state(case)
+    state = State(pos, vel, rho, mass)
+    jitter = case.model["settling_jitter"]
+    if jitter > 0:
+        rng = np.random.default_rng(SETTLE_JITTER_SEED)
+        state.pos += jitter * case.dx * rng.uniform(-1.0, 1.0, state.pos.shape)
+    state.t = -settling_time(case)
+    return state
+
+
+def settling_damping(case: Case):
+    return SETTLE_DAMPING / case.sigma1
+
+
+def apply_wave(case: Case, solver: Solver, state: State):
+    """The optional standing wave of the case (zero velocity), after the settling."""
+    if case.initial_wave:
+        state.pos, state.rho, state.mass = apply_initial_wave(case, state.pos, state.rho, state.mass)
+        solver.ref_pos = None  # positions jumped: rebuild ghosts and neighbour list
 
 
 def initial_state(case: Case, solver: Solver):
     """Hydrostatic lattice, settled, then the optional standing wave (zero velocity)."""
-    pos, vel, rho, mass = hydrostatic_state(case)
-    state = State(pos, vel, rho, mass)
-    t_ac = case.depth / case.c0
-    jitter = case.model["settling_jitter"]
-    if jitter > 0:
-        rng = np.random.default_rng(12345)
-        state.pos += jitter * case.dx * rng.uniform(-1.0, 1.0, state.pos.shape)
-    state.t = -settling_time(case)
-    n_settle = settle(solver, state, -state.t, SETTLE_DAMPING / case.sigma1)
-    if case.initial_wave:
-        state.pos, state.rho, state.mass = apply_initial_wave(case, state.pos, state.rho, state.mass)
-        solver.ref_pos = None  # positions jumped: rebuild ghosts and neighbour list
+    state = settling_start(case)
+    n_settle = settle(solver, state, settling_damping(case))
+    apply_wave(case, solver, state)
     return state, n_settle
 
 
@@ -149,8 +167,18 @@ class Recorder:
 
 
 class Progress:
+    """The progress line: phase, simulated time, steps/s and ETA of this process's own work (a
+    resumed run counts from where it resumed, not from step 0)."""
+
     def __init__(self, case: Case, every, stream=sys.stderr, enabled=True):
         self.case, self.every, self.stream, self.enabled = case, every, stream, enabled
+        self.start(0.0, case.end_time, 0)
+
+    def start(self, t_from, t_end, step, phase="run", t_phase=None):
+        """Count a phase from (t_from, step) on, in this process; ``t_phase``: where the phase
+        began (the settling phase: t < 0 up to t_end = 0), for the percentage."""
+        self.t_from, self.t_end, self.step0, self.phase = t_from, t_end, step, phase
+        self.t_phase = t_from if t_phase is None else t_phase
         self.t0 = self.last = time.perf_counter()
 
     def __call__(self, state: State, force=False):
@@ -159,22 +187,60 @@ class Progress:
             return
         self.last = now
         wall = now - self.t0
-        frac = state.t / self.case.end_time
-        rate = state.step / wall if wall > 0 else 0.0
-        eta = wall * (1 - frac) / frac if frac > 0 else float("nan")
-        self.stream.write(f"[sph-slosh] t = {state.t:8.4f} s ({100 * frac:5.1f} %, "
-                          f"{state.t / self.case.period:6.2f} T)  step {state.step}  "
-                          f"{rate:6.1f} steps/s  wall {wall:7.1f} s  ETA {eta:7.1f} s\n")
+        done = state.t - self.t_from
+        rate = (state.step - self.step0) / wall if wall > 0 else 0.0
+        eta = wall * (self.t_end - state.t) / done if done > 0 else float("nan")
+        if self.phase == "settling":
+            span = (self.t_end - self.t_phase) or 1.0
+            head = (f"settling: t = {state.t:8.4f} s of {self.t_phase:.4f} -> 0 s "
+                    f"({100 * (state.t - self.t_phase) / span:5.1f} %)")
+        else:
+            head = (f"t = {state.t:8.4f} s ({100 * state.t / self.case.end_time:5.1f} %, "
+                    f"{state.t / self.case.period:6.2f} T)")
+        self.stream.write(f"[sph-slosh] {head}  step {state.step}  {rate:6.1f} steps/s  "
+                          f"wall {wall:7.1f} s  ETA {eta:7.1f} s\n")
         self.stream.flush()
 
 
-def _snapshot_times(case: Case):
+SNAPSHOTS_AUTO_COUNT = 20  # output.snapshot_every_periods: auto gives about this many snapshots
+
+
+def snapshot_cadence(case: Case):
+    """Snapshot interval [s] of output.snapshot_every_periods (auto: every max(1, round(D/20))
+    forcing periods for a run of D periods), or None."""
+    every = case.output["snapshot_every_periods"]
+    if every is None:
+        return None
+    if every == "auto":
+        every = max(1, round(case.end_time / case.period / SNAPSHOTS_AUTO_COUNT))
+    return every * case.period
+
+
+def snapshot_times(case: Case):
+    """(times within [0, end], requested times beyond the end).  The final state is always one."""
     o = case.output
     times = set(o["snapshot_times"]) | {p * case.period for p in o["snapshot_periods"]}
-    if o["snapshot_every_periods"]:
-        step = o["snapshot_every_periods"] * case.period
+    step = snapshot_cadence(case)
+    if step:
         times |= {k * step for k in range(int(case.end_time / step + 1e-9) + 1)}
-    return sorted(t for t in times if 0.0 <= t <= case.end_time + 1e-12)
+    eps = 1e-9 * case.period
+    beyond = sorted(t for t in times if t > case.end_time + eps)
+    inside = sorted(t for t in times if 0.0 <= t <= case.end_time + eps)
+    if not inside or inside[-1] < case.end_time - eps:
+        inside.append(case.end_time)
+    return inside, beyond
+
+
+def case_warnings(case: Case):
+    """Things in a valid case a user should hear about before the run (one line each)."""
+    out = []
+    _, beyond = snapshot_times(case)
+    if beyond:
+        out.append(f"output: {len(beyond)} snapshot time(s) after the end of the run "
+                   f"({case.end_time:.6g} s = {case.end_time / case.period:.4g} T) will not be "
+                   f"written: {', '.join(f'{t:.6g} s' for t in beyond[:5])}"
+                   + (" ..." if len(beyond) > 5 else ""))
+    return out
 
 
 def _worst_particle(case: Case, state: State):
@@ -271,21 +337,24 @@ def output_paths(out_path):
 
 
 def run_case(case: Case, out_path=None, progress=False, snapshot_extra=False, restart=False,
-             stop=None, threads=1, log_stream=sys.stderr):
+             stop=None, threads=1, log_stream=sys.stderr, settle_cache=None):
     """Run one case.  Returns a dict: series (numpy arrays), state, solver, stats.
 
     With ``out_path`` the HDF5 file is written as the run goes, to ``OUT.h5.partial``, renamed to
     ``OUT.h5`` when the run ends (complete, or failed with the reason).  A checkpoint
     ``OUT.h5.ckpt`` is written every ``output.checkpoint_every_seconds`` of wall time (and
-    ``checkpoint_every_periods`` of simulated time) and when ``stop`` is set (a signal); if one
-    exists when the run starts, the run resumes from it unless ``restart``.  Raises SolverError
-    when the run goes unstable, Interrupted after a stop request, ResumeError for a checkpoint of
-    another case.
+    ``checkpoint_every_periods`` of simulated time), in the settling phase as in the run, and when
+    ``stop`` is set (a signal); if one exists when the run starts, the run resumes from it unless
+    ``restart``.  ``settle_cache``: a folder of settled states (solver.settle_cache), or None.
+    Raises SolverError when the run goes unstable, Interrupted after a stop request, ResumeError
+    for a checkpoint of another case.
     """
     from .checkpoint import CheckpointFormatError, case_hash, read_checkpoint, write_checkpoint
+    from .settle_cache import SettleCache, restore, settle_inputs, settle_key
 
     wall0 = time.perf_counter()
     solver = Solver(case)
+    cache = SettleCache(settle_cache)
     final = partial = ckpt_path = None
     if out_path is not None:
         final, partial, ckpt_path = output_paths(out_path)
@@ -305,15 +374,16 @@ def run_case(case: Case, out_path=None, progress=False, snapshot_extra=False, re
             if ck["threads"] != threads:
                 log.warning("resuming with %d thread(s), the checkpoint was written with %d: results "
                             "will not be bitwise equal to an uninterrupted run", threads, ck["threads"])
-    rec = None
+    loop = ck["loop"] if ck is not None else {}
+    phase = loop.get("phase", "run") if ck is not None else "settling"
+    n_settle = loop.get("settling_steps", 0)
+    wall_before = loop.get("wall_seconds", 0.0)
+    next_sample = loop.get("next_sample", 0.0)
     out = None
     if ck is None:
-        state, n_settle = initial_state(case, solver)
+        state = settling_start(case)
         if out_path is not None:
-            out = OutputFile(partial, case, _root_attrs(case, state, n_settle))
-        rec = Recorder(case, out)
-        next_sample = 0.0
-        wall_before = 0.0
+            out = OutputFile(partial, case, _root_attrs(case, state, 0))
     else:
         state = State(ck["pos"], ck["vel"], ck["rho"], ck["mass"], ck["t"], ck["step"],
                       ck["works"], ck["n_reflections"])
@@ -321,8 +391,6 @@ def run_case(case: Case, out_path=None, progress=False, snapshot_extra=False, re
         solver.n_rebuilds = ck["n_rebuilds"]
         solver.n_inner_rebuilds = ck["n_inner_rebuilds"]
         solver.dt_limit_counts.update(ck["dt_limit_counts"])
-        loop = ck["loop"]
-        n_settle = loop.get("settling_steps", 0)
         try:
             out = OutputFile.reopen(partial, loop["n_samples"], loop["n_snapshots"])
         except (OSError, KeyError) as exc:  # partial file missing or damaged: rebuild the series
@@ -333,34 +401,89 @@ def run_case(case: Case, out_path=None, progress=False, snapshot_extra=False, re
                 out.add_sample({key: v[k] for key, v in ck["series"].items()})
             out.flush()
             out.n_snap = loop["n_snapshots"]
-        rec = Recorder(case, out)
+        where = "the settling phase" if phase == "settling" else "the checkpoint"
+        log_stream.write(f"[sph-slosh] resuming {where} at t = {state.t:.6g} s "
+                         f"({state.t / case.period:.3f} T), step {state.step}\n")
+    rec = Recorder(case, out)
+    if ck is not None and phase == "run":
         rec.series = {k: list(v) for k, v in ck["series"].items()}
         rec.E_M0 = loop["E_M0"]
-        next_sample = loop["next_sample"]
-        wall_before = loop["wall_seconds"]
-        log_stream.write(f"[sph-slosh] resuming from the checkpoint at t = {state.t:.6g} s "
-                         f"({state.t / case.period:.3f} T), step {state.step}\n")
-    prog = Progress(case, case.output["progress_every_seconds"], enabled=progress)
+    prog = Progress(case, case.output["progress_every_seconds"], stream=log_stream, enabled=progress)
     sample_dt = case.output["sample_every_periods"] * case.period
     eps = 1e-9 * case.period
     # snapshots still to write (one at exactly the checkpoint time is written after resuming)
-    snaps = [t for t in _snapshot_times(case) if ck is None or t > state.t - eps]
+    snaps = [t for t in snapshot_times(case)[0] if ck is None or phase == "settling"
+             or t > state.t - eps]
     ck_wall = case.output["checkpoint_every_seconds"]
     ck_sim = (case.output["checkpoint_every_periods"] * case.period
               if case.output["checkpoint_every_periods"] else math.inf)
-    next_ck_sim = (math.floor(state.t / ck_sim + 1e-9) + 1) * ck_sim if ck_sim < math.inf else math.inf
-    last_ck = time.perf_counter()
+    next_ck_sim = (math.floor(max(state.t, 0.0) / ck_sim + 1e-9) + 1) * ck_sim if ck_sim < math.inf \
+        else math.inf
+    last_ck = last_flush = time.perf_counter()
     status, reason = "failed", "interrupted"
-    last_flush = time.perf_counter()
 
     def checkpoint():
         out.flush()
         write_checkpoint(ckpt_path, case, state, solver, {
-            "next_sample": next_sample, "n_samples": len(rec.series.get("t", [])),
+            "phase": phase, "next_sample": next_sample,
+            "n_samples": len(rec.series.get("t", [])),
             "n_snapshots": out.n_snap, "E_M0": rec.E_M0, "settling_steps": n_settle,
             "wall_seconds": wall_before + time.perf_counter() - wall0}, rec.series, threads)
 
+    def after_step(st):
+        """Progress, periodic checkpoints and stop requests after every step (both phases)."""
+        nonlocal last_ck, last_flush, next_ck_sim
+        prog(st)
+        signum = stop.signum if stop is not None else 0
+        if out is None:
+            if signum:
+                raise Interrupted(signum, st.t, st.step)
+            return
+        now = time.perf_counter()
+        if signum or now - last_ck >= ck_wall or (phase == "run" and st.t >= next_ck_sim - eps):
+            checkpoint()
+            last_ck = last_flush = time.perf_counter()
+            while next_ck_sim <= st.t + eps:
+                next_ck_sim += ck_sim
+            if signum:
+                raise Interrupted(signum, st.t, st.step)
+        elif now - last_flush > 30.0:
+            out.flush()
+            last_flush = time.perf_counter()
+
     try:
+        if phase == "settling":
+            t_kern = time.perf_counter()
+            if progress:
+                log_stream.write("[sph-slosh] loading the numba kernels (compiled on the first run "
+                                 "after an install or a solver change, then cached) ...\n")
+                log_stream.flush()
+            inputs = settle_inputs(case, threads, -settling_start_time(case), settling_damping(case))
+            key = settle_key(inputs)
+            cached = cache.load(key)
+            if cached is None and cache.enabled:
+                with cache.lock(key, stop, log_stream if progress else None) as got:
+                    if not got:  # a signal while waiting for another job: nothing to save yet
+                        raise Interrupted(stop.signum, state.t, state.step)
+                    cached = cache.load(key)  # the other job may have stored it meanwhile
+                    if cached is None:
+                        n_settle = _run_settling(case, solver, state, prog, after_step, t_kern,
+                                                 progress, log_stream)
+                        cache.store(key, inputs, state, solver, n_settle)
+            elif cached is None:
+                n_settle = _run_settling(case, solver, state, prog, after_step, t_kern, progress,
+                                         log_stream)
+            if cached is not None:
+                state = restore(solver, State, cached)
+                n_settle = cached["steps"]
+                if progress:
+                    log_stream.write(f"[sph-slosh] settled state ({n_settle} steps) read from the "
+                                     f"cache {cache.path(key)}\n")
+            if out is not None:
+                out.set_attrs(settling_steps=n_settle)
+            phase = "run"
+            apply_wave(case, solver, state)
+        prog.start(state.t, case.end_time, state.step)
         sums = solver.rates(state.t, state.pos, state.vel, state.rho, state.mass)
         while True:
             dt_lim, limit = solver.time_step(sums)
@@ -374,29 +497,21 @@ def run_case(case: Case, out_path=None, progress=False, snapshot_extra=False, re
                 if out is not None:
                     _write_snapshot(out, case, solver, state)
             if state.t >= case.end_time - eps:
+                if rec.series["t"][-1] < state.t - eps:  # the series always ends at the end
+                    rec.sample(solver, state, sums, dt_lim, limit)
+                    _check_budget(case, rec, state)
                 break
-            target = min(next_sample, case.end_time, snaps[0] if snaps else math.inf)
+            # land on the next sample time or the end; a snapshot in between shortens the step,
+            # one within eps of them is taken there (so snapshots never change the sampled steps)
+            target = min(next_sample, case.end_time)
+            if snaps and snaps[0] < target - eps:
+                target = snaps[0]
             n = max(1, math.ceil((target - state.t) / dt_lim - 1e-9))
             dt = (target - state.t) / n
             solver.dt_limit_counts[limit] += 1
             solver.step(state, dt, sums)
             sums = solver.rates(state.t, state.pos, state.vel, state.rho, state.mass)
-            prog(state)
-            if out is not None:
-                now = time.perf_counter()
-                signum = stop.signum if stop is not None else 0
-                if signum or now - last_ck >= ck_wall or state.t >= next_ck_sim - eps:
-                    checkpoint()
-                    last_ck = last_flush = time.perf_counter()
-                    while next_ck_sim <= state.t + eps:
-                        next_ck_sim += ck_sim
-                    if signum:
-                        raise Interrupted(signum, state.t, state.step)
-                elif now - last_flush > 30.0:
-                    out.flush()
-                    last_flush = time.perf_counter()
-            elif stop is not None and stop.signum:
-                raise Interrupted(stop.signum, state.t, state.step)
+            after_step(state)
         status, reason = "complete", ""
     except SolverError as exc:
         status, reason = "failed", str(exc)
@@ -435,6 +550,28 @@ def run_case(case: Case, out_path=None, progress=False, snapshot_extra=False, re
                 if os.path.exists(ckpt_path):
                     os.remove(ckpt_path)
     return {"series": rec.arrays(), "state": state, "solver": solver, "stats": stats}
+
+
+def settling_start_time(case: Case):
+    """t at the start of the settling phase (<= 0)."""
+    return -settling_time(case)
+
+
+def _run_settling(case, solver, state, prog, after_step, t_kern, progress, log_stream):
+    """The settling phase from ``state`` (fresh or resumed), with progress and stop checks."""
+    prog.start(state.t, 0.0, state.step, "settling", settling_start_time(case))
+    first = [True]
+
+    def hook(st):
+        if first[0]:
+            first[0] = False
+            if progress:
+                log_stream.write(f"[sph-slosh] kernels ready after {time.perf_counter() - t_kern:.1f} s;"
+                                 f" settling {-settling_start_time(case):.4g} s before t = 0\n")
+                log_stream.flush()
+        after_step(st)
+
+    return settle(solver, state, settling_damping(case), after_step=hook)
 
 
 def _root_attrs(case, state, n_settle):
