@@ -108,8 +108,8 @@ class SettleCache:
             return None
 
     def store(self, key, inputs, state, solver, steps):
-        if not self.enabled:
-            return None
+        if not self.enabled or steps == 0 or solver.ref_pos is None:  # nothing settled: nothing
+            return None                                               # to save
         import h5py
         import yaml
         os.makedirs(self.folder, exist_ok=True)

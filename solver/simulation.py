@@ -401,8 +401,8 @@ def run_case(case: Case, out_path=None, progress=False, snapshot_extra=False, re
                 out.add_sample({key: v[k] for key, v in ck["series"].items()})
             out.flush()
             out.n_snap = loop["n_snapshots"]
-        where = "the settling phase" if phase == "settling" else "the checkpoint"
-        log_stream.write(f"[sph-slosh] resuming {where} at t = {state.t:.6g} s "
+        where = " (settling phase, before t = 0)" if phase == "settling" else ""
+        log_stream.write(f"[sph-slosh] resuming from the checkpoint{where} at t = {state.t:.6g} s "
                          f"({state.t / case.period:.3f} T), step {state.step}\n")
     rec = Recorder(case, out)
     if ck is not None and phase == "run":

@@ -1,0 +1,123 @@
+"""What a new user meets first: default outputs, the CLI's answers to wrong input, --version, info."""
+import glob
+import os
+import re
+import subprocess
+import sys
+import xml.etree.ElementTree as ET
+
+import h5py
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+
+from conftest import make_raw
+from solver import __version__
+from solver.campaign import case_raw
+from solver.case import resolve
+from solver.cost import estimate
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+
+
+def _raw(**over):
+    """make_raw with end_time instead of duration_periods where given."""
+    raw = make_raw(**over)
+    if "end_time" in over:
+        raw.pop("duration_periods")
+    return raw
+
+
+def _run(*args, timeout=600):
+    return subprocess.run([sys.executable, "-m", "solver", *map(str, args)], capture_output=True,
+                          text=True, timeout=timeout, env=dict(os.environ, OMP_WAIT_POLICY="passive"))
+
+
+def test_a_run_without_output_keys_writes_the_final_state_and_ends_its_series_at_the_end(tmp_path):
+    # 0.33 s is not a whole number of sample intervals (0.025 T = 0.0197 s): the last interval
+    # is shorter, and the series still ends at the end time
+    raw = _raw(resolution=4, end_time=0.33, forcing={"amplitude": 0.004, "period": 0.8},
+                   model={"settling_time": 0.05})
+    case = tmp_path / "case.yaml"
+    case.write_text(yaml.safe_dump(raw))
+    out = tmp_path / "run.h5"
+    r = _run("run", case, "-o", out, "--threads", "1", "--quiet")
+    assert r.returncode == 0, r.stderr
+    with h5py.File(out, "r") as f:
+        t = f["timeseries/t"][()]
+        dt = f["timeseries/dt"][()]
+        assert abs(t[-1] - 0.33) <= dt.max()
+        assert abs(t[-1] - 0.33) < 1e-12
+        snaps = f["snapshots"]
+        times = sorted(float(snaps[k].attrs["t"]) for k in snaps)
+        assert times[0] == 0.0 and abs(times[-1] - 0.33) < 1e-12  # auto cadence: 0 and the end
+        last = snaps[sorted(snaps)[-1]]
+        assert last["position"].shape == (f.attrs["n_fluid"], 3)
+    xdmf = ET.parse(tmp_path / "run.xdmf")
+    assert len(xdmf.getroot().findall(".//Grid[@GridType='Uniform']")) == len(times)
+
+
+def test_snapshot_times_beyond_the_end_are_warned_about(tmp_path):
+    raw = make_raw(resolution=4, duration_periods=0.2, model={"settling_time": 0.02},
+                   output={"snapshot_periods": [0.1, 5.0], "snapshot_every_periods": None})
+    case = tmp_path / "case.yaml"
+    case.write_text(yaml.safe_dump(raw))
+    r = _run("run", case, "-o", tmp_path / "run.h5", "--threads", "1", "--quiet")
+    assert r.returncode == 0, r.stderr
+    warn = [ln for ln in r.stderr.splitlines() if "warning" in ln]
+    assert len(warn) == 1 and "after the end of the run" in warn[0] and "3.936" in warn[0], r.stderr
+    with h5py.File(tmp_path / "run.h5", "r") as f:  # 0.1 T and the final state
+        assert len(f["snapshots"]) == 2
+    r = _run("info", case)
+    assert "warning: output: 1 snapshot time(s) after the end" in r.stdout
+
+
+@pytest.mark.parametrize("name", ["x.txt", "x", "results.csv"])
+def test_an_output_name_that_is_not_hdf5_is_refused(tmp_path, name):
+    case = tmp_path / "case.yaml"
+    case.write_text(yaml.safe_dump(make_raw(resolution=4)))
+    r = _run("run", case, "-o", tmp_path / name)
+    assert r.returncode == 2
+    assert r.stderr.count("\n") == 1 and ".h5" in r.stderr and name in r.stderr
+    assert os.listdir(tmp_path) == ["case.yaml"]
+
+
+def test_an_existing_result_is_not_overwritten_without_being_asked(tmp_path):
+    case = tmp_path / "case.yaml"
+    case.write_text(yaml.safe_dump(_raw(resolution=4, end_time=0.02, model={"settling_time": 0})))
+    out = tmp_path / "run.h5"
+    out.write_bytes(b"precious")
+    r = _run("run", case, "-o", out, "--quiet")
+    assert r.returncode == 2 and "--overwrite" in r.stderr and r.stderr.count("\n") == 1
+    assert out.read_bytes() == b"precious"
+    r = _run("run", case, "-o", out, "--quiet", "--overwrite", "--threads", "1")
+    assert r.returncode == 0, r.stderr
+    with h5py.File(out, "r") as f:
+        assert f.attrs["status"] == "complete"
+
+
+def test_version_and_a_help_without_markup():
+    r = _run("--version")
+    assert r.returncode == 0 and r.stdout.strip() == f"sph-slosh {__version__}"
+    r = _run("--help")
+    assert r.returncode == 0 and "``" not in r.stdout and "docs/case-file.md" in r.stdout
+
+
+def test_info_estimates_the_default_campaign_within_30_percent_of_its_measured_wall_times():
+    """The cost model against the reference campaign's Snakemake benchmark files (the runs two at a
+    time on one thread each, as the default profile runs them)."""
+    with open(os.path.join(ROOT, "config", "config.yaml"), encoding="utf-8") as fh:
+        config = yaml.safe_load(fh)
+    files = sorted(glob.glob(os.path.join(ROOT, "reference_results", "campaign", "benchmarks",
+                                          "*.tsv")))
+    assert len(files) == 8
+    errors = {}
+    for f in files:
+        liquid, n = re.match(r"(.+)_N(\d+)\.tsv", os.path.basename(f)).groups()
+        measured = float(pd.read_csv(f, sep="\t")["s"].iloc[0])
+        case = resolve(case_raw(config, liquid, int(n)))
+        est = estimate(case, threads=config["threads_per_run"], jobs=2, cached=True)
+        errors[os.path.basename(f)] = est["wall_s"] / measured - 1.0
+    assert all(abs(e) < 0.3 for e in errors.values()), errors
