@@ -1,4 +1,4 @@
-"""Pure functions on result time series: periods, decay rates, linear theory (MODEL.md 10).
+"""Pure functions on result time series: periods, decay rates, linear theory (docs/model.md §10).
 
 Nothing here runs the solver; everything takes numpy arrays and numbers.
 """
@@ -53,7 +53,7 @@ def natural_frequency(length, width, depth, m, n, g=G):
 
 
 def linear_damping_rate(length, width, depth, nu, no_slip, g=G):
-    """Amplitude decay rate of mode (1,0) (MODEL.md 10.3): bulk, plus Stokes layers if no-slip."""
+    """Amplitude decay rate of mode (1,0) (docs/model.md §10.3): bulk, plus Stokes layers if no-slip."""
     k = math.pi / length
     sigma = natural_frequency(length, width, depth, 1, 0, g)
     gamma = 2 * nu * k * k
@@ -64,7 +64,7 @@ def linear_damping_rate(length, width, depth, nu, no_slip, g=G):
 
 
 def linear_forced_response(t, length, width, depth, amplitude, sigma, rho, n_modes=25, g=G):
-    """Linear potential-flow response to X = A sin(sigma t) from rest (MODEL.md 10.5).
+    """Linear potential-flow response to X = A sin(sigma t) from rest (docs/model.md §10.5).
 
     Returns (eta at x = 0, F_x on the tank) as arrays over t.  F includes the frozen-liquid
     inertia -M X''.
@@ -96,7 +96,7 @@ def window_mask(t, t_end, window):
 
 
 def dissipation_rate(t, e_diss, window, t_end=None):
-    """P_diss [W]: least-squares slope of E_diss(t) over the last ``window`` seconds (MODEL.md 7.3).
+    """P_diss [W]: least-squares slope of E_diss(t) over the last ``window`` seconds (docs/model.md §7.3).
 
     Returns nan when the window holds fewer than 3 samples.
     """
@@ -193,7 +193,7 @@ def rotation_direction(fx, fy, t=None, t_from=None, min_fraction=0.05):
 
 def reynolds(depth, nu, g=G):
     """Re = sqrt(g H) H / nu (the paper's stated definition; its printed values are half of this,
-    MODEL.md 9.4)."""
+    docs/model.md §9.4)."""
     return math.sqrt(g * depth) * depth / nu
 
 

@@ -25,7 +25,7 @@ PAPER_P_DISS = {
     "castor_oil": {40: 5.45, 60: 5.44, 80: 5.44},
     "glycerin": {40: 4.87, 60: 4.77, 80: 4.76},
 }
-# Seed paper, Table I as printed: mass [kg], nu [m^2/s], Delta E [J], Re (MODEL.md 9.4).
+# Seed paper, Table I as printed: mass [kg], nu [m^2/s], Delta E [J], Re (docs/model.md §9.4).
 PAPER_TABLE1 = {
     "water": (104.1, 1.02e-6, 153.1, 253100.0),
     "sunflower_oil": (131.7, 4.99e-5, 138.9, 5155.0),
@@ -41,7 +41,7 @@ def run_name(liquid, n):
 
 
 def case_raw(config, liquid, n):
-    """The case mapping (DESIGN.md 2) of one campaign job."""
+    """The case mapping (docs/case-file.md) of one campaign job."""
     model = copy.deepcopy(config.get("model", {}))
     model.update(copy.deepcopy(config.get("model_per_liquid", {}).get(liquid, {})))
     output = copy.deepcopy(config.get("output", {}))
@@ -179,7 +179,7 @@ def cases_table(config):
             "Delta_E_J": m * G * c.depth / 2, "Re": c.reynolds,
             "paper_mass_kg": pm, "paper_Delta_E_J": pde, "paper_Re_printed": pre,
             "note": ("density backed out of the paper's Delta E (printed masses permuted among the "
-                     "oils); Re = sqrt(gH) H / nu = 2x the printed value (MODEL.md 9.4)"),
+                     "oils); Re = sqrt(gH) H / nu = 2x the printed value (docs/model.md §9.4)"),
         })
     return pd.DataFrame(rows)
 

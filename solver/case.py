@@ -1,4 +1,4 @@
-"""Case file: loading, validation, defaults and derived quantities (DESIGN.md section 2).
+"""Case file: loading, validation, defaults and derived quantities (docs/case-file.md).
 
 A case is read with ``yaml.safe_load``; ``--set key.path=value`` overrides are parsed as YAML
 scalars.  Every error is a :class:`CaseError` whose message is one line naming the key, the value
@@ -16,7 +16,7 @@ import yaml
 
 from .liquids import LIQUIDS
 
-G = 9.81  # gravity [m/s^2], the value used throughout MODEL.md
+G = 9.81  # gravity [m/s^2], the value used throughout docs/model.md
 # Auto-decision thresholds (issue 6; README "Scene-adaptive model choice").
 BL_RESOLVED_FRACTION = 0.25  # no-slip when H/sqrt(Re) >= this fraction of dx
 LES_MIN_REYNOLDS = 1500.0  # LES when Re = sqrt(gH) H / nu >= this (glycerin 428, castor oil 4943)
@@ -200,13 +200,13 @@ def load_raw(path: str, overrides=()) -> dict:
 
 # ----------------------------------------------------------------------------------------------
 def natural_frequency(length, width, depth, m, n, g=G):
-    """Linear natural frequency sigma_mn [rad/s] of a box tank (MODEL.md 9.2)."""
+    """Linear natural frequency sigma_mn [rad/s] of a box tank (docs/model.md §9.2)."""
     k = math.pi * math.sqrt((m / length) ** 2 + (n / width) ** 2)
     return math.sqrt(g * k * math.tanh(k * depth)), k
 
 
 def linear_wall_amplitude(length, depth, amplitude, sigma, n_modes=41, g=G):
-    """Steady linear wall elevation |eta(0)| for X = A sin(sigma t) (MODEL.md 10.5), in metres."""
+    """Steady linear wall elevation |eta(0)| for X = A sin(sigma t) (docs/model.md §10.5), in metres."""
     total = 0.0
     for n in range(1, n_modes + 1, 2):
         kn = n * math.pi / length
@@ -268,7 +268,7 @@ class Case:
 
     @property
     def reynolds(self):
-        """Re = sqrt(g H) H / nu, the seed paper's stated definition (MODEL.md 9.4)."""
+        """Re = sqrt(g H) H / nu, the seed paper's stated definition (docs/model.md §9.4)."""
         return math.sqrt(G * self.depth) * self.depth / self.nu
 
     @property
@@ -379,14 +379,14 @@ def _derive(case: Case, sigma1: float, T1: float) -> None:
     case.dz = H / case.nz
     case.nx, case.ny = int(round(L / case.dz)), int(round(W / case.dz))
     case.dx_h, case.dy_h = L / case.nx, W / case.ny
-    case.dx = (case.dx_h * case.dy_h * case.dz) ** (1.0 / 3.0)  # MODEL.md correction 2
+    case.dx = (case.dx_h * case.dy_h * case.dz) ** (1.0 / 3.0)  # docs/model.md §6.3
     case.h = 0.5 * m["kernel_support"] * case.dx
     if m["neighbour_inner_skin"] > m["neighbour_skin"]:
         _fail("model.neighbour_inner_skin", m["neighbour_inner_skin"],
               f"allowed: 0 <= neighbour_inner_skin <= neighbour_skin ({m['neighbour_skin']})")
     dec = {}
 
-    # Expected maximum flow speed (MODEL.md correction 5): linear theory, capped at sqrt(2 g H).
+    # Expected maximum flow speed (docs/model.md §3.1): linear theory, capped at sqrt(2 g H).
     sigma = 2 * math.pi / case.period
     k1 = math.pi / L
     u_lin = 0.0
@@ -401,7 +401,7 @@ def _derive(case: Case, sigma1: float, T1: float) -> None:
     if m["sound_speed"] == "auto":
         case.c0 = 10.0 * max(u_cap, min(u_lin, u_cap))
         dec["sound_speed"] = (f"c0 = 10 sqrt(2 g H) = {case.c0:.3f} m/s: hydrostatics dominate, "
-                              "run-up up to 2H allowed (MODEL.md 6.2)")
+                              "run-up up to 2H allowed (docs/model.md §6.2)")
     else:
         case.c0 = float(m["sound_speed"])
         dec["sound_speed"] = f"c0 = {case.c0} m/s set by the user"
@@ -414,11 +414,11 @@ def _derive(case: Case, sigma1: float, T1: float) -> None:
         elif u_lin < case.c0 / 10:
             case.u_max = u_lin
             dec["shifting_u_max"] = (f"U_max = {u_lin:.4g} m/s from linear theory "
-                                     "(twice the linear surface speed, MODEL.md correction 5)")
+                                     "(twice the linear surface speed, docs/model.md §3.1)")
         else:
             case.u_max = case.c0 / 10
             dec["shifting_u_max"] = (f"U_max = c0/10 = {case.u_max:.4g} m/s (resonant or strongly "
-                                     "nonlinear scene, MODEL.md 3.1)")
+                                     "nonlinear scene, docs/model.md §3.1)")
     else:
         case.u_max = float(m["shifting_u_max"])
         dec["shifting_u_max"] = f"U_max = {case.u_max} m/s set by the user"
@@ -467,7 +467,7 @@ def _derive(case: Case, sigma1: float, T1: float) -> None:
                    + ("the liquid may reach the roof: roof ghosts will engage" if runup >= case.height
                       - (1 + m['neighbour_skin']) * 2 * case.h else "not expected to reach it")
                    + "; a particle above the roof is reflected and counted (n_reflections)")
-    # Cap of the dynamic diffusion coefficient (an open choice, MODEL.md correction 3): in splashes
+    # Cap of the dynamic diffusion coefficient (an open choice, docs/model.md §2.3): in splashes
     # ||D|| spikes and the diffusion limit 0.031 (2h)^2 / max nu_delta would shrink the global step
     # by 10-20x (measured).  auto: the cap that makes the diffusion limit equal the acoustic one,
     # i.e. delta_i = nu_delta_i / (h c0) <= 0.031 * 2 * kernel_support / (cfl * ...) ~ 0.10.

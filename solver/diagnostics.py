@@ -1,12 +1,12 @@
-"""Energies, powers and forces of one RK stage (MODEL.md sections 7 and 8).
+"""Energies, powers and forces of one RK stage (docs/model.md §7 and §8).
 
 ``stage_sums`` reduces the per-particle arrays of loop B into the scalars listed in ``SUMS``.
-Sign conventions (DESIGN.md 4): P_V, P_V_turb, P_N <= 0 when they dissipate.
+Sign conventions (docs/output.md): P_V, P_V_turb, P_N <= 0 when they dissipate.
 
-Energy identity (MODEL.md 7.2, exact for the semi-discrete system):
+Energy identity (docs/model.md §7.2, exact for the semi-discrete system):
     d(E_K + E_P + E_C)/dt = P_NF + P_V + P_V_turb + P_N72,
     P_N72 = P_D + P_shift_C + P_shift_M + P_shift_g + P_wall,
-and the paper's P_N (E_M = E_K + E_P) is P_N = P_N72 - dE_C/dt (correction 13).  ``P_N_resid`` is
+and the paper's P_N (E_M = E_K + E_P) is P_N = P_N72 - dE_C/dt (docs/model.md §7.2).  ``P_N_resid`` is
 the residual form dE_K + dE_P + dE_C - P_NF - P_V - P_V_turb, computed from the stage rates: it must
 equal P_N72 to round-off (the check, never the definition).
 """
@@ -61,7 +61,7 @@ def stage_sums(pos, vel, rho, mass, shift, acc, wall_acc, drho_dt, mu_t, nu_delt
                 out[k] = min(out[k], row[k])
             else:
                 out[k] += row[k]
-    # P_NF = sum m_i f_NF . u_i = -a_tank . sum m u (MODEL.md 7.2)
+    # P_NF = sum m_i f_NF . u_i = -a_tank . sum m u (docs/model.md §7.2)
     out[I_P_NF] = -(a_tank[0] * out[I_mom_x] + a_tank[1] * out[I_mom_y]
                        + a_tank[2] * out[I_mom_z])
     out[I_x_cm] /= mtot
@@ -163,7 +163,7 @@ def derived_powers(s):
 
 
 def wall_probe_elevations(pos, case):
-    """Free-surface elevation eta at the four wall mid-points (MODEL.md 9.3 diagnostics).
+    """Free-surface elevation eta at the four wall mid-points (docs/model.md §9.3).
 
     eta = z of the highest fluid particle in the column within one spacing of the wall and of the
     wall's mid-line, + dz/2 (the top layer sits half a spacing below the surface), - H.

@@ -1,4 +1,4 @@
-"""Initial particle state (MODEL.md 6.3, corrections 2 and 12)."""
+"""Initial particle state (docs/model.md §6.3)."""
 import math
 
 import numpy as np
@@ -40,7 +40,7 @@ def wave_shape(case: Case, x, y):
 
 
 def apply_initial_wave(case: Case, pos, rho, mass):
-    """Linear standing wave of MODEL.md correction 12, applied to a (settled) flat state.
+    """Linear standing wave of docs/model.md §6.3, applied to a (settled) flat state.
 
     Each column is stretched, z <- z (1 + eta(x, y)/H); the density gets the hydrostatic change of
     the displacement plus the dynamic pressure rho0 g eta cosh(k z)/cosh(k H) of the mode; masses

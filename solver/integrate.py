@@ -1,4 +1,4 @@
-"""Classical RK4 driver, time-step control and the tank forcing law (MODEL.md 0.1, 6, 9.3).
+"""Classical RK4 driver, time-step control and the tank forcing law (docs/model.md §0.1, §6, §9.3).
 
 The integrator state (``State``) is everything the next step depends on: positions, velocities,
 densities, masses, time, step count and the accumulated works.  ``Solver.rates`` evaluates one RK
@@ -28,7 +28,7 @@ class Forcing:
     """Tank motion x(t) = A erf(2t/tau) sin(sigma t) along x (seed paper eq. 8), exact derivatives.
 
     A symmetry-breaking transverse motion y(t) = eps A sin(sigma t) for t < perturbation time
-    (MODEL.md 6.3) can be added.
+    (docs/model.md §6.3) can be added.
     """
 
     def __init__(self, amplitude, period, ramp_periods=0.0, eps=0.0, eps_periods=0.0):
@@ -106,7 +106,7 @@ def _pack_row(jd, k, c0, c1, x_off, rho_off, out):
 def _load_stage(pos, vel, rho, mass, c0, rho0, parent, code, bounds, g_eff, no_slip, clone,
                 pos_all, u_fs, u_vis, rho_all, p_all, vol_all, jd, single, x_off, jd32):
     """Rows of the stage state: fluid rows [0, nf) from (pos, vel, rho, mass), pressure from the
-    EOS, and the ghost rows from their parents (walls.ghost_state_row, MODEL.md 5.2-5.3); with
+    EOS, and the ghost rows from their parents (walls.ghost_state_row, docs/model.md §5.2-5.3); with
     ``single`` also the float32 copy of the columns known before loop A (all but J_S..J_MT).
     One parallel loop for the three (issue 3: each parallel region costs a thread wake-up)."""
     nf = pos.shape[0]
@@ -410,7 +410,7 @@ class Solver:
 
     # -- time step ---------------------------------------------------------------------------
     def time_step(self, sums):
-        """Delta t from the four limits of MODEL.md 6.2 and correction 3; returns (dt, limit)."""
+        """Delta t from the four limits of docs/model.md §6.2 and §2.3; returns (dt, limit)."""
         m = self.case.model
         limits = {
             "acoustic": m["cfl"] * self.two_h / self.c0,
@@ -475,7 +475,7 @@ def _stage_powers(s):
 
 @nb.njit(cache=True)
 def _reflect_inside(pos, vel, bounds):
-    """Safety net (MODEL.md 5.1): reflect a particle found outside the box back inside."""
+    """Safety net (docs/model.md §5.1): reflect a particle found outside the box back inside."""
     n = 0
     for i in range(pos.shape[0]):
         hit = False

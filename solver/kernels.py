@@ -1,4 +1,4 @@
-"""Wendland C2 kernel in 3-D with support radius 2h (MODEL.md section 1).
+"""Wendland C2 kernel in 3-D with support radius 2h (docs/model.md §1).
 
 W(r, h) = alpha (1 - q/2)^4 (2q + 1), q = r/h, alpha = 21 / (16 pi h^3), W = 0 for q >= 2.
 grad_i W_ij = F(r) (r_i - r_j) with F(r) = -5 alpha / h^2 (1 - q/2)^3 (no 1/r singularity).

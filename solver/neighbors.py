@@ -3,7 +3,7 @@
 The list holds, for every fluid particle i, the indices j of all particles (fluid and ghost, in the
 combined arrays) with |r_i - r_j| < cutoff, j != i.  cutoff = 2h + skin, so the same list can be
 reused over several RK stages and steps until some particle has moved more than skin/2
-(MODEL.md 6.1).  Both passes are parallel over i in gather form (each i writes only its own slots).
+(docs/model.md §6.1).  Both passes are parallel over i in gather form (each i writes only its own slots).
 The pair loops use a second, inner list with a smaller skin, compacted from this one
 (``compact_neighbour_list``): fewer pairs per stage, and cheap to refresh.
 """

@@ -1,4 +1,4 @@
-"""HDF5 output (DESIGN.md section 4) and the XDMF sidecar for ParaView.
+"""HDF5 output (docs/output.md) and the XDMF sidecar for ParaView.
 
 Layout: root attributes (status, case_yaml, solver_version, n_fluid, dx, h, c0, mass, steps,
 wall_seconds, ...), ``/timeseries/<name>`` (1-D float64, one sample per output interval, appended

@@ -1,6 +1,6 @@
-"""delta-LES-SPH right-hand side: the equations of MODEL.md section 0.4 as three pair loops.
+"""delta-LES-SPH right-hand side: the equations of docs/model.md §0.4 as three pair loops.
 
-One RK stage (MODEL.md 6.1, correction 4):
+One RK stage (docs/model.md §6.1 and §3.2):
 
 1. ``loop_a_gradients`` over j in N(i): renormalisation matrix M_i, lambda_i, normal n_i,
    renormalised density gradient <grad rho>^L_i, velocity gradient and ||D_i||, the eddy viscosity
@@ -8,7 +8,7 @@ One RK stage (MODEL.md 6.1, correction 4):
 2. ``loop_a2_shifting`` applies the free-surface rule (band and vicinity, 3.2), then the cap.
 3. ``loop_b_rates``: continuity (C) with density diffusion, momentum (M) with the pressure
    gradient, the shifting-momentum term and the viscous term, plus the ghost-pair (wall) force and
-   the per-particle powers of MODEL.md 7.2.
+   the per-particle powers of docs/model.md §7.2.
 
 Neighbours of i: idx[start[i]:end[i]] (the inner list of neighbors.compact_neighbour_list), fluid
 ones first, ghosts from gstart[i] on.
@@ -24,12 +24,12 @@ import numpy as np
 
 from .kernels import wendland_constants, wendland_pair
 
-K_VISC = 10.0  # 2 (d + 2) for d = 3 (MODEL.md 4.4)
-SHIFT_R = 0.2  # anti-clumping coefficient R (MODEL.md 3.1)
+K_VISC = 10.0  # 2 (d + 2) for d = 3 (docs/model.md §4.4)
+SHIFT_R = 0.2  # anti-clumping coefficient R (docs/model.md §3.1)
 SHIFT_N = 4  # anti-clumping exponent n
-LAMBDA_SPLASH = 0.4  # lambda below which a particle is isolated (3.2, correction 10)
+LAMBDA_SPLASH = 0.4  # lambda below which a particle is isolated (docs/model.md §3.4)
 LAMBDA_SURFACE = 0.75  # lambda at or below which a particle is at the free surface (3.2)
-MIN_NEIGHBOURS = 10  # fewer neighbours: no LES, no diffusion, no shifting (correction 10)
+MIN_NEIGHBOURS = 10  # fewer neighbours: no LES, no diffusion, no shifting (docs/model.md §3.4)
 
 # Columns of the per-particle row (Solver.jd) that the pair loops read of a neighbour: loop A
 # reads the first 8 (position, velocity, density, volume), loop B all of them.
@@ -105,7 +105,7 @@ def invert3(m00, m01, m02, m10, m11, m12, m20, m21, m22):
 def loop_a_gradients(nf, start, end, idx, jd, kc, w_dx,
                      les_coef, delta_coef, delta_const, nu_delta_cap, shift_coef,
                      lam, lmat, normal, shift_raw, grad_rho, norm_d, nu_delta, mu_t, n_neigh):
-    """Loop A (MODEL.md 6.1): geometry, gradients, closures and the raw shifting velocity.
+    """Loop A (docs/model.md §6.1): geometry, gradients, closures and the raw shifting velocity.
 
     les_coef = rho0 (C_s 2h)^2 (mu^T = les_coef ||D||, 4.3); delta_coef = (C_delta l)^2
     (nu^delta = delta_coef ||D||, 2.3); delta_const > 0 selects the constant delta-SPH coefficient
@@ -174,7 +174,7 @@ def loop_a_gradients(nf, start, end, idx, jd, kc, w_dx,
         n_neigh[i] = cnt
         e0, e1, e2 = symmetric_eigenvalues(m00, m11, m22, m01, m02, m12)
         lam[i] = e0
-        # Renormalisation L = M^-1, or I where M is ill-conditioned (MODEL.md 2.1).
+        # Renormalisation L = M^-1, or I where M is ill-conditioned (docs/model.md §2.1).
         if e0 < 0.05 or e2 > 1e3 * e0:
             l00, l01, l02, l10, l11, l12, l20, l21, l22 = 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0
         else:
@@ -183,7 +183,7 @@ def loop_a_gradients(nf, start, end, idx, jd, kc, w_dx,
         lmat[i, 0], lmat[i, 1], lmat[i, 2] = l00, l01, l02
         lmat[i, 3], lmat[i, 4], lmat[i, 5] = l10, l11, l12
         lmat[i, 6], lmat[i, 7], lmat[i, 8] = l20, l21, l22
-        # outward normal n = -L sum grad W V (MODEL.md 3.2)
+        # outward normal n = -L sum grad W V (docs/model.md §3.2)
         nx = -(l00 * g1x + l01 * g1y + l02 * g1z)
         ny = -(l10 * g1x + l11 * g1y + l12 * g1z)
         nz = -(l20 * g1x + l21 * g1y + l22 * g1z)
@@ -228,7 +228,7 @@ def loop_a_gradients(nf, start, end, idx, jd, kc, w_dx,
 @nb.njit(cache=True, parallel=True, fastmath=True)
 def mark_surface_vicinity(nf, start, end, idx, jd, kc, lam, parent, near):
     """near[i] = True for every fluid i within 2h of a particle with lambda <= 0.75 (the
-    vicinity rule of MODEL.md 3.2, correction 4), marked from the surface particles' side.
+    vicinity rule of docs/model.md §3.2), marked from the surface particles' side.
 
     The rule is symmetric in the pair, so each fluid p with lambda_p <= 0.75 marks its fluid
     neighbours within 2h, and for a ghost neighbour (an image of fluid i) marks i: i is within 2h
@@ -260,7 +260,7 @@ def loop_a2_shifting(nf, start, end, idx, jd, kc, lam, lmat, normal, shift_raw, 
     """Final shifting velocity: free-surface rule first, then the cap |du| <= U_max/2 (3.1-3.2).
 
     Band rule: 0.4 <= lambda_i <= 0.75 keeps only the tangential part; lambda_i < 0.4 or fewer than
-    10 neighbours gives du = 0.  Vicinity rule (default, correction 4): a particle with a neighbour
+    10 neighbours gives du = 0.  Vicinity rule (default, docs/model.md §3.2): a particle with a neighbour
     of lambda_j <= 0.75 (near_surface[i], from mark_surface_vicinity) also loses its outward normal
     component (kept when it points inwards).
 
@@ -407,10 +407,10 @@ def _loop_b_pairs(i, ka, kb, idx, jd, ghost, kc, mu, rho_off):
 @nb.njit(cache=True, parallel=True, fastmath=True)
 def loop_b_rates(nf, start, gstart, end, idx, jd, kc, mu, rho_off, body, drho_dt, acc, wall_acc, pow_visc,
                  pow_turb, pow_diff, pow_shift_c, pow_shift_m, pow_wall):
-    """Loop B: equations (C) and (M) of MODEL.md 0.4 and the per-particle powers of 7.2.
+    """Loop B: equations (C) and (M) of docs/model.md §0.4 and the per-particle powers of 7.2.
 
     body = g + f_NF(t) (m/s^2).  wall_acc[i] collects the ghost-pair part of du_i/dt, so that the
-    force of the liquid on the tank is F = -sum_i m_i wall_acc[i] (MODEL.md 8).  Per particle:
+    force of the liquid on the tank is F = -sum_i m_i wall_acc[i] (docs/model.md §8).  Per particle:
     pow_visc = m_i u_i . F_v(mu), pow_turb = m_i u_i . F_v(mu^T), pow_diff = V_i p_i/rho_i D_i,
     pow_shift_c = V_i p_i/rho_i [shifting terms of (C)], pow_shift_m = m_i u_i . [shifting term of
     (M)], pow_wall = -V_i sum_{j ghost} V_j (p_j u_i + p_i u_j) . grad W.
@@ -439,7 +439,7 @@ def loop_b_rates(nf, start, gstart, end, idx, jd, kc, mu, rho_off, body, drho_dt
         acc[i, 0] = (fl[4] + gh[4]) * inv_rho + body[0]
         acc[i, 1] = (fl[5] + gh[5]) * inv_rho + body[1]
         acc[i, 2] = (fl[6] + gh[6]) * inv_rho + body[2]
-        # the ghost-pair part alone: F_tank = -sum m_i wall_acc_i (MODEL.md 8)
+        # the ghost-pair part alone: F_tank = -sum m_i wall_acc_i (docs/model.md §8)
         wall_acc[i, 0] = gh[4] * inv_rho
         wall_acc[i, 1] = gh[5] * inv_rho
         wall_acc[i, 2] = gh[6] * inv_rho

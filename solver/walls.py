@@ -1,14 +1,14 @@
-"""Ghost-fluid (mirror) particles for the six walls of the box tank (MODEL.md section 5).
+"""Ghost-fluid (mirror) particles for the six walls of the box tank (docs/model.md §5).
 
 A fluid particle within ``reach`` of k walls makes 2^k - 1 ghosts: one for every non-empty subset of
 those walls (face, edge and corner ghosts).  A ghost is stored as its parent index and one code per
 axis: 0 = not reflected, 1 = reflected across the low wall (x -> -x), 2 = across the high wall
 (x -> 2L - x).  Ghost fields are recomputed from the parent at every RK stage:
 
-* position r_g = R_g r_i (mirror), volume V_g = V_i (MODEL.md correction 6);
+* position r_g = R_g r_i (mirror), volume V_g = V_i (docs/model.md §5.2);
 * pressure p_g = p_i + rho_i g_eff . (r_g - r_i), clamped at p_g >= 0 for roof ghosts
-  (correction 7); density rho_g = rho0 + p_g / c0^2 (MODEL.md 5.2);
-* velocity: free-slip u_g = R_g u_i; no-slip u_g = (-1)^|s| u_i (MODEL.md 5.3);
+  (docs/model.md §5.2); density rho_g = rho0 + p_g / c0^2 (docs/model.md §5.2);
+* velocity: free-slip u_g = R_g u_i; no-slip u_g = (-1)^|s| u_i (docs/model.md §5.3);
 * after loop A: lambda_g = lambda_i, ||D||-derived nu_delta_g, mu_T_g copied; delta u_g = R_g delta u_i;
   <grad rho>_g = R_g (<grad rho>_i - G_h) + G_h with G_h = rho_i g_eff / c0^2.
 """
@@ -80,7 +80,7 @@ def _mirror(x, c, bound):
 def ghost_state_row(g, j, i, code, bounds, g_eff, inv_c2, rho0, no_slip, clone,
                     ppos, pvel, pp, prho, pvol, pos, u_fs, u_vis, rho, p, vol):
     """Row j of ghost g from its parent i: position ppos[i], velocity pvel[i], pressure pp,
-    density prho and volume pvol of the parent (MODEL.md 5.2-5.3)."""
+    density prho and volume pvol of the parent (docs/model.md §5.2-5.3)."""
     nref = 0
     dp = 0.0
     for a in range(3):
@@ -101,7 +101,7 @@ def ghost_state_row(g, j, i, code, bounds, g_eff, inv_c2, rho0, no_slip, clone,
         rg = prho
     else:
         pg = pp + prho * dp
-        if code[g, 2] == 2 and pg < 0.0:  # roof ghost: no suction (MODEL.md correction 7)
+        if code[g, 2] == 2 and pg < 0.0:  # roof ghost: no suction (docs/model.md §5.2)
             pg = 0.0
         rg = rho0 + pg * inv_c2
     p[j] = pg
@@ -112,10 +112,10 @@ def ghost_state_row(g, j, i, code, bounds, g_eff, inv_c2, rho0, no_slip, clone,
 @nb.njit(cache=True, parallel=True)
 def update_ghost_state(nf, parent, code, bounds, g_eff, c0, rho0, no_slip, clone,
                        pos, u_fs, u_vis, rho, p, vol):
-    """Ghost positions, velocities, pressure, density and volume from the parents (MODEL.md 5.2-5.3).
+    """Ghost positions, velocities, pressure, density and volume from the parents (docs/model.md §5.2-5.3).
 
     The combined arrays hold fluid particles in [0, nf) and ghosts after them.  With ``clone``
-    the ghost keeps the parent's pressure and density (clone particles, MODEL.md 5.4).
+    the ghost keeps the parent's pressure and density (clone particles, docs/model.md §5.4).
     """
     ng = parent.shape[0]
     inv_c2 = 1.0 / (c0 * c0)
@@ -134,7 +134,7 @@ def copy_ghost_lambda(nf, parent, lam):
 
 @nb.njit(cache=True, inline="always")
 def ghost_fields_row(g, j, i, code, g_eff, inv_c2, clone, rho, shift, grad_rho, nu_delta, mu_t):
-    """Row j of ghost g: the loop-A fields of its parent i, mirrored or copied (MODEL.md 5.2)."""
+    """Row j of ghost g: the loop-A fields of its parent i, mirrored or copied (docs/model.md §5.2)."""
     for a in range(3):
         gh = 0.0 if clone else rho[i] * g_eff[a] * inv_c2
         if code[g, a] != 0:
@@ -149,7 +149,7 @@ def ghost_fields_row(g, j, i, code, g_eff, inv_c2, clone, rho, shift, grad_rho, 
 
 @nb.njit(cache=True, parallel=True)
 def update_ghost_fields(nf, parent, code, g_eff, c0, clone, rho, shift, grad_rho, nu_delta, mu_t):
-    """Fields computed in loop A, mirrored or copied to the ghosts (MODEL.md 5.2)."""
+    """Fields computed in loop A, mirrored or copied to the ghosts (docs/model.md §5.2)."""
     inv_c2 = 1.0 / (c0 * c0)
     for g in nb.prange(parent.shape[0]):
         ghost_fields_row(g, nf + g, parent[g], code, g_eff, inv_c2, clone, rho, shift, grad_rho,

@@ -52,8 +52,12 @@ def test_tiny_campaign_produces_every_table_and_figure(tiny_campaign):
     views = sorted(p.name for p in (res / "figures" / "surface").iterdir())
     assert views == sorted(f"{l}_N{n}_t{t}.png" for l in ("water", "glycerin") for n in (4, 5)
                            for t in (1.5, 2.5))
-    for name in ("benchmarks", "logs", "summaries"):
-        assert len(list((res / name).iterdir())) == 4
+    for name, ext in (("benchmarks", "tsv"), ("logs", "log"), ("summaries", "json")):
+        assert len(list((res / name).glob(f"*.{ext}"))) == 4
+    # every other step logs too, in <results>/logs/<rule>/
+    for rule, n in (("case_file", 4), ("summarise", 4), ("surface_views", 4), ("tables", 1),
+                    ("figures", 1)):
+        assert len(list((res / "logs" / rule).glob("*.log"))) == n, rule
 
 
 def test_report_builds(tiny_campaign):

@@ -68,7 +68,7 @@ def test_planar_flow_has_no_swirl():
 
 
 def test_reynolds_number_definition():
-    # MODEL.md 9.4: sqrt(gH) H / nu = 5.04e5 for water, twice the paper's printed 253,100
+    # docs/model.md §9.4: sqrt(gH) H / nu = 5.04e5 for water, twice the paper's printed 253,100
     assert an.reynolds(0.2998, 1.02e-6) == pytest.approx(5.04e5, rel=2e-3)
     assert an.reynolds(0.2998, 1.2e-3) == pytest.approx(428, rel=3e-3)
 

@@ -1,4 +1,4 @@
-"""Bad input: one-line errors naming the key, exit code 2, nothing written (DESIGN.md 2)."""
+"""Bad input: one-line errors naming the key, exit code 2, nothing written (docs/case-file.md)."""
 import os
 import subprocess
 import sys

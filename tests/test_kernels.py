@@ -1,4 +1,4 @@
-"""Wendland C2: normalisation and lattice moments (MODEL.md section 1)."""
+"""Wendland C2: normalisation and lattice moments (docs/model.md §1)."""
 import math
 
 import numpy as np
@@ -45,7 +45,7 @@ def test_lattice_moments():
     r = np.linalg.norm(off, axis=1)
     v = dx ** 3
     w = wendland_w_array(r, h)
-    assert np.sum(w) * v == pytest.approx(1.0065, abs=5e-4)  # MODEL.md 1: 1.0065
+    assert np.sum(w) * v == pytest.approx(1.0065, abs=5e-4)  # docs/model.md §1: 1.0065
     assert np.count_nonzero((r > 0) & (r < 2 * h)) == 80
     f = wendland_gradient_factor_array(r, h)
     grad = f[:, None] * (-off)  # grad_i W_ij = F (r_i - r_j)
@@ -53,7 +53,7 @@ def test_lattice_moments():
     assert np.allclose(np.sum(w[:, None] * off, 0), 0, atol=1e-12)
     assert np.allclose(grad.sum(0), 0, atol=1e-6)
     m = np.einsum("ja,jb->ab", off, grad) * v  # sum (r_j - r_i) (x) grad W V
-    assert np.allclose(m, 0.9841 * np.eye(3), atol=5e-4)  # MODEL.md 1
+    assert np.allclose(m, 0.9841 * np.eye(3), atol=5e-4)  # docs/model.md §1
     # viscous operator on u = (y^2, 0, 0): K sum pi grad W V = (1.7745, 0, 0)
     u_j = np.stack([off[:, 1] ** 2, 0 * r, 0 * r], 1)
     with np.errstate(invalid="ignore", divide="ignore"):

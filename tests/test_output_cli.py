@@ -1,4 +1,4 @@
-"""The CLI run and the HDF5 / XDMF output contract (DESIGN.md sections 3 and 4)."""
+"""The CLI run and the HDF5 / XDMF output contract (docs/case-file.md and docs/output.md)."""
 import subprocess
 import sys
 import xml.etree.ElementTree as ET

@@ -153,7 +153,7 @@ def test_viscous_time_step_limit_engages_for_syrup():
 
 
 def test_roof_drop_falls():
-    """A drop just below the roof is not glued to it (roof-ghost pressure clamp, correction 7)."""
+    """A drop just below the roof is not glued to it (roof-ghost pressure clamp, docs/model.md §5.2)."""
     case = resolve(make_raw(resolution=5))
     solver = Solver(case)
     d = case.dz

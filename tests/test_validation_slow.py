@@ -1,10 +1,10 @@
 """Validation against linear theory at N >= 10 (minutes each): run with ``pytest -m slow``.
 
-* Free decay of mode (1,0) in a non-square tank (MODEL.md 9.2, 10.3): period within 3 % of linear
+* Free decay of mode (1,0) in a non-square tank (docs/model.md §9.2, §10.3): period within 3 % of linear
   theory; the amplitude decays; for a viscous liquid with no-slip walls the decay rate is compared
   with the Stokes-layer theory and the ratio printed (SPH at these resolutions cannot resolve the
-  3.8-5.4 mm Stokes layers: expect over-prediction, MODEL.md 10.3).
-* Linear forced response away from resonance (MODEL.md 10.5): sigma/sigma1 = 0.7, A/L = 0.005, wall
+  3.8-5.4 mm Stokes layers: expect over-prediction, docs/model.md §10.3).
+* Linear forced response away from resonance (docs/model.md §10.5): sigma/sigma1 = 0.7, A/L = 0.005, wall
   elevation and force amplitude within 15 %.
 """
 import math
@@ -79,7 +79,7 @@ def test_linear_forced_response_away_from_resonance():
     s = r["series"]
     t = s["t"]
     eta_th, f_th = an.linear_forced_response(t, L, L, H, A, sigma, case.rho0)
-    # low-pass the SPH force (acoustic noise, MODEL.md 8): moving average over T1/20
+    # low-pass the SPH force (acoustic noise, docs/model.md §8): moving average over T1/20
     w = max(1, int(round((2 * math.pi / sigma1 / 20) / (t[1] - t[0]))))
     f_sph = np.convolve(s["F_x"], np.ones(w) / w, mode="same")
     eta_sph = s["eta_x0"]

@@ -1,4 +1,4 @@
-"""Ghost-fluid walls (MODEL.md section 5, corrections 6 and 7)."""
+"""Ghost-fluid walls (docs/model.md §5, §5.2)."""
 import itertools
 
 import numpy as np
@@ -64,7 +64,7 @@ def test_ghost_pressure_extrapolation_and_volume():
     for g, pr, rg, v in zip(gp, gpr, grho, gvol):
         assert pr == pytest.approx(p[0] + rho[0] * g_eff @ (g - pos[0]))
         assert rg == pytest.approx(1000.0 + pr / 20.0 ** 2)
-        assert v == vol[0]  # V_g = V_i (correction 6)
+        assert v == vol[0]  # V_g = V_i (docs/model.md §5.2)
     bottom = np.argmin(gp[:, 2] - (-0.05) + np.abs(gp[:, 0] - 0.03))
     assert gpr[bottom] == pytest.approx(2500 + 1001 * 9.81 * 0.1)  # deeper ghost, larger p
 
