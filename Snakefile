@@ -1,7 +1,10 @@
 # sph-slosh campaign: liquids x resolutions -> runs -> the seed paper's tables and figures.
 #   snakemake --cores 2                                  default campaign (config/config.yaml)
 #   snakemake --configfile config/paper.yaml --profile profiles/slurm   the paper's matrix
-# The top-level Snakefile is the real one (an include-only stub would run nothing).
+#   add --use-conda (or --sdm conda) to run every job in workflow/envs/sph-slosh.yaml
+# Everything is written under config["results"] (default results/, git-ignored); the committed
+# reference run is in reference_results/. The top-level Snakefile is the real one (an
+# include-only stub would run nothing).
 import sys
 
 from snakemake.utils import validate
@@ -9,10 +12,20 @@ from snakemake.utils import validate
 from solver.campaign import case_raw, check_config, run_name
 
 
-configfile: "config/config.yaml"
+include: "workflow/rules/common.smk"
+
+
+# A YAML syntax error names the file and line (Snakemake's loader does not). Files given with
+# --configfile were already parsed by Snakemake's command line before this Snakefile runs.
+DEFAULT_CONFIG = "config/config.yaml"
+check_yaml_syntax([DEFAULT_CONFIG, *workflow.overwrite_configfiles])
+
+
+configfile: DEFAULT_CONFIG
 
 
 validate(config, "workflow/schemas/config.schema.yaml")
+check_windows(config)  # the analysis window inside the run, after the ramp: before any job
 try:
     check_config(config)  # every case of the matrix resolves: fail before any job starts
 except ValueError as exc:
@@ -23,13 +36,29 @@ LIQUIDS = config["liquids"]
 NS = config["resolutions"]
 RUNS = [run_name(l, n) for l in LIQUIDS for n in NS]
 INSTANTS = [x for x in config["analysis"]["surface_instants"] if x <= config["duration_periods"]]
-PY = sys.executable
+PY = job_python(workflow)  # the shell jobs' interpreter
+SRC = workflow.basedir  # the repository root: the jobs import the solver package from here
+SETTLE = settle_cache_option(config, R)  # --settle-cache DIR / --no-settle-cache
 
 # The paper instants are stored as snapshots in every run.
 config["output"].setdefault("snapshot_periods", INSTANTS)
 
+# Cluster requests of every run (runtime per submission, submissions, memory), once at parse
+# time; printed once per invocation (not again by the job-level Snakemake on a cluster node).
+_REQUESTS = scheduler_requests(config, LIQUIDS, NS)  # {(liquid, N): (case, request)}
+REQ = {key: req for key, (_case, req) in _REQUESTS.items()}
+if workflow.exec_mode.name == "DEFAULT":
+    print(requests_table(_REQUESTS, config["threads_per_run"]), file=sys.stderr)
+
+
+wildcard_constraints:
+    liquid="|".join(LIQUIDS),
+    N=r"\d+",
+
+
 FIGURES = ["energy_histories", "force_histories", "force_orbits", "energy_budget",
            "pdiss_vs_re"]
+
 
 include: "workflow/rules/campaign.smk"
 include: "workflow/rules/analysis.smk"

@@ -13,7 +13,11 @@ model_per_liquid: {}
 output: {sample_every_periods: 0.05}
 analysis: {window_periods: 20, swirl_ratio: 0.3, swirl_persist: 3}
 threads_per_run: 1
+# Output folder (git-ignored; the committed reference run of this file is in reference_results/).
 results: results
+# Settled states shared by the runs (the solver's --settle-cache): null = <results>/settled,
+# a folder, or false (settle every run from the lattice).
+settle_cache: null
 # Speed/accuracy study and stability map (`snakemake study --cores 2`, issue 6): one liquid, a
 # short window of the paper's case, swept in resolution and in the numerical knobs.
 study:

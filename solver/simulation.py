@@ -469,7 +469,7 @@ def run_case(case: Case, out_path=None, progress=False, snapshot_extra=False, re
                     if cached is None:
                         n_settle = _run_settling(case, solver, state, prog, after_step, t_kern,
                                                  progress, log_stream)
-                        cache.store(key, inputs, state, solver, n_settle)
+                        _store_settled(cache, key, inputs, state, solver, n_settle)
             elif cached is None:
                 n_settle = _run_settling(case, solver, state, prog, after_step, t_kern, progress,
                                          log_stream)
@@ -550,6 +550,15 @@ def run_case(case: Case, out_path=None, progress=False, snapshot_extra=False, re
                 if os.path.exists(ckpt_path):
                     os.remove(ckpt_path)
     return {"series": rec.arrays(), "state": state, "solver": solver, "stats": stats}
+
+
+def _store_settled(cache, key, inputs, state, solver, n_settle):
+    """Store the settled state; a cache that cannot be written costs a warning, not the run."""
+    try:
+        cache.store(key, inputs, state, solver, n_settle)
+    except OSError as exc:
+        log.warning("could not store the settled state in %s (%s); the run goes on", cache.folder,
+                    exc)
 
 
 def settling_start_time(case: Case):

@@ -121,3 +121,27 @@ def test_info_estimates_the_default_campaign_within_30_percent_of_its_measured_w
         est = estimate(case, threads=config["threads_per_run"], jobs=2, cached=True)
         errors[os.path.basename(f)] = est["wall_s"] / measured - 1.0
     assert all(abs(e) < 0.3 for e in errors.values()), errors
+
+
+def test_progress_after_a_resume_counts_this_process_steps_only():
+    import io
+    import time as _time
+
+    from solver.integrate import State
+    from solver.simulation import Progress
+
+    case = resolve(make_raw(resolution=4, duration_periods=10))
+    buf = io.StringIO()
+    prog = Progress(case, every=1e9, stream=buf)
+    state = State(np.zeros((1, 3)), np.zeros((1, 3)), np.ones(1), np.ones(1),
+                  t=0.5 * case.end_time, step=100000)
+    prog.start(state.t, case.end_time, state.step)  # resumed at half time, step 100000
+    _time.sleep(0.2)
+    state.t, state.step = 0.6 * case.end_time, 100010
+    prog(state, force=True)
+    line = buf.getvalue()
+    rate = float(re.search(r"([\d.]+) steps/s", line).group(1))
+    eta = float(re.search(r"ETA\s+([\d.]+) s", line).group(1))
+    wall = float(re.search(r"wall\s+([\d.]+) s", line).group(1))
+    assert rate < 10 / 0.2 * 1.01  # 10 steps in >= 0.2 s, not 100010
+    assert eta == pytest.approx(4 * wall, rel=0.05)  # 40 % of the run left at 10 % per wall

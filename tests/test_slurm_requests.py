@@ -92,3 +92,43 @@ def test_retries_cover_the_longest_run(paper_dry_run):
     assert "set-threads" not in prof  # threads come from the config's threads_per_run
     default = yaml.safe_load(open(os.path.join(REPO, "profiles", "default", "config.yaml")))
     assert "cores" not in default  # it would cap every cluster job's threads (it overrides)
+
+
+def _benchmark_line(n, threads=2):
+    """(fluid-particle-steps per second, wall s per simulated s, peak RSS MB) of the committed
+    benchmark (benchmarks/last_run.txt) at N on ``threads`` threads, float32 (the default)."""
+    block = None
+    for line in open(os.path.join(REPO, "benchmarks", "last_run.txt"), encoding="utf-8"):
+        m = re.match(r"threads (\d+) .*precision (\w+)", line)
+        if m:
+            block = (int(m.group(1)), m.group(2))
+            continue
+        cols = line.split()
+        if block == (threads, "float32") and cols and cols[0] == str(n):
+            return float(cols[4]), float(cols[5]), float(cols[6])
+    raise AssertionError(f"no N = {n} line at {threads} threads in benchmarks/last_run.txt")
+
+
+def test_the_n40_request_is_within_a_factor_3_of_the_benchmark_and_n80_fits_a_node(paper_dry_run):
+    """The estimate from the committed benchmark alone: N = 40 ran at 2364.74 wall seconds per
+    simulated second on 2 threads (peak RSS 903 MB); the paper's 85 periods of 0.9059 s; on the
+    job's threads_per_run the 2-thread speed scales by Amdahl's law with the serial fraction the
+    benchmark's 2-thread speed-up at N = 20 implies.  The request (runtime over all submissions,
+    memory) must lie within a factor of 3 of it.  N = 80 must fit one node: the assumption is a
+    compute node of 64 GB (config key cluster.node_memory_gb, default 64)."""
+    paper = yaml.safe_load(open(os.path.join(REPO, "config", "paper.yaml")))
+    threads = paper["threads_per_run"]
+    _, wall_per_sim_2, rss40 = _benchmark_line(40, 2)
+    _, w20_2, _ = _benchmark_line(20, 2)
+    _, w20_1, _ = _benchmark_line(20, 1)
+    serial = 2.0 / (w20_1 / w20_2) - 1.0
+    speedup = lambda p: 1.0 / (serial + (1.0 - serial) / p)  # noqa: E731
+    sim = paper["duration_periods"] * paper["forcing"]["period"]
+    bench_s = wall_per_sim_2 * sim * speedup(2) / speedup(threads)
+    printed = printed_requests(paper_dry_run)
+    runtime_min, submissions, mem_mb = max(v for (liq, n), v in printed.items() if n == 40)
+    total_s = runtime_min * 60 * submissions
+    assert 1 / 3 <= total_s / bench_s <= 3, (total_s / 3600, bench_s / 3600)
+    assert 1 / 3 <= mem_mb / rss40 <= 3, (mem_mb, rss40)
+    mem80 = max(v[2] for (liq, n), v in printed.items() if n == 80)
+    assert mem80 <= 64 * 1000

@@ -1,4 +1,6 @@
 # Post-processing: per-run summaries, the tables and the figures.
+# (The logs of these steps go to <results>/logs/<rule>/; <results>/logs/*.log are the runs'.)
+
 
 rule summarise:
     input:
@@ -6,9 +8,13 @@ rule summarise:
         benchmark=f"{R}/benchmarks/{{liquid}}_N{{N}}.tsv",
     output:
         f"{R}/summaries/{{liquid}}_N{{N}}.json",
+    log:
+        f"{R}/logs/summarise/{{liquid}}_N{{N}}.log",
     params:
         analysis=config["analysis"],
     localrule: True
+    conda:
+        "../envs/sph-slosh.yaml"
     script:
         "../scripts/summarise.py"
 
@@ -21,10 +27,14 @@ rule tables:
                    category="Tables"),
         md=f"{R}/tables/dissipation.md",
         cases=report(f"{R}/tables/cases.csv", caption="../report/cases.rst", category="Tables"),
+    log:
+        f"{R}/logs/tables/tables.log",
     params:
         config={k: config[k] for k in ("liquids", "resolutions", "tank", "fill_height", "forcing",
                                        "duration_periods", "model", "model_per_liquid", "output")},
     localrule: True
+    conda:
+        "../envs/sph-slosh.yaml"
     script:
         "../scripts/tables.py"
 
@@ -36,12 +46,13 @@ rule figures:
     output:
         [report(f"{R}/figures/{fig}.png", caption=f"../report/{fig}.rst", category="Figures")
          for fig in FIGURES],
+    log:
+        f"{R}/logs/figures/figures.log",
     params:
-        liquids=LIQUIDS,
-        resolutions=NS,
-        figures=FIGURES,
-        folder=f"{R}/figures",
+        figures=FIGURES,  # the names of the outputs, in order
     localrule: True
+    conda:
+        "../envs/sph-slosh.yaml"
     script:
         "../scripts/figures.py"
 
@@ -52,8 +63,12 @@ rule surface_views:
     output:
         [report(f"{R}/figures/surface/{{liquid}}_N{{N}}_t{inst}.png",
                 caption="../report/surface.rst", category="Free surface") for inst in INSTANTS],
+    log:
+        f"{R}/logs/surface_views/{{liquid}}_N{{N}}.log",
     params:
         instants=INSTANTS,
     localrule: True
+    conda:
+        "../envs/sph-slosh.yaml"
     script:
         "../scripts/surfaces.py"

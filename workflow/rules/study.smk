@@ -1,5 +1,4 @@
 # Speed/accuracy study and stability map (issue 6): `snakemake study --cores 2`.
-import json as _json
 import re as _re
 
 from solver.study import stability_matrix, study_matrix
@@ -23,16 +22,15 @@ wildcard_constraints:
 rule study_case:
     output:
         f"{SR}/cases/{{sname}}.yaml",
+    log:
+        f"{SR}/logs/study_case/{{sname}}.log",
     params:
         raw=lambda wc: ALL_STUDY[wc.sname][1],
     localrule: True
-    run:
-        import yaml
-        from solver.case import resolve
-
-        resolve(params.raw)
-        with open(output[0], "w") as fh:
-            yaml.safe_dump(params.raw, fh, sort_keys=False)
+    conda:
+        "../envs/sph-slosh.yaml"
+    script:
+        "../scripts/write_case.py"
 
 
 rule study_run:
@@ -47,9 +45,14 @@ rule study_run:
     threads: 1
     params:
         py=PY,
+        src=SRC,
+        settle=SETTLE,
+    conda:
+        "../envs/sph-slosh.yaml"
     shell:
-        "rc=0; {params.py} -m solver run {input} -o {output} --threads {threads} > {log} 2>&1"
-        " || rc=$?; if [ $rc -eq 3 ]; then echo 'run unstable: kept with status = failed' >> {log};"
+        "rc=0; PYTHONPATH={params.src:q}${{PYTHONPATH:+:$PYTHONPATH}} {params.py} -m solver run"
+        " {input:q} -o {output:q} --threads {threads} {params.settle} > {log:q} 2>&1"
+        " || rc=$?; if [ $rc -eq 3 ]; then echo 'run unstable: kept with status = failed' >> {log:q};"
         " elif [ $rc -ne 0 ]; then exit $rc; fi"
 
 
@@ -59,16 +62,16 @@ rule study_summary:
         benchmark=f"{SR}/benchmarks/{{sname}}.tsv",
     output:
         f"{SR}/summaries/{{sname}}.json",
+    log:
+        f"{SR}/logs/study_summary/{{sname}}.log",
     params:
         knobs=lambda wc: ALL_STUDY[wc.sname][0],
         study=STUDY,
     localrule: True
-    run:
-        from solver.campaign import write_json
-        from solver.study import run_row
-
-        write_json(run_row(input.h5, wildcards.sname, params.knobs, params.study,
-                           benchmark=input.benchmark), output[0])
+    conda:
+        "../envs/sph-slosh.yaml"
+    script:
+        "../scripts/study_summary.py"
 
 
 rule study_report:
@@ -80,9 +83,13 @@ rule study_report:
         fig=report(f"{SR}/pareto.png", category="Study", caption="../report/pareto.rst"),
         stability=report(f"{SR}/stability.csv", category="Study", caption="../report/stability.rst"),
         md=f"{SR}/summary.md",
+    log:
+        f"{SR}/logs/study_report/study_report.log",
     params:
         study=STUDY,
     localrule: True
+    conda:
+        "../envs/sph-slosh.yaml"
     script:
         "../scripts/study_report.py"
 

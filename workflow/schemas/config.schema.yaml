@@ -102,5 +102,51 @@ properties:
         default: {}
       stability_periods: {type: number, exclusiveMinimum: 0, default: 4}
       sample_every_periods: {type: number, exclusiveMinimum: 0, default: 0.05}
-  results: {type: string, default: results}
+  results:
+    description: "output folder of the campaign (git-ignored results/ by default; the committed
+      reference run is in reference_results/)"
+    type: string
+    minLength: 1
+    default: results
+  settle_cache:
+    description: >
+      folder of the solver's settled-state cache, shared by every run of the campaign and of the
+      study (solver run --settle-cache DIR; the solver locks it, so concurrent jobs may share
+      it); null: <results>/settled; false: no cache (--no-settle-cache). Not a declared output.
+    anyOf:
+      - {type: string, minLength: 1}
+      - {type: "null"}
+      - {const: false}
+    default: null
+  cluster:
+    description: >
+      what rule run_case asks a cluster scheduler for (solver.cost.scheduler_request): the
+      estimated wall time and peak memory of each run times the safety factors; a run longer
+      than max_runtime_hours is split into consecutive submissions that resume from the
+      solver's checkpoint.
+    type: object
+    additionalProperties: false
+    properties:
+      runtime_safety:
+        description: requested runtime = estimated wall time x runtime_safety
+        type: number
+        exclusiveMinimum: 1
+        default: 2.0
+      memory_safety:
+        description: requested memory = estimated peak memory x memory_safety
+        type: number
+        exclusiveMinimum: 1
+        default: 1.5
+      max_runtime_hours:
+        description: the longest job the partition allows; longer runs take several submissions
+        type: number
+        exclusiveMinimum: 0
+        default: 72
+      node_memory_gb:
+        description: memory of one node (GB = 1000 MB, as Snakemake's mem_mb); a run that needs more is rejected
+        type: number
+        exclusiveMinimum: 0
+        default: 64
+    # the whole mapping as default: nested defaults are not filled into an inserted {}
+    default: {runtime_safety: 2.0, memory_safety: 1.5, max_runtime_hours: 72, node_memory_gb: 64}
 required: [liquids, resolutions]

@@ -1,12 +1,16 @@
 # Snakemake script: the campaign figures (seed paper Figs. 2, 4, 5, 6, 7).
-import os
-
-import pandas as pd
-
-from solver import plots
-from solver.campaign import PAPER_P_DISS, read_run
+import sys
+from pathlib import Path
 
 sm = snakemake  # noqa: F821
+sys.stdout = sys.stderr = open(sm.log[0], "w", encoding="utf-8", buffering=1)  # into the job's log
+sys.path.insert(0, str(Path(sm.scriptdir).resolve().parents[1]))  # this repository's solver
+
+import pandas as pd  # noqa: E402
+
+from solver import plots  # noqa: E402
+from solver.campaign import PAPER_P_DISS, read_run  # noqa: E402
+
 runs = {}
 for path in sm.input.runs:
     series, attrs, case = read_run(path)
@@ -14,9 +18,9 @@ for path in sm.input.runs:
         continue
     runs[(case["liquid_name"], int(case["resolution"]))] = (series, case)
 table = pd.read_csv(sm.input.table)
-folder = sm.params.folder
-plots.energy_histories(runs, os.path.join(folder, "energy_histories.png"))
-plots.force_histories(runs, os.path.join(folder, "force_histories.png"))
-plots.force_orbits(runs, os.path.join(folder, "force_orbits.png"))
-plots.energy_budget(runs, os.path.join(folder, "energy_budget.png"))
-plots.pdiss_vs_re(table, PAPER_P_DISS, os.path.join(folder, "pdiss_vs_re.png"))
+out = dict(zip(sm.params.figures, sm.output))  # figure name -> output file
+plots.energy_histories(runs, out["energy_histories"])
+plots.force_histories(runs, out["force_histories"])
+plots.force_orbits(runs, out["force_orbits"])
+plots.energy_budget(runs, out["energy_budget"])
+plots.pdiss_vs_re(table, PAPER_P_DISS, out["pdiss_vs_re"])

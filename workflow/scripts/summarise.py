@@ -1,7 +1,13 @@
 # Snakemake script: one run's row of the dissipation table (JSON).
-from solver.campaign import summarise_run, write_json
+import sys
+from pathlib import Path
 
 sm = snakemake  # noqa: F821
+sys.stdout = sys.stderr = open(sm.log[0], "w", encoding="utf-8", buffering=1)  # into the job's log
+sys.path.insert(0, str(Path(sm.scriptdir).resolve().parents[1]))  # this repository's solver
+
+from solver.campaign import summarise_run, write_json  # noqa: E402
+
 a = sm.params.analysis
 row = summarise_run(sm.input.h5, sm.wildcards.liquid, int(sm.wildcards.N), a["window_periods"],
                     a["swirl_ratio"], a["swirl_persist"], benchmark=sm.input.benchmark)

@@ -1,6 +1,13 @@
 # Snakemake script: free-surface views of one run at the paper's instants (seed paper Fig. 3).
-import h5py
-import matplotlib
+import sys
+from pathlib import Path
+
+sm = snakemake  # noqa: F821
+sys.stdout = sys.stderr = open(sm.log[0], "w", encoding="utf-8", buffering=1)  # into the job's log
+sys.path.insert(0, str(Path(sm.scriptdir).resolve().parents[1]))  # this repository's solver
+
+import h5py  # noqa: E402
+import matplotlib  # noqa: E402
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -9,7 +16,6 @@ import yaml  # noqa: E402
 
 from solver import plots  # noqa: E402
 
-sm = snakemake  # noqa: F821
 with h5py.File(sm.input[0], "r") as f:
     case = yaml.safe_load(f.attrs["case_yaml"])
     snaps = [(float(g.attrs["t"]), g) for g in f["snapshots"].values()]

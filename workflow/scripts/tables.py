@@ -1,9 +1,15 @@
-# Snakemake script: results/tables/dissipation.{csv,md} and cases.csv.
-import json
-
-from solver.campaign import cases_table, dissipation_table, markdown_table
+# Snakemake script: <results>/tables/dissipation.{csv,md} and cases.csv.
+import sys
+from pathlib import Path
 
 sm = snakemake  # noqa: F821
+sys.stdout = sys.stderr = open(sm.log[0], "w", encoding="utf-8", buffering=1)  # into the job's log
+sys.path.insert(0, str(Path(sm.scriptdir).resolve().parents[1]))  # this repository's solver
+
+import json  # noqa: E402
+
+from solver.campaign import cases_table, dissipation_table, markdown_table  # noqa: E402
+
 rows = [json.load(open(p, encoding="utf-8")) for p in sm.input]
 df = dissipation_table(rows)
 df.to_csv(sm.output.csv, index=False)

@@ -1,9 +1,16 @@
-# Snakemake script: write the case file of one (liquid, N) job.
-import yaml
+# Snakemake script: write (and validate) one case file: a campaign (liquid, N) job or a study run.
+import sys
+from pathlib import Path
 
-from solver.case import resolve
+sm = snakemake  # noqa: F821
+sys.stdout = sys.stderr = open(sm.log[0], "w", encoding="utf-8", buffering=1)  # into the job's log
+sys.path.insert(0, str(Path(sm.scriptdir).resolve().parents[1]))  # this repository's solver
 
-raw = snakemake.params.raw  # noqa: F821
+import yaml  # noqa: E402
+
+from solver.case import resolve  # noqa: E402
+
+raw = sm.params.raw
 resolve(raw)
-with open(snakemake.output[0], "w", encoding="utf-8") as fh:  # noqa: F821
+with open(sm.output[0], "w", encoding="utf-8") as fh:
     yaml.safe_dump(raw, fh, sort_keys=False)

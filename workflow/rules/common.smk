@@ -1,0 +1,134 @@
+# Helpers of the top-level Snakefile: config checks, the solver command line and the cluster
+# requests. Functions only (the linter wants functions and rules in separate files).
+import math
+import os
+import shlex
+import sys
+
+import yaml
+
+from snakemake.exceptions import WorkflowError
+
+
+def check_yaml_syntax(paths):
+    """Parse each existing config file with yaml.safe_load first, so that a syntax error names
+    the file, the line and the column (Snakemake's own loader says only "Config file is not
+    valid JSON or YAML")."""
+    for path in paths:
+        path = str(path)
+        if not os.path.exists(path):
+            continue
+        with open(path, encoding="utf-8") as fh:
+            try:
+                data = yaml.safe_load(fh)
+            except yaml.MarkedYAMLError as exc:
+                mark = exc.problem_mark or exc.context_mark
+                where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "?"
+                what = exc.problem or exc.context or "invalid YAML"
+                if exc.context and exc.context_mark and exc.problem_mark:
+                    what += (f" ({exc.context} that starts at line {exc.context_mark.line + 1},"
+                             f" column {exc.context_mark.column + 1})")
+                raise WorkflowError(f"config file '{path}': YAML syntax error at {where}: {what}")
+            except yaml.YAMLError as exc:
+                msg = " ".join(str(exc).split())
+                raise WorkflowError(f"config file '{path}': YAML syntax error: {msg}")
+        if data is not None and not isinstance(data, dict):
+            raise WorkflowError(f"config file '{path}': the top level must be a mapping of keys "
+                                f"(got a {type(data).__name__})")
+
+
+def check_windows(config):
+    """The analysis window (the last window_periods of a run) must lie inside the run and after
+    the forcing ramp; the same for the study's window. Raises WorkflowError naming the key."""
+    checks = [("analysis.window_periods", config["analysis"]["window_periods"],
+               config["duration_periods"], config["forcing"].get("ramp_periods", 0.0), "")]
+    study = config.get("study") or {}
+    if study:
+        forcing = study.get("forcing") or config["forcing"]
+        checks.append(("study.window_periods", study["window_periods"], study["duration_periods"],
+                       forcing.get("ramp_periods", 0.0), "study."))
+    for key, window, duration, ramp, pre in checks:
+        top = duration - ramp
+        if window > top:
+            if top <= 0:
+                allowed = (f"none: {pre}duration_periods = {duration:g} leaves no time after the "
+                           f"forcing ramp ({pre}forcing.ramp_periods = {ramp:g})")
+            else:
+                allowed = (f"0 < {key} <= {pre}duration_periods - {pre}forcing.ramp_periods = "
+                           f"{duration:g} - {ramp:g} = {top:g} (the window is the last "
+                           f"{key.split('.')[-1]} of the run and must not overlap the ramp)")
+            raise WorkflowError(f"invalid campaign config: campaign key '{key}': got {window:g}; "
+                                f"allowed: {allowed}")
+
+
+def settle_cache_option(config, results):
+    """The solver's settled-state cache option: --settle-cache DIR (default <results>/settled,
+    shared by every run; the solver locks it) or --no-settle-cache (settle_cache: false)."""
+    value = config.get("settle_cache")
+    if value is False:
+        return "--no-settle-cache"
+    if value is None:
+        value = f"{results}/settled"
+    return f"--settle-cache {shlex.quote(str(value))}"
+
+
+def job_python(workflow):
+    """The interpreter of the shell jobs: the job environment's `python` under --use-conda
+    (--sdm conda), else the one running Snakemake (a venv need not be activated)."""
+    from snakemake_interface_executor_plugins.settings import DeploymentMethod
+
+    methods = getattr(workflow.deployment_settings, "deployment_method", None) or ()
+    return "python" if DeploymentMethod.CONDA in methods else sys.executable
+
+
+def scheduler_requests(config, liquids, resolutions):
+    """{(liquid, N): (resolved case, solver.cost.scheduler_request dict)} for the whole matrix;
+    raises WorkflowError for a case whose memory request does not fit one node."""
+    from solver.case import resolve
+    from solver.cost import scheduler_request
+
+    cluster = config["cluster"]
+    node_mb = cluster["node_memory_gb"] * 1000.0
+    max_min = cluster["max_runtime_hours"] * 60.0
+    out = {}
+    for liquid in liquids:
+        for n in resolutions:
+            case = resolve(case_raw(config, liquid, n))
+            req = scheduler_request(case, config["threads_per_run"], cluster)
+            if req["mem_mb"] > node_mb:
+                raise WorkflowError(
+                    f"invalid campaign config: case {run_name(liquid, n)} needs mem_mb = "
+                    f"{req['mem_mb']} (estimated peak {req['estimate_mb']:.0f} MB, "
+                    f"cluster.memory_safety = {cluster['memory_safety']:g}), more than one node "
+                    f"has (cluster.node_memory_gb = {cluster['node_memory_gb']:g}); lower the "
+                    "resolution or raise cluster.node_memory_gb")
+            if req["runtime"] > max_min + 1e-9:
+                raise WorkflowError(
+                    f"solver.cost.scheduler_request: case {run_name(liquid, n)} asks for "
+                    f"{req['runtime']} min per submission, more than cluster.max_runtime_hours = "
+                    f"{cluster['max_runtime_hours']:g} h")
+            out[(liquid, n)] = (case, req)
+    return out
+
+
+def _hours(seconds):
+    return f"{seconds / 3600:.1f} h" if seconds >= 3600 else f"{seconds / 60:.0f} min"
+
+
+def requests_table(requests, threads):
+    """A few lines for stderr: what run_case will ask the scheduler for, case by case."""
+    head = ("liquid", "N", "particles", "est. wall", "runtime/submission", "submissions", "mem_mb",
+            "note")
+    rows = [(liquid, str(n), f"{case.n_fluid:,}", _hours(req["estimate_s"]),
+             f"{req['runtime']} min", str(req["submissions"]), str(req["mem_mb"]), req["note"])
+            for (liquid, n), (case, req) in requests.items()]
+    widths = [max(len(r[i]) for r in [head, *rows]) for i in range(len(head) - 1)]
+    fmt = "  ".join(f"{{:{'<' if i == 0 else '>'}{w}}}" for i, w in enumerate(widths))
+    lines = [f"run_case requests ({threads} thread(s) per run; solver.cost, config key 'cluster'):"]
+    lines += [f"  {fmt.format(*r[:-1])}  {r[-1]}".rstrip() for r in [head, *rows]]
+    most = max(req["submissions"] for _, req in requests.values())
+    if most > 1:
+        lines.append(f"  the longest run needs {most} submissions of its runtime: run with "
+                     f"retries >= {most - 1} (profiles/slurm sets retries); each resumes from "
+                     "the solver's checkpoint")
+    return "\n".join(lines)
