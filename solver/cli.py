@@ -55,7 +55,31 @@ def _parser():
     i.add_argument("--jobs", type=int, default=1,
                    help="runs sharing the machine at once, for the wall-time estimate (a campaign "
                         "runs cores / threads_per_run of them; default 1)")
+    c = sub.add_parser("calibrate", help="measure this machine's speed for the wall-time estimates",
+                       description="Run the benchmark case (the paper's tank, water, N = 10, 0.2 s "
+                                   "simulated, one thread; about 10 s) and store this machine's "
+                                   "speed relative to the development machine, which 'info' and "
+                                   "the campaign's estimates then use.")
+    c.add_argument("--output", default=None, help="where to store it (default: "
+                   "$SPH_SLOSH_CALIBRATION or ~/.cache/sph-slosh/calibration.json)")
     return p
+
+
+def _calibrate(path):
+    import json
+
+    from .cost import calibration_path, measure_speed
+    path = path or calibration_path()
+    sys.stderr.write("[sph-slosh] measuring (the paper's tank, N = 10, one thread) ...\n")
+    d = measure_speed()
+    folder = os.path.dirname(os.path.abspath(path))
+    os.makedirs(folder, exist_ok=True)
+    with open(path, "w", encoding="utf-8") as fh:
+        json.dump(d, fh, indent=1)
+    print(f"{d['fluid_particle_steps_per_s']:.4g} fluid-particle-steps/s on one thread: wall-time "
+          f"factor {d['speed_factor']:.3g} against the development machine (load average "
+          f"{d['load_average']:.2f}); written to {path}")
+    return 0
 
 
 def _error(msg, code=2):
@@ -173,8 +197,11 @@ def info_text(case, threads=1, jobs=1):
         f"on {threads} thread(s){f', {jobs} runs sharing the machine' if jobs > 1 else ''}: kernels "
         f"{format_seconds(est['compile_s'])} ({'cached' if est['cached'] else 'first compilation'}), "
         f"settling {format_seconds(est['settle_s'])} (none if cached), run "
-        f"{format_seconds(est['run_s'])}; calibrated on the development machine "
-        "(docs/performance.md; SPH_SLOSH_SPEED_FACTOR rescales it)")
+        f"{format_seconds(est['run_s'])}; "
+        + (f"this machine's speed factor {est['speed_factor']:.3g} from {est['speed_source']}"
+           if est["speed_source"] else "for the development machine: run 'sph-slosh calibrate' "
+           "once to scale it to this one")
+        + " (docs/performance.md)")
     lines.append(f"memory estimate     ~{est['memory_mb']:.0f} MB peak")
     for w in case_warnings(case):
         lines.append(f"warning: {w}")
@@ -184,6 +211,11 @@ def info_text(case, threads=1, jobs=1):
 def main(argv=None):
     args = _parser().parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    if args.command == "calibrate":
+        try:
+            return _calibrate(args.output)
+        except OSError as exc:
+            return _error(f"calibrate: cannot write the result ({exc})", 4)
     try:
         case = resolve(load_raw(args.case, args.set))
         threads = _set_threads(args.threads)

@@ -24,8 +24,9 @@ Peak memory is a base (interpreter, numba, compiled kernels) plus a cost per flu
 
 The constants below were measured on the 2-core development machine (benchmarks/last_run.txt and
 the reference campaign's benchmark files under reference_results/); another machine is faster or
-slower by a constant factor, which ``speed_factor`` (or the environment variable
-SPH_SLOSH_SPEED_FACTOR: wall-time multiplier) corrects.
+slower by a roughly constant factor: ``sph-slosh calibrate`` measures it (one thread, the
+benchmark case, ~10 s) and stores it for ``info`` and the cluster requests; the environment
+variable SPH_SLOSH_SPEED_FACTOR (a wall-time multiplier) overrides it.
 """
 from __future__ import annotations
 
@@ -67,13 +68,6 @@ def thread_speedup(threads):
     return 1.0 / (serial + (1.0 - serial) / threads)
 
 
-def speed_factor():
-    try:
-        return float(os.environ.get("SPH_SLOSH_SPEED_FACTOR", "1"))
-    except ValueError:
-        return 1.0
-
-
 def step_counts(case):
     """(settling steps, run steps) the time loop will take (at the t = 0 limits)."""
     from .simulation import settling_time
@@ -106,13 +100,14 @@ def kernels_cached():
     return False
 
 
-def estimate(case, threads=1, jobs=1, cached=None):
+def estimate(case, threads=1, jobs=1, cached=None, speed=None):
     """Wall time [s] and peak memory [MB] of one run; a dict with the parts."""
     settle, steps = step_counts(case)
     n = case.n_fluid
     small = SMALL_N_THROUGHPUT.get(case.resolution, 1.0) if case.resolution < 10 else 1.0
     per_step = n * SECONDS_PER_PARTICLE_STEP / small / thread_speedup(threads)
-    per_step *= (1.0 + SHARING_FACTOR_PER_EXTRA_JOB * max(0, jobs - 1)) * speed_factor()
+    factor, factor_source = speed_factor() if speed is None else (speed, "given")
+    per_step *= (1.0 + SHARING_FACTOR_PER_EXTRA_JOB * max(0, jobs - 1)) * factor
     cached = kernels_cached() if cached is None else cached
     compile_s = LOAD_SECONDS if cached else COMPILE_SECONDS
     settle_s = settle * per_step
@@ -121,11 +116,11 @@ def estimate(case, threads=1, jobs=1, cached=None):
     return {"wall_s": compile_s + settle_s + run_s, "compile_s": compile_s, "settle_s": settle_s,
             "run_s": run_s, "settle_steps": settle, "steps": steps,
             "memory_mb": MEMORY_BASE_MB + MEMORY_PER_PARTICLE_MB * n, "cached": cached,
-            "uncertainty": UNCERTAINTY}
+            "uncertainty": UNCERTAINTY, "speed_factor": factor, "speed_source": factor_source}
 
 
 CLUSTER_DEFAULTS = {"runtime_safety": 2.0, "memory_safety": 1.5, "max_runtime_hours": 72.0,
-                    "node_memory_gb": 64.0}
+                    "node_memory_gb": 64.0, "speed_factor": 1.0}
 
 
 def scheduler_request(case, threads, cluster=None):
@@ -134,9 +129,11 @@ def scheduler_request(case, threads, cluster=None):
     runtime = estimate x runtime_safety (cold numba cache: a job on a fresh node compiles),
     mem_mb = estimate x memory_safety; a run longer than max_runtime_hours is split into
     submissions that each resume from the checkpoint (SLURM's SIGTERM at the time limit makes the
-    solver write one and exit)."""
+    solver write one and exit).  The compute node's speed is cluster.speed_factor (a wall-time
+    multiplier against the development machine; default 1), not the calibration of the machine
+    that submits."""
     c = dict(CLUSTER_DEFAULTS, **(cluster or {}))
-    est = estimate(case, threads, jobs=1, cached=False)
+    est = estimate(case, threads, jobs=1, cached=False, speed=c["speed_factor"])
     total_min = est["wall_s"] * c["runtime_safety"] / 60.0
     max_min = c["max_runtime_hours"] * 60.0
     submissions = max(1, math.ceil(total_min / max_min))
@@ -156,3 +153,67 @@ def format_seconds(s):
     if s < 48 * 3600:
         return f"{s / 3600:.1f} h"
     return f"{s / 86400:.1f} days"
+
+
+# -- this machine's speed ------------------------------------------------------------------------
+CALIBRATION_ENV = "SPH_SLOSH_CALIBRATION"
+
+
+def calibration_path():
+    """$SPH_SLOSH_CALIBRATION, else $XDG_CACHE_HOME/sph-slosh/calibration.json (~/.cache/...)."""
+    if os.environ.get(CALIBRATION_ENV):
+        return os.environ[CALIBRATION_ENV]
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return os.path.join(base, "sph-slosh", "calibration.json")
+
+
+def measure_speed(seconds_simulated=0.2):
+    """Fluid-particle-steps per second of the benchmark case (the paper's tank, water, N = 10,
+    from the lattice, no settling) on one thread, after a warm-up; returns a dict."""
+    import platform
+    import time
+
+    import numba
+
+    from .case import resolve
+    from .simulation import run_case
+
+    raw = {"tank": {"length": 0.5901, "width": 0.5901, "height": 0.6}, "fill_height": 0.2998,
+           "liquid": "water", "resolution": 10,
+           "forcing": {"amplitude": 0.0092, "period": 0.9059, "ramp_periods": 15},
+           "model": {"settling_time": 0, "settling_jitter": 0},
+           "output": {"sample_every_periods": 0.05, "snapshot_every_periods": None}}
+    saved = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        run_case(resolve(dict(raw, end_time=0.02)))  # compile / load the kernels
+        case = resolve(dict(raw, end_time=seconds_simulated))
+        t0 = time.perf_counter()
+        r = run_case(case)
+        wall = time.perf_counter() - t0
+    finally:
+        numba.set_num_threads(saved)
+    fps = case.n_fluid * r["stats"]["steps"] / wall
+    return {"fluid_particle_steps_per_s": fps, "speed_factor": (1.0 / SECONDS_PER_PARTICLE_STEP) / fps,
+            "machine": platform.processor() or platform.machine(), "node": platform.node(),
+            "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+            "load_average": os.getloadavg()[0] if hasattr(os, "getloadavg") else None}
+
+
+def speed_factor():
+    """Wall-time multiplier of this machine against the development machine the constants were
+    measured on: $SPH_SLOSH_SPEED_FACTOR, else the file `sph-slosh calibrate` wrote, else 1."""
+    if os.environ.get("SPH_SLOSH_SPEED_FACTOR"):
+        try:
+            return float(os.environ["SPH_SLOSH_SPEED_FACTOR"]), "SPH_SLOSH_SPEED_FACTOR"
+        except ValueError:
+            pass
+    p = calibration_path()
+    if os.path.exists(p):
+        import json
+        try:
+            with open(p, encoding="utf-8") as fh:
+                return float(json.load(fh)["speed_factor"]), p
+        except (OSError, ValueError, KeyError):
+            pass
+    return 1.0, None

@@ -460,8 +460,9 @@ def run_case(case: Case, out_path=None, progress=False, snapshot_extra=False, re
                 log_stream.flush()
             inputs = settle_inputs(case, threads, -settling_start_time(case), settling_damping(case))
             key = settle_key(inputs)
-            cached = cache.load(key)
-            if cached is None and cache.enabled:
+            use_cache = cache.enabled and settling_time(case) > 0  # nothing to share otherwise
+            cached = cache.load(key) if use_cache else None
+            if cached is None and use_cache:
                 with cache.lock(key, stop, log_stream if progress else None) as got:
                     if not got:  # a signal while waiting for another job: nothing to save yet
                         raise Interrupted(stop.signum, state.t, state.step)

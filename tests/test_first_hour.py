@@ -107,7 +107,15 @@ def test_version_and_a_help_without_markup():
 
 def test_info_estimates_the_default_campaign_within_30_percent_of_its_measured_wall_times():
     """The cost model against the reference campaign's Snakemake benchmark files (the runs two at a
-    time on one thread each, as the default profile runs them)."""
+    time on one thread each, as `snakemake --cores 2` runs them), scaled by the speed factor that
+    `sph-slosh calibrate` measured on that machine in the same sitting (machine.json beside them;
+    1 for the development machine the constants come from)."""
+    import json
+    machine = os.path.join(ROOT, "reference_results", "campaign", "machine.json")
+    speed = 1.0
+    if os.path.exists(machine):
+        with open(machine, encoding="utf-8") as fh:
+            speed = float(json.load(fh)["speed_factor"])
     with open(os.path.join(ROOT, "config", "config.yaml"), encoding="utf-8") as fh:
         config = yaml.safe_load(fh)
     files = sorted(glob.glob(os.path.join(ROOT, "reference_results", "campaign", "benchmarks",
@@ -118,7 +126,7 @@ def test_info_estimates_the_default_campaign_within_30_percent_of_its_measured_w
         liquid, n = re.match(r"(.+)_N(\d+)\.tsv", os.path.basename(f)).groups()
         measured = float(pd.read_csv(f, sep="\t")["s"].iloc[0])
         case = resolve(case_raw(config, liquid, int(n)))
-        est = estimate(case, threads=config["threads_per_run"], jobs=2, cached=True)
+        est = estimate(case, threads=config["threads_per_run"], jobs=2, cached=True, speed=speed)
         errors[os.path.basename(f)] = est["wall_s"] / measured - 1.0
     assert all(abs(e) < 0.3 for e in errors.values()), errors
 
@@ -145,3 +153,19 @@ def test_progress_after_a_resume_counts_this_process_steps_only():
     wall = float(re.search(r"wall\s+([\d.]+) s", line).group(1))
     assert rate < 10 / 0.2 * 1.01  # 10 steps in >= 0.2 s, not 100010
     assert eta == pytest.approx(4 * wall, rel=0.05)  # 40 % of the run left at 10 % per wall
+
+
+def test_calibrate_stores_a_speed_factor_that_info_uses(tmp_path):
+    path = tmp_path / "calibration.json"
+    r = _run("calibrate", "--output", path)
+    assert r.returncode == 0, r.stderr
+    import json
+    d = json.loads(path.read_text())
+    assert 0.05 < d["speed_factor"] < 20 and d["fluid_particle_steps_per_s"] > 0
+    case = tmp_path / "case.yaml"
+    case.write_text(yaml.safe_dump(make_raw(resolution=4)))
+    env = dict(os.environ, SPH_SLOSH_CALIBRATION=str(path))
+    env.pop("SPH_SLOSH_SPEED_FACTOR", None)
+    r = subprocess.run([sys.executable, "-m", "solver", "info", str(case)], capture_output=True,
+                       text=True, timeout=120, env=env)
+    assert r.returncode == 0 and f"speed factor {d['speed_factor']:.3g} from {path}" in r.stdout

@@ -147,6 +147,14 @@ properties:
         type: number
         exclusiveMinimum: 0
         default: 64
+      speed_factor:
+        description: >
+          wall-time multiplier of a compute node against the development machine the cost model
+          was measured on (sph-slosh calibrate on a node prints it); 1 if unknown
+        type: number
+        exclusiveMinimum: 0
+        default: 1.0
     # the whole mapping as default: nested defaults are not filled into an inserted {}
-    default: {runtime_safety: 2.0, memory_safety: 1.5, max_runtime_hours: 72, node_memory_gb: 64}
+    default: {runtime_safety: 2.0, memory_safety: 1.5, max_runtime_hours: 72, node_memory_gb: 64,
+              speed_factor: 1.0}
 required: [liquids, resolutions]
