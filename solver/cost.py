@@ -43,9 +43,20 @@ SPEEDUP_2_THREADS = 1.725
 # throughput relative to N = 10, measured with benchmarks/bench.py on one thread (N = 5: 0.85,
 # N = 7: 0.93); it is 1 from N = 10 on (N = 10 to 40 within 10 %).
 SMALL_N_THROUGHPUT = {2: 0.7, 3: 0.75, 4: 0.8, 5: 0.85, 6: 0.89, 7: 0.93, 8: 0.96, 9: 0.98}
-# Sloshing over lattice: the reference campaign's N = 7 runs ran at 54 steps/s over the first
-# period (liquid nearly at rest) and 45 steps/s on average over 70 periods: 1.2.
-SLOSH_FACTOR = 1.2
+# Sloshing over lattice, by resolution: the reference campaign's (v0.1.0, 2026-12-13) runs ran at
+# 54 (N = 7) and 136-145 (N = 5) steps/s over the first periods (liquid nearly at rest) and at 45
+# and 129-134 steps/s on average over 70 periods: 1.2 at N = 7, 1.05 at N = 5 (the neighbour
+# lists are rebuilt every few steps once the liquid sloshes); linear in between, 1.2 from N = 7 on.
+SLOSH_FACTOR = {5: 1.05, 7: 1.2}
+
+
+def slosh_factor(n):
+    lo, hi = SLOSH_FACTOR[5], SLOSH_FACTOR[7]
+    if n <= 5:
+        return lo
+    if n >= 7:
+        return hi
+    return lo + (hi - lo) * (n - 5) / 2.0
 # Two single-thread jobs on the two cores of the development machine (the campaign): the first
 # period of the N = 7 runs took 18.5 ms per step, 1.55 times the single-job lattice cost.
 SHARING_FACTOR_PER_EXTRA_JOB = 0.55
@@ -112,7 +123,7 @@ def estimate(case, threads=1, jobs=1, cached=None, speed=None):
     compile_s = LOAD_SECONDS if cached else COMPILE_SECONDS
     settle_s = settle * per_step
     moving = case.amplitude > 0 or bool(case.initial_wave)
-    run_s = steps * per_step * (SLOSH_FACTOR if moving else 1.0)
+    run_s = steps * per_step * (slosh_factor(case.resolution) if moving else 1.0)
     return {"wall_s": compile_s + settle_s + run_s, "compile_s": compile_s, "settle_s": settle_s,
             "run_s": run_s, "settle_steps": settle, "steps": steps,
             "memory_mb": MEMORY_BASE_MB + MEMORY_PER_PARTICLE_MB * n, "cached": cached,

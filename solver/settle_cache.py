@@ -3,7 +3,7 @@
 The settling phase before t = 0 (jittered lattice, damped velocities, constant delta, shifting at
 the resonant-scene strength, no viscous term, free-slip walls) is a function of a short list of
 inputs only: the tank, the fill height, the liquid density, the resolution, the numerical keys
-that enter its steps, the thread count and the solver's own source.  :func:`settle_key` hashes
+that enter its steps, the thread count and the source of the solver modules it runs.  :func:`settle_key` hashes
 exactly those (:func:`settle_inputs` lists them); the settled state is stored under that hash as
 ``<dir>/<key>.h5``:
 
@@ -45,14 +45,19 @@ def default_dir():
     return os.path.join(base, "sph-slosh", "settled")
 
 
+# the modules the settling phase runs (a change to any of them invalidates every cached state;
+# the CLI, the cost model, the analysis, plots, campaign and output code do not enter it)
+SETTLE_SOURCES = ("case.py", "liquids.py", "initial.py", "kernels.py", "neighbors.py", "walls.py",
+                  "rates.py", "diagnostics.py", "integrate.py", "simulation.py", "settle_cache.py")
+
+
 def _source_hash():
-    """SHA-256 of the solver package's Python sources: any code change invalidates the cache."""
+    """SHA-256 of the sources of the modules the settling runs."""
     here = os.path.dirname(os.path.abspath(__file__))
     h = hashlib.sha256()
-    for name in sorted(os.listdir(here)):
-        if name.endswith(".py"):
-            with open(os.path.join(here, name), "rb") as fh:
-                h.update(name.encode() + b"\0" + fh.read())
+    for name in SETTLE_SOURCES:
+        with open(os.path.join(here, name), "rb") as fh:
+            h.update(name.encode() + b"\0" + fh.read())
     return h.hexdigest()
 
 

@@ -105,21 +105,22 @@ def test_version_and_a_help_without_markup():
     assert r.returncode == 0 and "``" not in r.stdout and "docs/case-file.md" in r.stdout
 
 
-def test_info_estimates_the_default_campaign_within_30_percent_of_its_measured_wall_times():
-    """The cost model against the reference campaign's Snakemake benchmark files (the runs two at a
-    time on one thread each, as `snakemake --cores 2` runs them), scaled by the speed factor that
-    `sph-slosh calibrate` measured on that machine in the same sitting (machine.json beside them;
-    1 for the development machine the constants come from)."""
+@pytest.mark.parametrize("folder", ["benchmarks/calibration_2026-12-13",
+                                    "reference_results/campaign"])
+def test_info_estimates_the_default_campaign_within_30_percent_of_its_measured_wall_times(folder):
+    """The cost model against a campaign's Snakemake benchmark files (the runs two at a time on one
+    thread each, as `snakemake --cores 2` runs them): the development machine the constants were
+    measured on (speed factor 1), and the reference campaign on another machine, scaled by the
+    speed factor `sph-slosh calibrate` measured there in the same sitting (machine.json)."""
     import json
-    machine = os.path.join(ROOT, "reference_results", "campaign", "machine.json")
+    machine = os.path.join(ROOT, folder, "machine.json")
     speed = 1.0
     if os.path.exists(machine):
         with open(machine, encoding="utf-8") as fh:
             speed = float(json.load(fh)["speed_factor"])
     with open(os.path.join(ROOT, "config", "config.yaml"), encoding="utf-8") as fh:
         config = yaml.safe_load(fh)
-    files = sorted(glob.glob(os.path.join(ROOT, "reference_results", "campaign", "benchmarks",
-                                          "*.tsv")))
+    files = sorted(glob.glob(os.path.join(ROOT, folder, "benchmarks", "*.tsv")))
     assert len(files) == 8
     errors = {}
     for f in files:

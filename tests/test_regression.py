@@ -1,8 +1,11 @@
 """Speed work must not change the physics (issue 3).
 
 The reference (tests/data/regression_reference.npz) was computed by the solver before the
-optimisations of issue 3; these tests rerun the same small cases with the current code, on one
-thread, and compare every time series and the final particle state.
+optimisations of issue 3 and validated them; it was recomputed once since, when the settling
+phase became independent of the liquid's viscosity and wall condition (issue 12: a deliberate
+change of the initial state; it moved E_diss at the end of the two cases by 0.6 % and 2.2 %,
+W_NF by 0.2 %).  These tests rerun the same small cases with the current code, on one thread,
+and compare every time series and the final particle state.
 
 Tolerance: the optimised pair loops sum the same terms in a different order (fused momentum
 accumulators, fastmath reassociation), so results are not bitwise equal; round-off differences
