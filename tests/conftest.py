@@ -12,6 +12,24 @@ PAPER_TANK = {"length": 0.5901, "width": 0.5901, "height": 0.6}
 SMALL_TANK = {"length": 0.4, "width": 0.3, "height": 0.3}
 
 
+def assert_same_outputs(a, b, attrs=("steps",)):
+    """Two complete output files hold bitwise the same series, snapshots and ``attrs``."""
+    import h5py
+    import numpy as np
+    with h5py.File(a, "r") as fa, h5py.File(b, "r") as fb:
+        assert fa.attrs["status"] == fb.attrs["status"] == "complete"
+        assert set(fa["timeseries"]) == set(fb["timeseries"])
+        for k in fa["timeseries"]:
+            assert np.array_equal(fa["timeseries"][k][()], fb["timeseries"][k][()]), k
+        assert sorted(fa["snapshots"]) == sorted(fb["snapshots"])
+        for s in fa["snapshots"]:
+            assert set(fa["snapshots"][s]) == set(fb["snapshots"][s])
+            for field in fa["snapshots"][s]:
+                assert np.array_equal(fa["snapshots"][s][field][()], fb["snapshots"][s][field][()])
+        for k in attrs:
+            assert fa.attrs[k] == fb.attrs[k], k
+
+
 def make_raw(**over):
     """A small valid case (a tank that is not the paper's), with overrides."""
     raw = {"tank": dict(SMALL_TANK), "fill_height": 0.15, "liquid": "water", "resolution": 5,

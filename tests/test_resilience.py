@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 import yaml
 
-from conftest import make_raw
+from conftest import assert_same_outputs, make_raw
 
 RAW = make_raw(resolution=4, duration_periods=6, forcing={"amplitude": 0.004, "ramp_periods": 1},
                output={"sample_every_periods": 0.05, "snapshot_periods": [1, 3, 5],
@@ -45,16 +45,7 @@ def reference(tmp_path_factory):
 
 
 def _same_results(a, b):
-    with h5py.File(a, "r") as fa, h5py.File(b, "r") as fb:
-        assert fa.attrs["status"] == fb.attrs["status"] == "complete"
-        assert set(fa["timeseries"]) == set(fb["timeseries"])
-        for k in fa["timeseries"]:
-            assert np.array_equal(fa["timeseries"][k][()], fb["timeseries"][k][()]), k
-        assert sorted(fa["snapshots"]) == sorted(fb["snapshots"])
-        for s in fa["snapshots"]:
-            for field in ("position", "velocity", "density"):
-                assert np.array_equal(fa["snapshots"][s][field][()], fb["snapshots"][s][field][()])
-        assert fa.attrs["steps"] == fb.attrs["steps"]
+    assert_same_outputs(a, b)
 
 
 def _wait_for(path, timeout=120):

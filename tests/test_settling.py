@@ -9,12 +9,11 @@ import subprocess
 import sys
 import time
 
-import h5py
 import numpy as np
 import pytest
 import yaml
 
-from conftest import make_raw
+from conftest import assert_same_outputs, make_raw
 from solver.case import resolve
 from solver.integrate import Solver
 from solver.settle_cache import settle_inputs, settle_key
@@ -36,18 +35,8 @@ def _env():
     return dict(os.environ, OMP_WAIT_POLICY="passive")
 
 
-def _same(a, b, attrs=("steps", "n_rebuilds", "n_inner_rebuilds", "settling_steps")):
-    with h5py.File(a, "r") as fa, h5py.File(b, "r") as fb:
-        assert fa.attrs["status"] == fb.attrs["status"] == "complete"
-        assert set(fa["timeseries"]) == set(fb["timeseries"])
-        for k in fa["timeseries"]:
-            assert np.array_equal(fa["timeseries"][k][()], fb["timeseries"][k][()]), k
-        assert sorted(fa["snapshots"]) == sorted(fb["snapshots"])
-        for s in fa["snapshots"]:
-            for field in fa["snapshots"][s]:
-                assert np.array_equal(fa["snapshots"][s][field][()], fb["snapshots"][s][field][()])
-        for k in attrs:
-            assert fa.attrs[k] == fb.attrs[k], k
+def _same(a, b):
+    assert_same_outputs(a, b, attrs=("steps", "n_rebuilds", "n_inner_rebuilds", "settling_steps"))
 
 
 @pytest.fixture(scope="module")
