@@ -9,7 +9,10 @@ import sys
 
 from snakemake.utils import validate
 
-from solver.campaign import case_raw, check_config, run_name
+import re
+
+from solver.campaign import (case_raw, case_raw_spec, check_config, expand_matrix,
+                             representative_runs, run_name)
 
 
 include: "workflow/rules/common.smk"
@@ -34,7 +37,22 @@ except ValueError as exc:
 R = config["results"]
 LIQUIDS = config["liquids"]
 NS = config["resolutions"]
-RUNS = [run_name(l, n) for l in LIQUIDS for n in NS]
+RUNSPEC = expand_matrix(config)  # {run: (liquid, N, sweep point, realization)}, docs/campaign.md
+RUNS = list(RUNSPEC)
+REP = representative_runs(RUNSPEC)  # (liquid, N) -> the run the single-run figures show
+REP_RUNS = list(REP.values())
+# the regime map (snakemake regimes): its own matrix under <results>/regimes
+RCONFIG = regimes_config(config)
+if RCONFIG is not None:
+    check_windows(RCONFIG)
+    try:
+        check_config(RCONFIG)
+    except ValueError as exc:
+        raise WorkflowError(f"invalid campaign config (regimes section): {exc}")
+RR = f"{R}/regimes"
+MATRICES = {R: (config, RUNSPEC)}
+if RCONFIG is not None:
+    MATRICES[RR] = (RCONFIG, expand_matrix(RCONFIG))
 INSTANTS = [x for x in config["analysis"]["surface_instants"] if x <= config["duration_periods"]]
 PY = job_python(workflow)  # the shell jobs' interpreter
 SRC = workflow.basedir  # the repository root: the jobs import the solver package from here
@@ -45,15 +63,18 @@ config["output"].setdefault("snapshot_periods", INSTANTS)
 
 # Cluster requests of every run (runtime per submission, submissions, memory), once at parse
 # time; printed once per invocation (not again by the job-level Snakemake on a cluster node).
-_REQUESTS = scheduler_requests(config, LIQUIDS, NS)  # {(liquid, N): (case, request)}
-REQ = {key: req for key, (_case, req) in _REQUESTS.items()}
+_REQUESTS = scheduler_requests(config, RUNSPEC)  # {run: (case, request, spec)}
+REQ = {(R, run): req for run, (_case, req, _spec) in _REQUESTS.items()}
+if RCONFIG is not None:
+    REQ.update({(RR, run): req for run, (_c, req, _s)
+                in scheduler_requests(RCONFIG, MATRICES[RR][1]).items()})
 if workflow.exec_mode.name == "DEFAULT":
     print(requests_table(_REQUESTS, config["threads_per_run"]), file=sys.stderr)
 
 
 wildcard_constraints:
-    liquid="|".join(LIQUIDS),
-    N=r"\d+",
+    prefix="|".join(re.escape(p) for p in MATRICES),
+    run="|".join(re.escape(r) for _, runs in MATRICES.values() for r in runs),
 
 
 FIGURES = ["energy_histories", "force_histories", "force_orbits", "energy_budget",
@@ -71,5 +92,16 @@ rule all:
         f"{R}/tables/dissipation.md",
         f"{R}/tables/cases.csv",
         expand(f"{R}/figures/{{fig}}.png", fig=FIGURES),
-        expand(f"{R}/figures/surface/{{run}}_t{{inst}}.png", run=RUNS, inst=INSTANTS),
+        f"{R}/tables/realizations.csv",
+        f"{R}/tables/regimes.csv",
+        expand(f"{R}/figures/surface/{{run}}_t{{inst}}.png", run=REP_RUNS, inst=INSTANTS),
+        [f"{R}/figures/regime_map.png"] if config.get("sweep") else [],
     default_target: True
+
+
+rule regimes:
+    # the regime map of the `regimes:` section (its own matrix, under <results>/regimes)
+    input:
+        f"{RR}/tables/regimes.csv",
+        f"{RR}/tables/dissipation.md",
+        f"{RR}/figures/regime_map.png",

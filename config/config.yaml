@@ -1,5 +1,5 @@
 # Default campaign: the seed paper's tank, forcing and four liquids, at resolutions a 2-core
-# machine can afford in about half an hour (config/README.md documents every key).
+# machine can afford, three realizations of each case (docs/campaign.md documents every key).
 liquids: [water, sunflower_oil, castor_oil, glycerin]
 resolutions: [5, 7]
 tank: {length: 0.5901, width: 0.5901, height: 0.6}
@@ -12,12 +12,32 @@ model: {}
 model_per_liquid: {}
 output: {sample_every_periods: 0.05}
 analysis: {window_periods: 20, swirl_ratio: 0.3, swirl_persist: 3}
+# The flow is chaotic from ~7 T on: every case is run K times, the runs differing only in the
+# transverse seed (realization k: eps (1 + 0.001 k)); the tables give the mean, its 95 %
+# confidence interval and the spread. K = 3 triples the cost of K = 1.
+realizations: 3
 threads_per_run: 1
 # Output folder (git-ignored; the committed reference run of this file is in reference_results/).
 results: results
 # Settled states shared by the runs (the solver's --settle-cache): null = <results>/settled,
 # a folder, or false (settle every run from the lattice).
 settle_cache: null
+# Regime map (`snakemake regimes --cores 2`): water in the paper's tank, swept in forcing
+# frequency (sigma/sigma1 of the linear theory) and amplitude (A/L; the paper's is 0.0156), at
+# N = 5 with 2h = 3.0 dx (the cheapest setting whose mode-(1,0) period error is under 1 %,
+# docs/campaign.md "Regimes"), 50 periods after a 5-period ramp, the regime judged over the
+# last 15, two realizations per point. Written under <results>/regimes.
+regimes:
+  liquids: [water]
+  resolutions: [5]
+  model: {kernel_support: 3.0}
+  forcing: {amplitude: 0.0092, period: 0.9059, ramp_periods: 5}
+  duration_periods: 50
+  analysis: {window_periods: 15}
+  sweep:
+    frequency_ratios: [0.85, 0.9, 0.95, 1.0, 1.05, 1.1, 1.15]
+    amplitude_ratios: [0.0078, 0.0156]
+  realizations: 2
 # Speed/accuracy study and stability map (`snakemake study --cores 2`, issue 6): one liquid, a
 # short window of the paper's case, swept in resolution and in the numerical knobs.
 study:

@@ -267,3 +267,136 @@ def pareto_front(cost, error):
             front.append(int(i))
             best = error[i]
     return front
+
+
+# ----------------------------------------------------------------------------------------------
+# Ensembles of realizations (issue 13): statistics of a small sample.
+
+# Two-sided 95 % quantiles of Student's t distribution, t_{0.975, nu}, nu = 1..30 (standard
+# tables); beyond 30 degrees of freedom the normal quantile 1.96 is within 2 %.
+_T975 = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179,
+         2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064,
+         2.060, 2.056, 2.052, 2.048, 2.045, 2.042)
+
+
+def t975(dof):
+    """t_{0.975, dof} (two-sided 95 %)."""
+    if dof < 1:
+        return math.nan
+    return _T975[dof - 1] if dof <= len(_T975) else 1.96
+
+
+def ensemble_stats(values):
+    """Mean, sample standard deviation, 95 % confidence half-width of the mean, min, max and the
+    count of the finite values.
+
+    The confidence interval is Student's t interval, mean +- t_{0.975, K-1} s / sqrt(K): exact for
+    normally distributed realizations and the usual choice for K = 3-10, where a bootstrap
+    resamples too few values to estimate its own quantiles.  K = 1 has no spread: std and ci95 are
+    nan and ``note`` says so.
+    """
+    v = np.asarray([x for x in values if x is not None and np.isfinite(x)], dtype=float)
+    k = int(v.size)
+    out = {"n": k, "mean": math.nan, "std": math.nan, "ci95": math.nan, "min": math.nan,
+           "max": math.nan, "note": ""}
+    if k == 0:
+        out["note"] = "no value"
+        return out
+    out.update(mean=float(v.mean()), min=float(v.min()), max=float(v.max()))
+    if k == 1:
+        out["note"] = "one realization: no spread, no confidence interval"
+        return out
+    s = float(v.std(ddof=1))
+    out.update(std=s, ci95=t975(k - 1) * s / math.sqrt(k))
+    return out
+
+
+# ----------------------------------------------------------------------------------------------
+# Regimes of the forced response (issue 13): planar, swirling, irregular.
+
+REGIME_DEFAULTS = {
+    "window_periods": 20.0,   # the late window the regime is judged on (the last periods)
+    "transverse_ratio": 0.3,  # planar below this median amp(F_y)/amp(F_x) per period ...
+    "steady_fraction": 0.8,   # swirling: this fraction of the periods turn the same way ...
+    "modulation": 0.35,       # ... and the per-period horizontal amplitude varies less (std/mean)
+    "min_area_fraction": 0.05,  # a period whose orbit area is below this of a circle's is "flat"
+}
+
+
+def per_period_rotation(t, fx, fy, period, t0=0.0, min_fraction=0.05):
+    """(period index, sense per period: +1 anticlockwise, -1 clockwise, 0 flat) of the force orbit,
+    from its signed swept area in each full period against that of a circle of the same RMS radius."""
+    t = np.asarray(t, dtype=float)
+    fx = np.asarray(fx, dtype=float)
+    fy = np.asarray(fy, dtype=float)
+    n = int(math.floor((t[-1] - t0) / period + 1e-9))
+    ks, senses = [], []
+    for k in range(n):
+        m = (t >= t0 + k * period - 1e-12) & (t <= t0 + (k + 1) * period + 1e-12)
+        if m.sum() < 4:
+            continue
+        x = fx[m] - fx[m].mean()
+        y = fy[m] - fy[m].mean()
+        area = 0.5 * np.sum(x[:-1] * np.diff(y) - y[:-1] * np.diff(x))
+        ref = math.pi * np.mean(x ** 2 + y ** 2)
+        ks.append(k)
+        senses.append(0 if abs(area) < min_fraction * ref else (1 if area > 0 else -1))
+    return np.asarray(ks), np.asarray(senses)
+
+
+def classify_regime(t, fx, fy, period, **thresholds):
+    """The regime of the horizontal force (F_x, F_y) over the last ``window_periods`` periods.
+
+    Measures, per full forcing period of the window: r = amp(F_y)/amp(F_x) (half peak-to-peak),
+    the sense of rotation of the orbit (signed area, :func:`per_period_rotation`), and the
+    horizontal amplitude a = max |F_h - mean| (the orbit's radius; its modulation is
+    std(a)/mean(a) over the periods).
+
+    * ``planar``: median r < transverse_ratio (the transverse force stays small);
+    * ``swirling``: median r >= transverse_ratio, at least steady_fraction of the periods turn the
+      same way, and the modulation of a is below ``modulation``;
+    * ``irregular``: a transverse response whose sense switches or whose amplitude modulates
+      strongly.
+
+    Returns a dict: regime, the measures, and the sense of the swirl (anticlockwise / clockwise /
+    none).  Fewer than 3 full periods in the window: regime 'undetermined'.
+    """
+    th = dict(REGIME_DEFAULTS, **thresholds)
+    t = np.asarray(t, dtype=float)
+    t0 = max(0.0, t[-1] - th["window_periods"] * period)
+    m = t >= t0 - 1e-12
+    tw, fxw, fyw = t[m], np.asarray(fx, dtype=float)[m], np.asarray(fy, dtype=float)[m]
+    _, ax = per_period_amplitude(tw, fxw, period, t0)
+    _, ay = per_period_amplitude(tw, fyw, period, t0)
+    radius = np.hypot(fxw - fxw.mean(), fyw - fyw.mean())
+    ah = np.asarray([radius[(tw >= t0 + k * period - 1e-12) & (tw < t0 + (k + 1) * period - 1e-12)].max()
+                     for k in range(len(ax))]) if len(ax) else np.zeros(0)
+    _, sense = per_period_rotation(tw, fxw, fyw, period, t0, th["min_area_fraction"])
+    out = {"regime": "undetermined", "transverse_ratio": math.nan, "steady_fraction": math.nan,
+           "modulation": math.nan, "sense": "none", "periods": int(len(ax))}
+    if len(ax) < 3 or len(sense) < 3:
+        return out
+    r = float(np.median(ay / np.maximum(ax, 1e-300)))
+    n_pos, n_neg = int(np.sum(sense > 0)), int(np.sum(sense < 0))
+    steady = max(n_pos, n_neg) / len(sense)
+    mean_h = float(np.mean(ah))
+    modulation = float(np.std(ah) / mean_h) if mean_h > 0 else math.nan
+    out.update(transverse_ratio=r, steady_fraction=steady, modulation=modulation,
+               sense="anticlockwise" if n_pos > n_neg else ("clockwise" if n_neg > n_pos else "none"))
+    if r < th["transverse_ratio"]:
+        out["regime"] = "planar"
+        out["sense"] = "none"
+    elif steady >= th["steady_fraction"] and modulation < th["modulation"]:
+        out["regime"] = "swirling"
+    else:
+        out["regime"] = "irregular"
+    return out
+
+
+def quasi_periodic(p_diss, p_input, tolerance=0.1):
+    """Whether the window is quasi-periodic: the mean input power and P_diss agree within
+    ``tolerance`` of P_diss (in a quasi-periodic regime E_M returns to its level each period, so
+    the two routes of the energy balance give the same power)."""
+    if not (np.isfinite(p_diss) and np.isfinite(p_input)) or p_diss == 0:
+        return False
+    return abs(p_input - p_diss) <= tolerance * abs(p_diss)

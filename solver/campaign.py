@@ -36,8 +36,75 @@ PAPER_TABLE1 = {
 PAPER_INSTANTS = (10.50, 20.50, 53.75, 58.00, 63.25)
 
 
-def run_name(liquid, n):
-    return f"{liquid}_N{n}"
+def run_name(liquid, n, frequency_ratio=None, amplitude_ratio=None, realization=None):
+    """{liquid}_N{N}[_f{ratio}][_a{ratio}][_r{k}]: the name of one run (and of its case)."""
+    name = f"{liquid}_N{n}"
+    if frequency_ratio is not None:
+        name += f"_f{frequency_ratio:g}"
+    if amplitude_ratio is not None:
+        name += f"_a{amplitude_ratio:g}"
+    if realization is not None:
+        name += f"_r{realization}"
+    return name
+
+
+def case_name(spec):
+    """The case a run belongs to (its realizations pooled): the run name without _r{k}."""
+    return run_name(spec["liquid"], spec["N"], spec.get("frequency_ratio"),
+                    spec.get("amplitude_ratio"))
+
+
+def realizations_of(config, liquid):
+    """K for one liquid: realizations_per_liquid[liquid], else realizations (default 1)."""
+    per = config.get("realizations_per_liquid") or {}
+    return int(per.get(liquid, config.get("realizations", 1) or 1))
+
+
+def expand_matrix(config):
+    """Every run of a campaign config: {run name: spec} with spec = dict(liquid, N,
+    frequency_ratio, amplitude_ratio (None without a sweep), realization (None when K = 1))."""
+    sweep = config.get("sweep") or {}
+    fr = sweep.get("frequency_ratios") or [None]
+    ar = sweep.get("amplitude_ratios") or [None]
+    runs = {}
+    for liquid in config.get("liquids") or []:
+        k_max = realizations_of(config, liquid)
+        for n in config.get("resolutions") or []:
+            for f in fr:
+                for a in ar:
+                    for k in (range(k_max) if k_max > 1 else [None]):
+                        spec = {"liquid": liquid, "N": int(n), "frequency_ratio": f,
+                                "amplitude_ratio": a, "realization": k}
+                        runs[run_name(liquid, n, f, a, k)] = spec
+    return runs
+
+
+def representative_runs(runs):
+    """One run per (liquid, N) for the figures that show single runs: realization 0 of the first
+    sweep point.  {(liquid, N): run name}."""
+    out = {}
+    for name, s in runs.items():
+        out.setdefault((s["liquid"], s["N"]), name)
+    return out
+
+
+def case_raw_spec(config, spec):
+    """The case mapping of one run of expand_matrix: the campaign's case, with the sweep's
+    forcing (period T1 / frequency_ratio, amplitude amplitude_ratio x L) and the realization."""
+    raw = case_raw(config, spec["liquid"], spec["N"])
+    raw["name"] = run_name(spec["liquid"], spec["N"], spec.get("frequency_ratio"),
+                           spec.get("amplitude_ratio"), spec.get("realization"))
+    forcing = raw["forcing"]
+    if spec.get("frequency_ratio") is not None:
+        from .case import natural_frequency
+        sigma1, _ = natural_frequency(raw["tank"]["length"], raw["tank"]["width"],
+                                      raw["fill_height"], 1, 0)
+        forcing["period"] = 2 * math.pi / (sigma1 * float(spec["frequency_ratio"]))
+    if spec.get("amplitude_ratio") is not None:
+        forcing["amplitude"] = float(spec["amplitude_ratio"]) * raw["tank"]["length"]
+    if spec.get("realization"):
+        forcing["realization"] = int(spec["realization"])
+    return raw
 
 
 def case_raw(config, liquid, n):
@@ -70,9 +137,8 @@ def check_config(config):
         if liquid not in LIQUIDS:
             raise ValueError(f"campaign key 'liquids': unknown liquid {liquid!r}; allowed: "
                              + ", ".join(sorted(LIQUIDS)))
-    for liquid in liquids:
-        for n in resolutions:
-            resolve(case_raw(config, liquid, n))
+    for spec in expand_matrix(config).values():
+        resolve(case_raw_spec(config, spec))
 
 
 def write_case(config, liquid, n, path):
@@ -93,9 +159,16 @@ def read_run(path):
 
 
 def summarise_run(path, liquid, n, window_periods=20.0, swirl_ratio=0.3, swirl_persist=3,
-                  benchmark=None):
-    """One row of the dissipation table, from an output file (and its Snakemake benchmark TSV)."""
-    row = {"liquid": liquid, "N": int(n)}
+                  benchmark=None, spec=None, regime=None, quasi_periodic_tolerance=0.1):
+    """One row of the realizations table, from an output file (and its Snakemake benchmark TSV).
+
+    ``spec``: the run's place in the matrix (expand_matrix: frequency_ratio, amplitude_ratio,
+    realization); ``regime``: thresholds of analysis.classify_regime."""
+    spec = spec or {}
+    row = {"liquid": liquid, "N": int(n), "case": case_name({"liquid": liquid, "N": int(n), **spec}),
+           "frequency_ratio": spec.get("frequency_ratio"),
+           "amplitude_ratio": spec.get("amplitude_ratio"),
+           "realization": spec.get("realization") or 0}
     if not os.path.exists(path):
         row.update(status="missing")
         return row
@@ -118,6 +191,17 @@ def summarise_run(path, liquid, n, window_periods=20.0, swirl_ratio=0.3, swirl_p
                  if onset is not None else "none")
     depth = float(case["depth"])
     nu = float(case["nu"])
+    reg = an.classify_regime(t, s["F_x"], s["F_y"], period,
+                             **dict({"window_periods": window_periods}, **(regime or {})))
+    qp = an.quasi_periodic(p_diss, p_in, quasi_periodic_tolerance)
+    row.update(regime=reg["regime"], regime_sense=reg["sense"],
+               transverse_ratio=reg["transverse_ratio"], steady_fraction=reg["steady_fraction"],
+               modulation=reg["modulation"], quasi_periodic=bool(qp),
+               frequency_ratio_actual=float(case["T1"]) / period,
+               amplitude_ratio_actual=float(case["amplitude"]) / float(case["length"]))
+    if not qp and status == "complete":
+        row["note"] = (f"window not quasi-periodic: P_input {p_in:.3g} W vs P_diss {p_diss:.3g} W "
+                       f"(tolerance {100 * quasi_periodic_tolerance:g} %)")
     paper = PAPER_P_DISS.get(liquid, {}).get(int(n))
     wall = float(attrs.get("wall_seconds", math.nan))
     if benchmark and os.path.exists(benchmark):
@@ -150,20 +234,192 @@ def summarise_run(path, liquid, n, window_periods=20.0, swirl_ratio=0.3, swirl_p
     return row
 
 
-DISSIPATION_COLUMNS = ("liquid", "N", "status", "Re", "Re_paper_printed", "P_diss_W", "P_input_W",
-                       "P_diss_balance_W", "closure_error", "P_diss_paper_W", "rel_diff_paper",
-                       "swirl_onset_T", "swirl_direction", "t_end_T", "window_T", "boundary",
-                       "turbulence", "n_fluid", "steps", "wall_seconds", "max_rss_MB", "note")
+REALIZATION_COLUMNS = ("case", "liquid", "N", "frequency_ratio", "amplitude_ratio", "realization",
+                       "status", "P_diss_W", "P_input_W", "quasi_periodic", "closure_error",
+                       "swirl_onset_T", "swirl_direction", "regime", "regime_sense",
+                       "transverse_ratio", "steady_fraction", "modulation", "t_end_T",
+                       "wall_seconds", "max_rss_MB", "steps", "note")
+
+
+def realizations_table(rows):
+    import pandas as pd
+    df = pd.DataFrame(rows)
+    for c in REALIZATION_COLUMNS:
+        if c not in df:
+            df[c] = np.nan if c not in ("note", "status", "swirl_direction", "regime") else ""
+    return df[list(REALIZATION_COLUMNS)].sort_values(["liquid", "N", "case", "realization"]) \
+        .reset_index(drop=True)
+
+
+def pool_case(rows):
+    """One row of the dissipation table from the rows of one case's realizations: the means and
+    their spread (analysis.ensemble_stats), the swirl fraction, the onset spread, the direction
+    and regime counts, the realizations whose window is not quasi-periodic."""
+    first = dict(rows[0])
+    done = [r for r in rows if r.get("status") == "complete"]
+    out = {k: first.get(k) for k in ("liquid", "N", "case", "frequency_ratio", "amplitude_ratio",
+                                     "Re", "Re_paper_printed", "P_diss_paper_W", "window_T",
+                                     "boundary", "turbulence", "n_fluid")}
+    out["n_realizations"] = len(done)
+    out["status"] = ("complete" if len(done) == len(rows) else
+                     str(first.get("status")) if len(rows) == 1 else
+                     f"{len(done)} of {len(rows)} complete")
+    for key, name in (("P_diss_W", "P_diss"), ("P_input_W", "P_input"),
+                      ("P_diss_balance_W", "P_diss_balance")):
+        st = an.ensemble_stats([r.get(key) for r in done])
+        out[f"{name}_W"] = st["mean"]
+        if name == "P_diss":
+            out.update(P_diss_std_W=st["std"], P_diss_ci95_W=st["ci95"], P_diss_min_W=st["min"],
+                       P_diss_max_W=st["max"], statistics_note=st["note"])
+    out["closure_error"] = max((r.get("closure_error", math.nan) for r in done), default=math.nan)
+    paper = out.get("P_diss_paper_W")
+    out["rel_diff_paper"] = ((out["P_diss_W"] - paper) / paper
+                             if paper is not None and np.isfinite(paper) else math.nan)
+    onsets = [r.get("swirl_onset_T") for r in done]
+    onsets = [o for o in onsets if o is not None and np.isfinite(o)]
+    out["swirl_fraction"] = len(onsets) / len(done) if done else math.nan
+    o = an.ensemble_stats(onsets)
+    out.update(swirl_onset_T=o["mean"], swirl_onset_min_T=o["min"], swirl_onset_max_T=o["max"],
+               swirl_onset_std_T=o["std"])
+    dirs = [r.get("swirl_direction", "none") for r in done]
+    out["swirl_direction"] = _counts(dirs, ("anticlockwise", "clockwise", "none"))
+    regimes = [r.get("regime", "") for r in done]
+    out["regime"] = _majority(regimes)
+    out["regime_counts"] = _counts(regimes, ("planar", "swirling", "irregular", "undetermined"))
+    not_qp = [str(r.get("realization", 0)) for r in done if not r.get("quasi_periodic", True)]
+    out["quasi_periodic"] = not not_qp
+    notes = [r["note"] for r in rows if r.get("note")]
+    if not_qp:
+        notes.insert(0, f"window not quasi-periodic in realization(s) {', '.join(not_qp)} "
+                        "(P_input and P_diss differ by more than the tolerance)")
+    out["note"] = "; ".join(dict.fromkeys(notes))
+    out["t_end_T"] = min((r.get("t_end_T", math.nan) for r in rows), default=math.nan)
+    out["wall_seconds"] = float(np.nansum([r.get("wall_seconds", math.nan) for r in rows]))
+    out["max_rss_MB"] = max((r.get("max_rss_MB", math.nan) for r in rows), default=math.nan)
+    return out
+
+
+def _counts(values, order):
+    c = {k: values.count(k) for k in order if values.count(k)}
+    return ", ".join(f"{k} {v}" for k, v in c.items()) if c else ""
+
+
+def _majority(values):
+    if not values:
+        return ""
+    best = max(set(values), key=lambda v: (values.count(v), v == "irregular"))
+    return best if values.count(best) > len(values) / 2 else "mixed"
+
+
+def pool_realizations(rows):
+    """The rows of the dissipation table (one per case) from the rows of every run."""
+    by_case = {}
+    for r in rows:
+        by_case.setdefault(r.get("case") or run_name(r["liquid"], r["N"]), []).append(r)
+    return [pool_case(rs) for rs in by_case.values()]
+
+
+DISSIPATION_COLUMNS = ("liquid", "N", "case", "frequency_ratio", "amplitude_ratio", "status",
+                       "n_realizations", "Re", "Re_paper_printed", "P_diss_W", "P_diss_std_W",
+                       "P_diss_ci95_W", "P_diss_min_W", "P_diss_max_W", "P_input_W",
+                       "P_diss_balance_W", "quasi_periodic", "closure_error", "P_diss_paper_W",
+                       "rel_diff_paper", "swirl_fraction", "swirl_onset_T", "swirl_onset_min_T",
+                       "swirl_onset_max_T", "swirl_onset_std_T", "swirl_direction", "regime",
+                       "regime_counts", "t_end_T", "window_T", "boundary", "turbulence", "n_fluid",
+                       "wall_seconds", "max_rss_MB", "statistics_note", "note")
+REGIME_COLUMNS = ("liquid", "N", "frequency_ratio", "amplitude_ratio", "regime", "swirl_fraction",
+                  "regime_counts", "n_realizations", "P_diss_W", "P_diss_ci95_W", "case")
 
 
 def dissipation_table(rows):
+    """One row per case: ``rows`` are per-run rows (pooled here) or already pooled rows."""
     import pandas as pd
+    if rows and "n_realizations" not in rows[0]:
+        rows = pool_realizations(rows)
     df = pd.DataFrame(rows)
+    text = ("note", "status", "swirl_direction", "regime", "regime_counts", "statistics_note",
+            "case")
     for c in DISSIPATION_COLUMNS:
         if c not in df:
-            df[c] = np.nan if c not in ("note", "status", "swirl_direction") else ""
-    df = df[list(DISSIPATION_COLUMNS)].sort_values(["liquid", "N"]).reset_index(drop=True)
+            df[c] = np.nan if c not in text else ""
+    df = df[list(DISSIPATION_COLUMNS)].sort_values(["liquid", "N", "case"]).reset_index(drop=True)
     return df
+
+
+def dissipation_markdown(df):
+    """dissipation.md: the table in words, how many realizations each number rests on."""
+    ks = sorted(set(int(k) for k in df["n_realizations"] if np.isfinite(k)))
+    window = df["window_T"].dropna()
+    lines = ["# Dissipation rate in the quasi-periodic window (seed paper Table II analogue)", ""]
+    rest = ("one realization per case (no spread: a single run of a chaotic flow is one sample)"
+            if ks == [1] else
+            f"{ks[0]} realizations per case" if len(ks) == 1 else
+            f"{ks[0]} to {ks[-1]} realizations per case (column n_realizations)")
+    lines.append(
+        f"Each number rests on {rest}; with more than one, P_diss is their mean, +- its 95 % "
+        "confidence interval (Student t, t_0.975,K-1 s / sqrt K), min-max beside it. P_diss: "
+        "least-squares slope of E_diss over the last "
+        f"{window.iloc[0]:g} forcing periods; P_input: mean power of the non-inertial forces over "
+        "the same window (a window where the two differ by more than the tolerance is flagged: "
+        "quasi_periodic = False); closure_error: |E_diss - (W_NF - Delta E_M)| / E_diss at the "
+        "end; swirl: the fraction of realizations that swirl, the onset (mean, min-max, in "
+        "periods), the direction counts; regime over the window (majority of the realizations); "
+        "Re = sqrt(gH) H / nu (the paper prints half of it); P_diss_paper_W: the paper's Table II "
+        "at the same N where it has one (N = 40, 60, 80, one run each)." if len(window) else "")
+    lines.append("")
+
+    def pm(r):
+        if not np.isfinite(r["P_diss_W"]):
+            return ""
+        if r["n_realizations"] > 1 and np.isfinite(r["P_diss_ci95_W"]):
+            return (f"{r['P_diss_W']:.3g} +- {r['P_diss_ci95_W']:.2g} "
+                    f"({r['P_diss_min_W']:.3g}-{r['P_diss_max_W']:.3g})")
+        return f"{r['P_diss_W']:.3g}"
+
+    def onset(r):
+        if not np.isfinite(r["swirl_onset_T"]):
+            return "none"
+        if r["swirl_onset_min_T"] != r["swirl_onset_max_T"]:
+            return f"{r['swirl_onset_T']:.3g} ({r['swirl_onset_min_T']:g}-{r['swirl_onset_max_T']:g})"
+        return f"{r['swirl_onset_T']:.3g}"
+
+    show = pd_frame({
+        "case": df["case"], "K": df["n_realizations"], "status": df["status"], "Re": df["Re"],
+        "P_diss_W": [pm(r) for _, r in df.iterrows()], "P_input_W": df["P_input_W"],
+        "quasi_periodic": df["quasi_periodic"], "closure_error": df["closure_error"],
+        "P_diss_paper_W": df["P_diss_paper_W"], "swirl_fraction": df["swirl_fraction"],
+        "swirl_onset_T": [onset(r) for _, r in df.iterrows()],
+        "swirl_direction": df["swirl_direction"], "regime": df["regime"],
+        "wall_seconds": df["wall_seconds"]})
+    out = "\n".join(lines) + "\n" + markdown_table(show)
+    failed = df[df["status"] != "complete"]
+    if len(failed):
+        out += "\nNot complete: " + "; ".join(f"{_case_words(r)}: {r.status} ({r.note})"
+                                             for r in failed.itertuples()) + "\n"
+    flagged = df[(df["status"] == "complete") & (df["quasi_periodic"] == False)]  # noqa: E712
+    if len(flagged):
+        out += "\nNot quasi-periodic over the window: " + "; ".join(
+            f"{r.case} ({r.note})" for r in flagged.itertuples()) + "\n"
+    return out
+
+
+def _case_words(r):
+    words = f"{r.liquid} N = {r.N}"
+    if r.frequency_ratio == r.frequency_ratio and r.frequency_ratio is not None:
+        words += f", sigma/sigma1 = {r.frequency_ratio:g}"
+    if r.amplitude_ratio == r.amplitude_ratio and r.amplitude_ratio is not None:
+        words += f", A/L = {r.amplitude_ratio:g}"
+    return words
+
+
+def pd_frame(d):
+    import pandas as pd
+    return pd.DataFrame(d)
+
+
+def regimes_table(dissipation):
+    """regimes.csv: one row per case of a sweep (realizations pooled)."""
+    return dissipation[list(REGIME_COLUMNS)].copy()
 
 
 def cases_table(config):

@@ -76,7 +76,11 @@ FORCING_SCHEMA = {
     "ramp_periods": ("number", ">=0", 0.0),
     "transverse_perturbation": ("number", ">=0", 1.0e-3),
     "perturbation_periods": ("number", ">=0", 2.0),
+    "realization": ("int", ">=0", 0),
 }
+# Realization k of a case (campaign key `realizations`) differs from realization 0 in one thing
+# only: the transverse seed perturbation is eps (1 + REALIZATION_STEP k) instead of eps.
+REALIZATION_STEP = 1.0e-3
 LIQUID_INLINE_KEYS = ("density", "kinematic_viscosity", "name")
 WAVE_KEYS = ("mode", "amplitude")
 
@@ -257,6 +261,12 @@ class Case:
     sigma1: float = 0.0
     T1: float = 0.0
     decisions: dict = field(default_factory=dict)
+    realization: int = 0
+
+    @property
+    def transverse_seed(self):
+        """The transverse perturbation of this realization: eps (1 + REALIZATION_STEP k)."""
+        return self.transverse_perturbation * (1.0 + REALIZATION_STEP * self.realization)
 
     @property
     def n_fluid(self):
@@ -322,6 +332,13 @@ def resolve(raw: dict) -> Case:
         _fail("liquid", liquid, "allowed: a liquid name or a mapping {density, kinematic_viscosity}")
 
     forcing = _apply_schema("forcing", raw.get("forcing") or {}, FORCING_SCHEMA)
+    if forcing["realization"] > 0 and not (forcing["transverse_perturbation"] > 0
+                                           and forcing["perturbation_periods"] > 0
+                                           and forcing["amplitude"] > 0):
+        _fail("forcing.realization", forcing["realization"],
+              "allowed: 0 unless the case has a transverse seed (forcing.amplitude, "
+              "forcing.transverse_perturbation and forcing.perturbation_periods > 0): "
+              "realizations differ only in it")
     sigma1, k1 = natural_frequency(L, W, H, 1, 0)
     T1 = 2 * math.pi / sigma1
     period = T1 if forcing["period"] == "auto" else float(forcing["period"])
@@ -364,6 +381,7 @@ def resolve(raw: dict) -> Case:
         ramp_periods=float(forcing["ramp_periods"]),
         transverse_perturbation=float(forcing["transverse_perturbation"]),
         perturbation_periods=float(forcing["perturbation_periods"]),
+        realization=int(forcing["realization"]),
         resolution=int(N), end_time=float(end_time), initial_wave=wave, model=model, output=output,
     )
     _derive(case, sigma1, T1)

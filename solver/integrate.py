@@ -257,7 +257,7 @@ class Solver:
         self.rho_off = ftype(self.rho0 if self.single else 0.0)
         self.x_off = 0.5 * self.bounds
         self.forcing = Forcing(case.amplitude, case.period, case.ramp_periods,
-                               case.transverse_perturbation, case.perturbation_periods)
+                               case.transverse_seed, case.perturbation_periods)
         self.g_vec = np.array([0.0, 0.0, -G])
         self.ref_pos = None
         self.inner_ref = None

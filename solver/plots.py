@@ -72,6 +72,16 @@ def _per_liquid(runs, path, draw, legend_size=8):
     save_figure(fig, path)
 
 
+def _which(case):
+    """', realization k' for a run of an ensemble (its name ends in _r{k}), else ''."""
+    k = case.get("realization", 0) or 0
+    return f", realization {k}" if str(case.get("name", "")).endswith(f"_r{k}") else ""
+
+
+def _label(liquid, n, case):
+    return f"{LABEL.get(liquid, liquid)}, N = {n}{_which(case)}"
+
+
 def _finest_run(runs, liquid):
     n = _finest(runs, liquid)
     s, case = runs[(liquid, n)]
@@ -84,7 +94,8 @@ def energy_histories(runs, path):
         for n in sorted(n for (l_, n) in runs if l_ == liquid):
             s, case = runs[(liquid, n)]
             _, de = _ref_energy(case)
-            ax.plot(s["t"] / case["period"], (s["E_M"] - s["E_M"][0]) / de, lw=0.8, label=f"N = {n}")
+            ax.plot(s["t"] / case["period"], (s["E_M"] - s["E_M"][0]) / de, lw=0.8,
+                    label=f"N = {n}{_which(case)}")
         ax.set_xlabel("t / T")
         ax.set_ylabel(r"$(E_M - E_M(0)) / \Delta E$")
         return f"{LABEL.get(liquid, liquid)}: mechanical energy"
@@ -100,7 +111,7 @@ def force_histories(runs, path):
         ax.plot(tt, s["F_y"] / (m * G), lw=0.7, label="$F_y / mg$")
         ax.set_xlabel("t / T")
         ax.set_ylabel("force / (m g)")
-        return f"{LABEL.get(liquid, liquid)}, N = {n}: horizontal force on the tank"
+        return f"{_label(liquid, n, case)}: horizontal force on the tank"
     _per_liquid(runs, path, draw)
 
 
@@ -118,7 +129,7 @@ def force_orbits(runs, path):
         ax.set_xlabel("$F_x / mg$")
         ax.set_ylabel("$F_y / mg$")
         ax.set_aspect("equal", adjustable="datalim")
-        return f"{LABEL.get(liquid, liquid)}, N = {n}: force orbit (seen from above)"
+        return f"{_label(liquid, n, case)}: force orbit (seen from above)"
     _per_liquid(runs, path, draw)
 
 
@@ -132,18 +143,25 @@ def energy_budget(runs, path):
         ax.plot(tt, s["E_diss_balance"], "--", lw=0.8, label=r"$W_{NF} - \Delta E_M$ (balance)")
         ax.set_xlabel("t / T")
         ax.set_ylabel("energy [J]")
-        return f"{LABEL.get(liquid, liquid)}, N = {n}: energy budget"
+        return f"{_label(liquid, n, case)}: energy budget"
     _per_liquid(runs, path, draw, legend_size=7)
 
 
 def pdiss_vs_re(table, paper, path):
     """Fig. 7 analogue: P_diss against Re = sqrt(gH) H / nu (log x), one series per N, with the
-    paper's Table II values (placed at the same Re definition)."""
+    paper's Table II values (placed at the same Re definition).  With realizations the point is
+    their mean and the bar its 95 % confidence interval (Student t); the legend says how many
+    realizations each series rests on."""
     fig, ax = plt.subplots(figsize=(6.5, 4.2))
     ok = table[table["P_diss_W"].notna()]
     for n, g in ok.groupby("N"):
         g = g.sort_values("Re")
-        ax.plot(g["Re"], g["P_diss_W"], "o-", label=f"sph-slosh N = {n}")
+        k = g["n_realizations"] if "n_realizations" in g else np.ones(len(g))
+        ci = g["P_diss_ci95_W"].fillna(0.0) if "P_diss_ci95_W" in g else np.zeros(len(g))
+        ks = sorted(set(int(x) for x in k))
+        what = (f"K = {ks[0]}" if len(ks) == 1 else f"K = {ks[0]}-{ks[-1]}")
+        ax.errorbar(g["Re"], g["P_diss_W"], yerr=ci, fmt="o-", capsize=3,
+                    label=f"sph-slosh N = {n} ({what}" + (", mean and 95 % CI)" if ks[-1] > 1 else ")"))
     re_of = dict(zip(table["liquid"], table["Re"]))
     for n in (40, 60, 80):
         xs = [re_of[lq] for lq in paper if lq in re_of]
@@ -151,12 +169,44 @@ def pdiss_vs_re(table, paper, path):
         if xs:
             order = np.argsort(xs)
             ax.plot(np.asarray(xs)[order], np.asarray(ys)[order], "s--", mfc="none",
-                    label=f"paper N = {n}")
+                    label=f"paper N = {n} (one run)")
     ax.set_xscale("log")
     ax.set_xlabel(r"Re = $\sqrt{gH}\,H/\nu$")
     ax.set_ylabel(r"$P_{diss}$ [W]")
     ax.set_title("dissipation rate in the quasi-periodic window")
     finish_log_panel(fig, ax, path)
+
+
+REGIME_STYLE = {"planar": ("o", "tab:blue"), "swirling": ("^", "tab:red"),
+                "irregular": ("s", "tab:orange"), "mixed": ("D", "tab:purple"),
+                "undetermined": ("x", "grey")}
+
+
+def regime_map(table, path):
+    """sigma/sigma1 on x, A/L on y, one marker per case (realizations pooled: the majority regime,
+    'mixed' without a majority), one panel per liquid and N."""
+    groups = list(table.groupby(["liquid", "N"]))
+    fig, axes = _grid(len(groups))
+    for ax, ((liquid, n), g) in zip(axes, groups):
+        for regime, (marker, colour) in REGIME_STYLE.items():
+            sel = g[g["regime"] == regime]
+            if len(sel):
+                ax.scatter(sel["frequency_ratio"], sel["amplitude_ratio"], marker=marker, s=70,
+                           color=colour, label=regime, zorder=3)
+        for _, r in g.iterrows():
+            k = int(r["n_realizations"]) if np.isfinite(r["n_realizations"]) else 0
+            if k > 1:
+                ax.annotate(f"{r['swirl_fraction']:.2g}", (r["frequency_ratio"], r["amplitude_ratio"]),
+                            textcoords="offset points", xytext=(0, 7), ha="center", fontsize=6)
+        ax.axvline(1.0, color="k", lw=0.5, ls=":")
+        ks = sorted(set(int(x) for x in g["n_realizations"] if np.isfinite(x)))
+        ax.set_title(f"{LABEL.get(liquid, liquid)}, N = {n}: regimes (K = "
+                     f"{'-'.join(map(str, ks[:1] + ks[-1:] if len(ks) > 1 else ks))})")
+        ax.set_xlabel(r"$\sigma / \sigma_1$ (linear theory)")
+        ax.set_ylabel("A / L")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    save_figure(fig, path)
 
 
 def free_surface_view(pos, vel, t_over_T, case, path, title=""):

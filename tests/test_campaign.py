@@ -42,7 +42,8 @@ def test_tiny_campaign_produces_every_table_and_figure(tiny_campaign):
     # Re by the stated definition: glycerin about 1000x below water
     re = dict(zip(table["liquid"], table["Re"]))
     assert re["water"] / re["glycerin"] == pytest.approx(1.2e-3 / 1.02e-6, rel=1e-9)
-    assert (res / "tables" / "dissipation.md").read_text().count("| water |") == 2
+    assert (res / "tables" / "dissipation.md").read_text().count("| water_N") == 2
+    assert "one realization per case" in (res / "tables" / "dissipation.md").read_text()
     cases = pd.read_csv(res / "tables" / "cases.csv")
     assert list(cases["liquid"]) == ["water", "glycerin"]
     for fig in ("energy_histories", "force_histories", "force_orbits", "energy_budget",
@@ -80,7 +81,7 @@ def _jobs(out):
     return counts
 
 
-@pytest.mark.parametrize("configfile, n_runs", [(None, 8), ("config/paper.yaml", 12)])
+@pytest.mark.parametrize("configfile, n_runs", [(None, 24), ("config/paper.yaml", 12)])
 def test_dry_run_lists_the_expected_jobs(tmp_path, configfile, n_runs):
     shutil.copytree(os.path.join(REPO, "config"), tmp_path / "config")
     r = snakemake(tmp_path, "-n", "-c2", *(["--configfile", configfile] if configfile else []))
@@ -191,3 +192,56 @@ def test_interrupted_campaign_resumes_its_cases(tmp_path):
     assert "resuming from the checkpoint" in log
     table = pd.read_csv(tmp_path / "results" / "tables" / "dissipation.csv")
     assert table["status"].tolist() == ["complete"] and table["t_end_T"].iloc[0] == pytest.approx(8)
+
+
+def test_tiny_ensemble_and_sweep_end_to_end(tmp_path):
+    """K = 2 realizations of a 2 x 2 forcing sweep (one liquid, one N) through Snakemake: one
+    row per run in realizations.csv, one per case in dissipation.csv with the pooled statistics,
+    regimes.csv and the regime map; the two realizations of a case differ only in their seed."""
+    shutil.copytree(os.path.join(REPO, ".test", "config"), tmp_path / "config")
+    cfg = tmp_path / "config" / "config.yaml"
+    text = cfg.read_text().replace("liquids: [water, glycerin]", "liquids: [water]")
+    text = text.replace("resolutions: [4, 5]", "resolutions: [4]")
+    text += ("realizations: 2\n"
+             "sweep: {frequency_ratios: [0.9, 1.0], amplitude_ratios: [0.005, 0.01]}\n")
+    cfg.write_text(text)
+    r = snakemake(tmp_path, "-c2", "-q")
+    assert r.returncode == 0, r.stderr[-3000:]
+    res = tmp_path / "results"
+    runs = pd.read_csv(res / "tables" / "realizations.csv")
+    assert len(runs) == 8 and sorted(set(runs["realization"])) == [0, 1]
+    assert (res / "runs" / "water_N4_f0.9_a0.005_r1.h5").exists()
+    table = pd.read_csv(res / "tables" / "dissipation.csv")
+    assert len(table) == 4 and (table["n_realizations"] == 2).all()
+    for _, row in table.iterrows():
+        mine = runs[runs["case"] == row["case"]]["P_diss_W"]
+        assert row["P_diss_W"] == pytest.approx(mine.mean())
+        assert row["P_diss_std_W"] == pytest.approx(mine.std(ddof=1))
+        assert row["P_diss_ci95_W"] == pytest.approx(12.706 * mine.std(ddof=1) / 2 ** 0.5)
+    # the realizations differ (a seed of 1e-3 relative is enough for a nonzero difference)
+    assert (table["P_diss_std_W"] > 0).all()
+    regimes = pd.read_csv(res / "tables" / "regimes.csv")
+    assert sorted(zip(regimes["frequency_ratio"], regimes["amplitude_ratio"])) == \
+        [(0.9, 0.005), (0.9, 0.01), (1.0, 0.005), (1.0, 0.01)]
+    assert set(regimes["regime"]) <= {"planar", "swirling", "irregular", "mixed", "undetermined"}
+    assert (res / "figures" / "regime_map.png").stat().st_size > 10_000
+    md = (res / "tables" / "dissipation.md").read_text()
+    assert "Each number rests on 2 realizations per case" in md
+    # the figures show one realization and say which
+    assert (res / "figures" / "surface" / "water_N4_f0.9_a0.005_r0_t1.5.png").exists()
+
+
+def test_regimes_target_runs_its_own_matrix(tmp_path):
+    shutil.copytree(os.path.join(REPO, ".test", "config"), tmp_path / "config")
+    cfg = tmp_path / "config" / "config.yaml"
+    cfg.write_text(cfg.read_text() + (
+        "regimes:\n  liquids: [water]\n  resolutions: [4]\n  duration_periods: 3\n"
+        "  analysis: {window_periods: 1.5}\n"
+        "  sweep: {frequency_ratios: [0.8, 1.0], amplitude_ratios: [0.01]}\n"))
+    r = snakemake(tmp_path, "regimes", "-c2", "-q")
+    assert r.returncode == 0, r.stderr[-3000:]
+    res = tmp_path / "results" / "regimes"
+    regimes = pd.read_csv(res / "tables" / "regimes.csv")
+    assert list(regimes["frequency_ratio"]) == [0.8, 1.0]
+    assert (res / "figures" / "regime_map.png").exists()
+    assert not (tmp_path / "results" / "tables").exists()  # the campaign itself did not run

@@ -4,14 +4,15 @@
 
 rule summarise:
     input:
-        h5=f"{R}/runs/{{liquid}}_N{{N}}.h5",
-        benchmark=f"{R}/benchmarks/{{liquid}}_N{{N}}.tsv",
+        h5="{prefix}/runs/{run}.h5",
+        benchmark="{prefix}/benchmarks/{run}.tsv",
     output:
-        f"{R}/summaries/{{liquid}}_N{{N}}.json",
+        "{prefix}/summaries/{run}.json",
     log:
-        f"{R}/logs/summarise/{{liquid}}_N{{N}}.log",
+        "{prefix}/logs/summarise/{run}.log",
     params:
-        analysis=config["analysis"],
+        analysis=lambda wc: MATRICES[wc.prefix][0]["analysis"],
+        spec=lambda wc: MATRICES[wc.prefix][1][wc.run],
     localrule: True
     conda:
         "../envs/sph-slosh.yaml"
@@ -21,17 +22,22 @@ rule summarise:
 
 rule tables:
     input:
-        expand(f"{R}/summaries/{{run}}.json", run=RUNS),
+        lambda wc: expand(f"{wc.prefix}/summaries/{{run}}.json", run=list(MATRICES[wc.prefix][1])),
     output:
-        csv=report(f"{R}/tables/dissipation.csv", caption="../report/dissipation.rst",
+        csv=report("{prefix}/tables/dissipation.csv", caption="../report/dissipation.rst",
                    category="Tables"),
-        md=f"{R}/tables/dissipation.md",
-        cases=report(f"{R}/tables/cases.csv", caption="../report/cases.rst", category="Tables"),
+        md="{prefix}/tables/dissipation.md",
+        cases=report("{prefix}/tables/cases.csv", caption="../report/cases.rst", category="Tables"),
+        realizations=report("{prefix}/tables/realizations.csv",
+                            caption="../report/realizations.rst", category="Tables"),
+        regimes=report("{prefix}/tables/regimes.csv", caption="../report/regimes.rst",
+                       category="Tables"),
     log:
-        f"{R}/logs/tables/tables.log",
+        "{prefix}/logs/tables/tables.log",
     params:
-        config={k: config[k] for k in ("liquids", "resolutions", "tank", "fill_height", "forcing",
-                                       "duration_periods", "model", "model_per_liquid", "output")},
+        config=lambda wc: {k: MATRICES[wc.prefix][0].get(k) for k in (
+            "liquids", "resolutions", "tank", "fill_height", "forcing", "duration_periods",
+            "model", "model_per_liquid", "output")},
     localrule: True
     conda:
         "../envs/sph-slosh.yaml"
@@ -41,7 +47,7 @@ rule tables:
 
 rule figures:
     input:
-        runs=expand(f"{R}/runs/{{run}}.h5", run=RUNS),
+        runs=expand(f"{R}/runs/{{run}}.h5", run=REP_RUNS),
         table=f"{R}/tables/dissipation.csv",
     output:
         [report(f"{R}/figures/{fig}.png", caption=f"../report/{fig}.rst", category="Figures")
@@ -50,6 +56,7 @@ rule figures:
         f"{R}/logs/figures/figures.log",
     params:
         figures=FIGURES,  # the names of the outputs, in order
+        shown=REP,  # (liquid, N) -> the realization shown
     localrule: True
     conda:
         "../envs/sph-slosh.yaml"
@@ -57,14 +64,29 @@ rule figures:
         "../scripts/figures.py"
 
 
+rule regime_map:
+    input:
+        "{prefix}/tables/regimes.csv",
+    output:
+        report("{prefix}/figures/regime_map.png", caption="../report/regime_map.rst",
+               category="Figures"),
+    log:
+        "{prefix}/logs/regime_map/regime_map.log",
+    localrule: True
+    conda:
+        "../envs/sph-slosh.yaml"
+    script:
+        "../scripts/regime_map.py"
+
+
 rule surface_views:
     input:
-        f"{R}/runs/{{liquid}}_N{{N}}.h5",
+        f"{R}/runs/{{run}}.h5",
     output:
-        [report(f"{R}/figures/surface/{{liquid}}_N{{N}}_t{inst}.png",
+        [report(f"{R}/figures/surface/{{run}}_t{inst}.png",
                 caption="../report/surface.rst", category="Free surface") for inst in INSTANTS],
     log:
-        f"{R}/logs/surface_views/{{liquid}}_N{{N}}.log",
+        f"{R}/logs/surface_views/{{run}}.log",
     params:
         instants=INSTANTS,
     localrule: True

@@ -1,14 +1,15 @@
-# One case file and one solver job per (liquid, N).
+# One case file and one solver job per run of a matrix ({prefix}: the campaign's results folder,
+# or <results>/regimes for the regime map; {run}: {liquid}_N{N}[_f{ratio}][_a{ratio}][_r{k}]).
 
 
 rule case_file:
     output:
-        f"{R}/cases/{{liquid}}_N{{N}}.yaml",
+        "{prefix}/cases/{run}.yaml",
     log:
-        f"{R}/logs/case_file/{{liquid}}_N{{N}}.log",
+        "{prefix}/logs/case_file/{run}.log",
     params:
         # only this case: a change elsewhere in the config reruns nothing
-        raw=lambda wc: case_raw(config, wc.liquid, int(wc.N)),
+        raw=lambda wc: case_raw_spec(MATRICES[wc.prefix][0], MATRICES[wc.prefix][1][wc.run]),
     localrule: True
     conda:
         "../envs/sph-slosh.yaml"
@@ -23,19 +24,19 @@ rule run_case:
     # solver checkpoints on SIGTERM and every output.checkpoint_every_seconds) and the retry
     # (profiles/slurm: retries) resumes it from the checkpoint: REQ[...]["submissions"] of them.
     input:
-        f"{R}/cases/{{liquid}}_N{{N}}.yaml",
+        "{prefix}/cases/{run}.yaml",
     output:
-        h5=f"{R}/runs/{{liquid}}_N{{N}}.h5",
-        xdmf=f"{R}/runs/{{liquid}}_N{{N}}.xdmf",
+        h5="{prefix}/runs/{run}.h5",
+        xdmf="{prefix}/runs/{run}.xdmf",
     log:
-        f"{R}/logs/{{liquid}}_N{{N}}.log",
+        "{prefix}/logs/{run}.log",
     benchmark:
-        f"{R}/benchmarks/{{liquid}}_N{{N}}.tsv"
+        "{prefix}/benchmarks/{run}.tsv"
     threads: config["threads_per_run"]
     resources:
         # solver.cost.scheduler_request, computed once for the matrix in the Snakefile
-        runtime=lambda wc: REQ[(wc.liquid, int(wc.N))]["runtime"],
-        mem_mb=lambda wc: REQ[(wc.liquid, int(wc.N))]["mem_mb"],
+        runtime=lambda wc: REQ[(wc.prefix, wc.run)]["runtime"],
+        mem_mb=lambda wc: REQ[(wc.prefix, wc.run)]["mem_mb"],
     params:
         py=PY,
         src=SRC,

@@ -81,9 +81,9 @@ def job_python(workflow):
     return "python" if DeploymentMethod.CONDA in methods else sys.executable
 
 
-def scheduler_requests(config, liquids, resolutions):
-    """{(liquid, N): (resolved case, solver.cost.scheduler_request dict)} for the whole matrix;
-    raises WorkflowError for a case whose memory request does not fit one node."""
+def scheduler_requests(config, runs):
+    """{run: (resolved case, solver.cost.scheduler_request dict)} for every run of a matrix
+    (expand_matrix); raises WorkflowError for a case whose memory request does not fit one node."""
     from solver.case import resolve
     from solver.cost import scheduler_request
 
@@ -91,24 +91,42 @@ def scheduler_requests(config, liquids, resolutions):
     node_mb = cluster["node_memory_gb"] * 1000.0
     max_min = cluster["max_runtime_hours"] * 60.0
     out = {}
-    for liquid in liquids:
-        for n in resolutions:
-            case = resolve(case_raw(config, liquid, n))
-            req = scheduler_request(case, config["threads_per_run"], cluster)
-            if req["mem_mb"] > node_mb:
-                raise WorkflowError(
-                    f"invalid campaign config: case {run_name(liquid, n)} needs mem_mb = "
-                    f"{req['mem_mb']} (estimated peak {req['estimate_mb']:.0f} MB, "
-                    f"cluster.memory_safety = {cluster['memory_safety']:g}), more than one node "
-                    f"has (cluster.node_memory_gb = {cluster['node_memory_gb']:g}); lower the "
-                    "resolution or raise cluster.node_memory_gb")
-            if req["runtime"] > max_min + 1e-9:
-                raise WorkflowError(
-                    f"solver.cost.scheduler_request: case {run_name(liquid, n)} asks for "
-                    f"{req['runtime']} min per submission, more than cluster.max_runtime_hours = "
-                    f"{cluster['max_runtime_hours']:g} h")
-            out[(liquid, n)] = (case, req)
+    for run, spec in runs.items():
+        case = resolve(case_raw_spec(config, spec))
+        req = scheduler_request(case, config["threads_per_run"], cluster)
+        if req["mem_mb"] > node_mb:
+            raise WorkflowError(
+                f"invalid campaign config: case {run} needs mem_mb = "
+                f"{req['mem_mb']} (estimated peak {req['estimate_mb']:.0f} MB, "
+                f"cluster.memory_safety = {cluster['memory_safety']:g}), more than one node "
+                f"has (cluster.node_memory_gb = {cluster['node_memory_gb']:g}); lower the "
+                "resolution or raise cluster.node_memory_gb")
+        if req["runtime"] > max_min + 1e-9:
+            raise WorkflowError(
+                f"solver.cost.scheduler_request: case {run} asks for "
+                f"{req['runtime']} min per submission, more than cluster.max_runtime_hours = "
+                f"{cluster['max_runtime_hours']:g} h")
+        out[run] = (case, req, spec)
     return out
+
+
+def regimes_config(config):
+    """The config of the regime map (snakemake regimes): the campaign's, with the keys of its
+    `regimes:` section replaced, written under <results>/regimes; None without the section."""
+    import copy
+
+    section = config.get("regimes")
+    if not section:
+        return None
+    cfg = copy.deepcopy({k: v for k, v in config.items() if k not in ("regimes", "study")})
+    for k, v in copy.deepcopy(section).items():
+        if k in ("analysis", "output") and isinstance(v, dict):
+            cfg[k] = {**cfg.get(k, {}), **v}
+        else:
+            cfg[k] = v
+    cfg["results"] = f"{config['results']}/regimes"
+    cfg.setdefault("realizations_per_liquid", {})
+    return cfg
 
 
 def _hours(seconds):
@@ -119,14 +137,20 @@ def requests_table(requests, threads):
     """A few lines for stderr: what run_case will ask the scheduler for, case by case."""
     head = ("liquid", "N", "particles", "est. wall", "runtime/submission", "submissions", "mem_mb",
             "note")
+    worst = {}  # one line per (liquid, N): the largest request over its sweep and realizations
+    for case, req, spec in requests.values():
+        key = (spec["liquid"], spec["N"])
+        if key not in worst or req["runtime"] * req["submissions"] > \
+                worst[key][1]["runtime"] * worst[key][1]["submissions"]:
+            worst[key] = (case, req)
     rows = [(liquid, str(n), f"{case.n_fluid:,}", _hours(req["estimate_s"]),
              f"{req['runtime']} min", str(req["submissions"]), str(req["mem_mb"]), req["note"])
-            for (liquid, n), (case, req) in requests.items()]
+            for (liquid, n), (case, req) in worst.items()]
     widths = [max(len(r[i]) for r in [head, *rows]) for i in range(len(head) - 1)]
     fmt = "  ".join(f"{{:{'<' if i == 0 else '>'}{w}}}" for i, w in enumerate(widths))
     lines = [f"run_case requests ({threads} thread(s) per run; solver.cost, config key 'cluster'):"]
     lines += [f"  {fmt.format(*r[:-1])}  {r[-1]}".rstrip() for r in [head, *rows]]
-    most = max(req["submissions"] for _, req in requests.values())
+    most = max(req["submissions"] for _, req, _ in requests.values())
     if most > 1:
         lines.append(f"  the longest run needs {most} submissions of its runtime: run with "
                      f"retries >= {most - 1} (profiles/slurm sets retries); each resumes from "

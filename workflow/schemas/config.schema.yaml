@@ -39,6 +39,36 @@ properties:
       transverse_perturbation: {type: number, minimum: 0}
       perturbation_periods: {type: number, minimum: 0}
     default: {amplitude: 0.0092, period: 0.9059, ramp_periods: 15}
+  realizations:
+    description: >
+      K runs per case that differ only in the transverse seed (realization k: the case-file key
+      forcing.realization = k, perturbation eps (1 + 0.001 k)); named _r0 ... _r{K-1} when K > 1
+    type: integer
+    minimum: 1
+    default: 1
+  realizations_per_liquid:
+    description: "K per liquid, e.g. {glycerin: 1} (a planar, non-chaotic case needs no ensemble)"
+    type: object
+    additionalProperties: {type: integer, minimum: 1}
+    default: {}
+  sweep:
+    description: >
+      forcing sweep for every liquid and N: sigma/sigma1 (linear theory of the case's tank: the
+      period is T1 / ratio) and A/L (the amplitude is ratio x tank.length); runs named _f{ratio},
+      _a{ratio}
+    type: object
+    additionalProperties: false
+    properties:
+      frequency_ratios:
+        type: array
+        minItems: 1
+        uniqueItems: true
+        items: {type: number, exclusiveMinimum: 0}
+      amplitude_ratios:
+        type: array
+        minItems: 1
+        uniqueItems: true
+        items: {type: number, exclusiveMinimum: 0}
   duration_periods: {type: number, exclusiveMinimum: 0, default: 85}
   model:
     description: "solver model keys (the case file model section) applied to every run"
@@ -60,14 +90,52 @@ properties:
       window_periods: {type: number, exclusiveMinimum: 0, default: 20}
       swirl_ratio: {type: number, exclusiveMinimum: 0, default: 0.3}
       swirl_persist: {type: integer, minimum: 1, default: 3}
+      quasi_periodic_tolerance:
+        description: a window whose mean input power differs from P_diss by more than this fraction is flagged
+        type: number
+        exclusiveMinimum: 0
+        default: 0.1
+      regime:
+        description: >
+          thresholds of the regime classifier over the analysis window (docs/campaign.md,
+          "Regimes"): transverse_ratio (0.3), steady_fraction (0.8), modulation (0.35),
+          min_area_fraction (0.05)
+        type: object
+        additionalProperties: false
+        properties:
+          transverse_ratio: {type: number, exclusiveMinimum: 0}
+          steady_fraction: {type: number, exclusiveMinimum: 0, maximum: 1}
+          modulation: {type: number, exclusiveMinimum: 0}
+          min_area_fraction: {type: number, exclusiveMinimum: 0}
+        default: {}
       surface_instants:
         type: array
         items: {type: number, minimum: 0}
         default: [10.5, 20.5, 53.75, 58.0, 63.25]
     # the whole mapping as default: nested defaults are not filled into an inserted {}
     default: {window_periods: 20, swirl_ratio: 0.3, swirl_persist: 3,
-              surface_instants: [10.5, 20.5, 53.75, 58.0, 63.25]}
+              surface_instants: [10.5, 20.5, 53.75, 58.0, 63.25], quasi_periodic_tolerance: 0.1,
+              regime: {}}
   threads_per_run: {type: integer, minimum: 1, default: 1}
+  regimes:
+    description: >
+      the regime map (snakemake regimes): campaign keys that replace the campaign's for a forcing
+      sweep written under <results>/regimes (liquids, resolutions, duration_periods, forcing,
+      model, output, analysis, sweep, realizations, threads_per_run)
+    type: object
+    additionalProperties: false
+    required: [sweep]
+    properties:
+      liquids: {type: array, minItems: 1, items: {enum: [water, sunflower_oil, castor_oil, glycerin]}}
+      resolutions: {type: array, minItems: 1, items: {type: integer, minimum: 2}}
+      duration_periods: {type: number, exclusiveMinimum: 0}
+      forcing: {type: object}
+      model: {type: object}
+      output: {type: object}
+      analysis: {type: object}
+      sweep: {type: object}
+      realizations: {type: integer, minimum: 1}
+      threads_per_run: {type: integer, minimum: 1}
   study:
     description: "speed/accuracy study and stability map (snakemake study); config/README.md"
     type: object

@@ -11,7 +11,7 @@ import pandas as pd  # noqa: E402
 from solver import plots  # noqa: E402
 from solver.campaign import PAPER_P_DISS, read_run  # noqa: E402
 
-runs = {}
+runs = {}  # one run per (liquid, N): realization 0 of an ensemble (its name says which)
 for path in sm.input.runs:
     series, attrs, case = read_run(path)
     if len(series.get("t", [])) < 2:

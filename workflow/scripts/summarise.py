@@ -1,4 +1,4 @@
-# Snakemake script: one run's row of the dissipation table (JSON).
+# Snakemake script: one run's row of the realizations table (JSON).
 import sys
 from pathlib import Path
 
@@ -9,6 +9,9 @@ sys.path.insert(0, str(Path(sm.scriptdir).resolve().parents[1]))  # this reposit
 from solver.campaign import summarise_run, write_json  # noqa: E402
 
 a = sm.params.analysis
-row = summarise_run(sm.input.h5, sm.wildcards.liquid, int(sm.wildcards.N), a["window_periods"],
-                    a["swirl_ratio"], a["swirl_persist"], benchmark=sm.input.benchmark)
+spec = dict(sm.params.spec)
+row = summarise_run(sm.input.h5, spec["liquid"], int(spec["N"]), a["window_periods"],
+                    a["swirl_ratio"], a["swirl_persist"], benchmark=sm.input.benchmark,
+                    spec=spec, regime=a.get("regime") or {},
+                    quasi_periodic_tolerance=a.get("quasi_periodic_tolerance", 0.1))
 write_json(row, sm.output[0])

@@ -22,7 +22,7 @@ with h5py.File(sm.input[0], "r") as f:
     for inst, out in zip(sm.params.instants, sm.output):
         t_want = inst * case["period"]
         best = min(snaps, key=lambda s: abs(s[0] - t_want)) if snaps else None
-        title = f"{case['liquid_name']}, N = {case['resolution']}: t = {inst:g} T"
+        title = f"{case['name']}: t = {inst:g} T"
         if best is None or abs(best[0] - t_want) > 0.01 * case["period"]:
             fig, ax = plt.subplots(figsize=(5, 2))
             ax.axis("off")
