@@ -22,11 +22,11 @@ results: results
 # Settled states shared by the runs (the solver's --settle-cache): null = <results>/settled,
 # a folder, or false (settle every run from the lattice).
 settle_cache: null
-# Regime map (`snakemake regimes --cores 2`): water in the paper's tank, swept in forcing
-# frequency (sigma/sigma1 of the linear theory) and amplitude (A/L; the paper's is 0.0156), at
-# N = 5 with 2h = 3.0 dx (the cheapest setting whose mode-(1,0) period error is under 1 %,
-# docs/campaign.md "Regimes"), 50 periods after a 5-period ramp, the regime judged over the
-# last 15, two realizations per point. Written under <results>/regimes.
+# Regime map (`snakemake regimes --cores 2`, ~20 minutes here): water in the paper's tank, swept
+# in forcing frequency (sigma/sigma1 of the linear theory) and amplitude (A/L; the paper's is
+# 0.0156), at N = 5 with 2h = 3.0 dx (the cheapest setting whose mode-(1,0) period error is under
+# 1 %, docs/campaign.md "Forcing sweeps and regimes"), 50 periods after a 5-period ramp, the
+# regime judged over the last 15, two realizations per point. Written under <results>/regimes.
 regimes:
   liquids: [water]
   resolutions: [5]
@@ -36,7 +36,7 @@ regimes:
   analysis: {window_periods: 15}
   sweep:
     frequency_ratios: [0.85, 0.9, 0.95, 1.0, 1.05, 1.1, 1.15]
-    amplitude_ratios: [0.0078, 0.0156]
+    amplitude_ratios: [0.0078, 0.0156, 0.03]
   realizations: 2
 # Speed/accuracy study and stability map (`snakemake study --cores 2`, issue 6): one liquid, a
 # short window of the paper's case, swept in resolution and in the numerical knobs.

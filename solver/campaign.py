@@ -247,7 +247,8 @@ def realizations_table(rows):
     for c in REALIZATION_COLUMNS:
         if c not in df:
             df[c] = np.nan if c not in ("note", "status", "swirl_direction", "regime") else ""
-    return df[list(REALIZATION_COLUMNS)].sort_values(["liquid", "N", "case", "realization"]) \
+    order = ["liquid", "N", "frequency_ratio", "amplitude_ratio", "realization"]
+    return df[list(REALIZATION_COLUMNS)].sort_values(order, na_position="first") \
         .reset_index(drop=True)
 
 
@@ -342,7 +343,8 @@ def dissipation_table(rows):
     for c in DISSIPATION_COLUMNS:
         if c not in df:
             df[c] = np.nan if c not in text else ""
-    df = df[list(DISSIPATION_COLUMNS)].sort_values(["liquid", "N", "case"]).reset_index(drop=True)
+    order = ["liquid", "N", "frequency_ratio", "amplitude_ratio", "case"]
+    df = df[list(DISSIPATION_COLUMNS)].sort_values(order, na_position="first").reset_index(drop=True)
     return df
 
 

@@ -121,10 +121,10 @@ def test_info_estimates_the_default_campaign_within_30_percent_of_its_measured_w
     with open(os.path.join(ROOT, "config", "config.yaml"), encoding="utf-8") as fh:
         config = yaml.safe_load(fh)
     files = sorted(glob.glob(os.path.join(ROOT, folder, "benchmarks", "*.tsv")))
-    assert len(files) == 8
+    assert len(files) >= 8
     errors = {}
     for f in files:
-        liquid, n = re.match(r"(.+)_N(\d+)\.tsv", os.path.basename(f)).groups()
+        liquid, n = re.match(r"(.+)_N(\d+)(_r\d+)?\.tsv", os.path.basename(f)).groups()[:2]
         measured = float(pd.read_csv(f, sep="\t")["s"].iloc[0])
         case = resolve(case_raw(config, liquid, int(n)))
         est = estimate(case, threads=config["threads_per_run"], jobs=2, cached=True, speed=speed)

@@ -6,6 +6,9 @@
 # The threads of a run (SLURM --cpus-per-task) are the config's threads_per_run.
 # Set your account/partition below or with --default-resources.
 executor: slurm
+# At most this many jobs are queued at once: a 200-run sweep or ensemble is fed to the scheduler
+# 12 at a time instead of flooding it. On clusters that prefer job arrays, add (tried only as a
+# dry run here):  slurm-array-jobs: run_case   and   slurm-array-limit: 100
 jobs: 12
 keep-going: true
 rerun-incomplete: true
