@@ -1,0 +1,18 @@
+name: water_N5_f1.15_a0.0078_r1
+tank:
+  length: 0.5901
+  width: 0.5901
+  height: 0.6
+fill_height: 0.2998
+liquid: water
+resolution: 5
+forcing:
+  amplitude: 0.00460278
+  period: 0.7877481964573619
+  ramp_periods: 5
+  realization: 1
+duration_periods: 50
+model:
+  kernel_support: 3.0
+output:
+  sample_every_periods: 0.05
