@@ -40,7 +40,8 @@ def job_resources(out, rule="run_case"):
             continue
         wc = dict(re.findall(r"(\w+)=([^,\s]+)", re.search(r"wildcards: (.*)", block).group(1)))
         res = dict(re.findall(r"(\w+)=([^,\s]+)", re.search(r"resources: (.*)", block).group(1)))
-        jobs[(wc["liquid"], int(wc["N"]))] = res
+        liquid, n = re.match(r"(.+)_N(\d+)", wc["run"]).groups()  # {liquid}_N{N}[_f..][_a..][_r..]
+        jobs[(liquid, int(n))] = res
     return jobs
 
 
