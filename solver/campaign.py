@@ -385,7 +385,8 @@ def dissipation_markdown(df):
             return f"{r['swirl_onset_T']:.3g} ({r['swirl_onset_min_T']:g}-{r['swirl_onset_max_T']:g})"
         return f"{r['swirl_onset_T']:.3g}"
 
-    show = pd_frame({
+    import pandas as pd
+    show = pd.DataFrame({
         "case": df["case"], "K": df["n_realizations"], "status": df["status"], "Re": df["Re"],
         "P_diss_W": [pm(r) for _, r in df.iterrows()], "P_input_W": df["P_input_W"],
         "quasi_periodic": df["quasi_periodic"], "closure_error": df["closure_error"],
@@ -412,11 +413,6 @@ def _case_words(r):
     if r.amplitude_ratio == r.amplitude_ratio and r.amplitude_ratio is not None:
         words += f", A/L = {r.amplitude_ratio:g}"
     return words
-
-
-def pd_frame(d):
-    import pandas as pd
-    return pd.DataFrame(d)
 
 
 def regimes_table(dissipation):

@@ -106,14 +106,6 @@ def apply_wave(case: Case, solver: Solver, state: State):
         solver.ref_pos = None  # positions jumped: rebuild ghosts and neighbour list
 
 
-def initial_state(case: Case, solver: Solver):
-    """Hydrostatic lattice, settled, then the optional standing wave (zero velocity)."""
-    state = settling_start(case)
-    n_settle = settle(solver, state, settling_damping(case))
-    apply_wave(case, solver, state)
-    return state, n_settle
-
-
 class Recorder:
     """Collects the time-series samples (and forwards them to the output file)."""
 
@@ -458,11 +450,12 @@ def run_case(case: Case, out_path=None, progress=False, snapshot_extra=False, re
                 log_stream.write("[sph-slosh] loading the numba kernels (compiled on the first run "
                                  "after an install or a solver change, then cached) ...\n")
                 log_stream.flush()
-            inputs = settle_inputs(case, threads, -settling_start_time(case), settling_damping(case))
+            inputs = settle_inputs(case, threads, settling_time(case), settling_damping(case))
             key = settle_key(inputs)
-            use_cache = cache.enabled and settling_time(case) > 0  # nothing to share otherwise
-            cached = cache.load(key) if use_cache else None
-            if cached is None and use_cache:
+            if settling_time(case) == 0:  # nothing to share: no cache file, no lock
+                cache = SettleCache(None)
+            cached = cache.load(key)  # (a disabled cache: None; its lock and store do nothing)
+            if cached is None:
                 with cache.lock(key, stop, log_stream if progress else None) as got:
                     if not got:  # a signal while waiting for another job: nothing to save yet
                         raise Interrupted(stop.signum, state.t, state.step)
@@ -471,9 +464,6 @@ def run_case(case: Case, out_path=None, progress=False, snapshot_extra=False, re
                         n_settle = _run_settling(case, solver, state, prog, after_step, t_kern,
                                                  progress, log_stream)
                         _store_settled(cache, key, inputs, state, solver, n_settle)
-            elif cached is None:
-                n_settle = _run_settling(case, solver, state, prog, after_step, t_kern, progress,
-                                         log_stream)
             if cached is not None:
                 state = restore(solver, State, cached)
                 n_settle = cached["steps"]
@@ -562,14 +552,9 @@ def _store_settled(cache, key, inputs, state, solver, n_settle):
                     exc)
 
 
-def settling_start_time(case: Case):
-    """t at the start of the settling phase (<= 0)."""
-    return -settling_time(case)
-
-
 def _run_settling(case, solver, state, prog, after_step, t_kern, progress, log_stream):
     """The settling phase from ``state`` (fresh or resumed), with progress and stop checks."""
-    prog.start(state.t, 0.0, state.step, "settling", settling_start_time(case))
+    prog.start(state.t, 0.0, state.step, "settling", -settling_time(case))
     first = [True]
 
     def hook(st):
@@ -577,7 +562,7 @@ def _run_settling(case, solver, state, prog, after_step, t_kern, progress, log_s
             first[0] = False
             if progress:
                 log_stream.write(f"[sph-slosh] kernels ready after {time.perf_counter() - t_kern:.1f} s;"
-                                 f" settling {-settling_start_time(case):.4g} s before t = 0\n")
+                                 f" settling {settling_time(case):.4g} s before t = 0\n")
                 log_stream.flush()
         after_step(st)
 
