@@ -41,18 +41,26 @@ RUNSPEC = expand_matrix(config)  # {run: (liquid, N, sweep point, realization)},
 RUNS = list(RUNSPEC)
 REP = representative_runs(RUNSPEC)  # (liquid, N) -> the run the single-run figures show
 REP_RUNS = list(REP.values())
-# the regime map (snakemake regimes): its own matrix under <results>/regimes
-RCONFIG = regimes_config(config)
-if RCONFIG is not None:
-    check_windows(RCONFIG)
-    try:
-        check_config(RCONFIG)
-    except ValueError as exc:
-        raise WorkflowError(f"invalid campaign config (regimes section): {exc}")
-RR = f"{R}/regimes"
+# Matrices of their own, each under <results>/<name>: the regime map (snakemake regimes), the
+# settings comparison (snakemake settings) and the convergence campaign (snakemake convergence).
+RR, SETR, CR = f"{R}/regimes", f"{R}/settings", f"{R}/convergence"
 MATRICES = {R: (config, RUNSPEC)}
-if RCONFIG is not None:
-    MATRICES[RR] = (RCONFIG, expand_matrix(RCONFIG))
+SUBCONFIGS = {
+    RR: section_config(config, "regimes"),
+    SETR: section_config(config, "settings"),
+    CR: section_config(config, "convergence", convergence_section(config, workflow.basedir)),
+}
+for _prefix, _cfg in SUBCONFIGS.items():
+    if _cfg is None:
+        continue
+    check_windows(_cfg)
+    try:
+        check_config(_cfg)
+    except ValueError as exc:
+        _name = _prefix.rsplit("/", 1)[-1]
+        raise WorkflowError(f"invalid campaign config ({_name} section): {exc}")
+    MATRICES[_prefix] = (_cfg, expand_matrix(_cfg))
+RCONFIG = SUBCONFIGS[RR]
 INSTANTS = [x for x in config["analysis"]["surface_instants"] if x <= config["duration_periods"]]
 PY = job_python(workflow)  # the shell jobs' interpreter
 SRC = workflow.basedir  # the repository root: the jobs import the solver package from here
@@ -65,9 +73,10 @@ config["output"].setdefault("snapshot_periods", INSTANTS)
 # time; printed once per invocation (not again by the job-level Snakemake on a cluster node).
 _REQUESTS = scheduler_requests(config, RUNSPEC)  # {run: (case, request, spec)}
 REQ = {(R, run): req for run, (_case, req, _spec) in _REQUESTS.items()}
-if RCONFIG is not None:
-    REQ.update({(RR, run): req for run, (_c, req, _s)
-                in scheduler_requests(RCONFIG, MATRICES[RR][1]).items()})
+for _prefix, (_cfg, _runs) in MATRICES.items():
+    if _prefix != R:
+        REQ.update({(_prefix, run): req for run, (_c, req, _s)
+                    in scheduler_requests(_cfg, _runs).items()})
 if workflow.exec_mode.name == "DEFAULT":
     print(requests_table(_REQUESTS, config["threads_per_run"]), file=sys.stderr)
 
@@ -105,3 +114,18 @@ rule regimes:
         f"{RR}/tables/regimes.csv",
         f"{RR}/tables/dissipation.md",
         f"{RR}/figures/regime_map.png",
+
+
+rule settings:
+    # the settings comparison of the `settings:` section (under <results>/settings)
+    input:
+        f"{SETR}/tables/settings.csv",
+        f"{SETR}/tables/settings.md",
+
+
+rule convergence:
+    # the convergence campaign of config/convergence.yaml (under <results>/convergence)
+    input:
+        f"{CR}/convergence.csv",
+        f"{CR}/convergence.md",
+        f"{CR}/figures/convergence.png",

@@ -38,6 +38,22 @@ regimes:
     frequency_ratios: [0.85, 0.9, 0.95, 1.0, 1.05, 1.1, 1.15]
     amplitude_ratios: [0.0078, 0.0156, 0.03]
   realizations: 2
+# Settings comparison (`snakemake settings --cores 2`, issue 14): every liquid at N = 6, the
+# paper's forcing and 15-period ramp, 40 periods (P_diss over the last 20), two realizations
+# per variant; each variant's P_diss is compared with the seed paper's N = 80 value. Written
+# under <results>/settings (tables/settings.csv, settings.md).
+settings:
+  resolutions: [6]
+  duration_periods: 40
+  analysis: {window_periods: 20}
+  realizations: 2
+  variants:
+    default: {}
+    support_2.7: {kernel_support: 2.7}
+    support_3.3: {kernel_support: 3.3}
+    shifting_off: {shifting: false}
+    c0_x0.7: {sound_speed_factor: 0.7}
+    no_slip: {boundary: no-slip}
 # Speed/accuracy study and stability map (`snakemake study --cores 2`, issue 6): one liquid, a
 # short window of the paper's case, swept in resolution and in the numerical knobs.
 study:

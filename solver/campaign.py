@@ -36,9 +36,13 @@ PAPER_TABLE1 = {
 PAPER_INSTANTS = (10.50, 20.50, 53.75, 58.00, 63.25)
 
 
-def run_name(liquid, n, frequency_ratio=None, amplitude_ratio=None, realization=None):
-    """{liquid}_N{N}[_f{ratio}][_a{ratio}][_r{k}]: the name of one run (and of its case)."""
+def run_name(liquid, n, frequency_ratio=None, amplitude_ratio=None, realization=None,
+             variant=None):
+    """{liquid}_N{N}[_v-{variant}][_f{ratio}][_a{ratio}][_r{k}]: the name of one run (and of its
+    case)."""
     name = f"{liquid}_N{n}"
+    if variant is not None:
+        name += f"_v-{variant}"
     if frequency_ratio is not None:
         name += f"_f{frequency_ratio:g}"
     if amplitude_ratio is not None:
@@ -51,31 +55,48 @@ def run_name(liquid, n, frequency_ratio=None, amplitude_ratio=None, realization=
 def case_name(spec):
     """The case a run belongs to (its realizations pooled): the run name without _r{k}."""
     return run_name(spec["liquid"], spec["N"], spec.get("frequency_ratio"),
-                    spec.get("amplitude_ratio"))
+                    spec.get("amplitude_ratio"), variant=spec.get("variant"))
 
 
-def realizations_of(config, liquid):
-    """K for one liquid: realizations_per_liquid[liquid], else realizations (default 1)."""
+def realizations_of(config, liquid, n=None):
+    """K for one liquid at resolution n: realizations_per_liquid[liquid], else
+    realizations_per_resolution[n], else realizations (default 1)."""
     per = config.get("realizations_per_liquid") or {}
-    return int(per.get(liquid, config.get("realizations", 1) or 1))
+    if liquid in per:
+        return int(per[liquid])
+    per_n = {int(k): v for k, v in (config.get("realizations_per_resolution") or {}).items()}
+    if n is not None and int(n) in per_n:
+        return int(per_n[int(n)])
+    return int(config.get("realizations", 1) or 1)
+
+
+def resolutions_of(config, liquid):
+    """The resolutions of one liquid: resolutions_per_liquid[liquid], else resolutions."""
+    per = config.get("resolutions_per_liquid") or {}
+    return list(per.get(liquid, config.get("resolutions") or []))
 
 
 def expand_matrix(config):
-    """Every run of a campaign config: {run name: spec} with spec = dict(liquid, N,
-    frequency_ratio, amplitude_ratio (None without a sweep), realization (None when K = 1))."""
+    """Every run of a campaign config: {run name: spec} with spec = dict(liquid, N, variant (None
+    without `variants`), frequency_ratio, amplitude_ratio (None without a sweep), realization
+    (None when K = 1))."""
     sweep = config.get("sweep") or {}
     fr = sweep.get("frequency_ratios") or [None]
     ar = sweep.get("amplitude_ratios") or [None]
+    variants = list(config.get("variants") or {}) or [None]
     runs = {}
     for liquid in config.get("liquids") or []:
-        k_max = realizations_of(config, liquid)
-        for n in config.get("resolutions") or []:
-            for f in fr:
-                for a in ar:
-                    for k in (range(k_max) if k_max > 1 else [None]):
-                        spec = {"liquid": liquid, "N": int(n), "frequency_ratio": f,
-                                "amplitude_ratio": a, "realization": k}
-                        runs[run_name(liquid, n, f, a, k)] = spec
+        for n in resolutions_of(config, liquid):
+            k_max = realizations_of(config, liquid, n)
+            for v in variants:
+                for f in fr:
+                    for a in ar:
+                        for k in (range(k_max) if k_max > 1 else [None]):
+                            spec = {"liquid": liquid, "N": int(n), "frequency_ratio": f,
+                                    "amplitude_ratio": a, "realization": k}
+                            if v is not None:
+                                spec["variant"] = v
+                            runs[run_name(liquid, n, f, a, k, v)] = spec
     return runs
 
 
@@ -93,7 +114,10 @@ def case_raw_spec(config, spec):
     forcing (period T1 / frequency_ratio, amplitude amplitude_ratio x L) and the realization."""
     raw = case_raw(config, spec["liquid"], spec["N"])
     raw["name"] = run_name(spec["liquid"], spec["N"], spec.get("frequency_ratio"),
-                           spec.get("amplitude_ratio"), spec.get("realization"))
+                           spec.get("amplitude_ratio"), spec.get("realization"),
+                           spec.get("variant"))
+    if spec.get("variant") is not None:
+        apply_variant(raw, (config.get("variants") or {})[spec["variant"]])
     forcing = raw["forcing"]
     if spec.get("frequency_ratio") is not None:
         from .case import natural_frequency
@@ -126,6 +150,19 @@ def case_raw(config, liquid, n):
     return raw
 
 
+def apply_variant(raw, knobs):
+    """Apply a campaign variant (a mapping of model keys) to a case mapping, in place.  The key
+    sound_speed_factor means c0 = factor x the auto value 10 sqrt(2 g H)."""
+    knobs = dict(knobs or {})
+    factor = knobs.pop("sound_speed_factor", None)
+    raw["model"].update(copy.deepcopy(knobs))
+    if factor is not None:
+        probe = copy.deepcopy(raw)
+        probe["model"]["sound_speed"] = "auto"
+        raw["model"]["sound_speed"] = float(factor) * resolve(probe).c0
+    return raw
+
+
 def check_config(config):
     """Resolve every case of the matrix once (raises CaseError naming the key) before any job."""
     liquids = config.get("liquids") or []
@@ -137,6 +174,15 @@ def check_config(config):
         if liquid not in LIQUIDS:
             raise ValueError(f"campaign key 'liquids': unknown liquid {liquid!r}; allowed: "
                              + ", ".join(sorted(LIQUIDS)))
+    for key in ("realizations_per_liquid", "resolutions_per_liquid"):
+        for liquid in config.get(key) or {}:
+            if liquid not in liquids:
+                raise ValueError(f"campaign key '{key}.{liquid}': not one of the campaign's "
+                                 "liquids (" + ", ".join(liquids) + ")")
+    for name, knobs in (config.get("variants") or {}).items():
+        if not isinstance(knobs, dict):
+            raise ValueError(f"campaign key 'variants.{name}': got {knobs!r}; allowed: a mapping "
+                             "of model keys (and sound_speed_factor)")
     for spec in expand_matrix(config).values():
         resolve(case_raw_spec(config, spec))
 
@@ -166,6 +212,7 @@ def summarise_run(path, liquid, n, window_periods=20.0, swirl_ratio=0.3, swirl_p
     realization); ``regime``: thresholds of analysis.classify_regime."""
     spec = spec or {}
     row = {"liquid": liquid, "N": int(n), "case": case_name({"liquid": liquid, "N": int(n), **spec}),
+           "variant": spec.get("variant"),
            "frequency_ratio": spec.get("frequency_ratio"),
            "amplitude_ratio": spec.get("amplitude_ratio"),
            "realization": spec.get("realization") or 0}
@@ -228,13 +275,16 @@ def summarise_run(path, liquid, n, window_periods=20.0, swirl_ratio=0.3, swirl_p
         "steps": int(attrs.get("steps", 0)),
         "boundary": case.get("boundary", ""),
         "turbulence": case.get("turbulence", ""),
+        "kernel_support": float((case.get("model") or {}).get("kernel_support", math.nan)),
+        "period_error_expected": float(case.get("period_error_expected", math.nan)),
+        "sigma_ratio_numerical": float(case.get("sigma_ratio_numerical", math.nan)),
     })
     if status != "complete":
         row["note"] = str(attrs.get("reason", status))
     return row
 
 
-REALIZATION_COLUMNS = ("case", "liquid", "N", "frequency_ratio", "amplitude_ratio", "realization",
+REALIZATION_COLUMNS = ("case", "liquid", "N", "variant", "frequency_ratio", "amplitude_ratio", "realization",
                        "status", "P_diss_W", "P_input_W", "quasi_periodic", "closure_error",
                        "swirl_onset_T", "swirl_direction", "regime", "regime_sense",
                        "transverse_ratio", "steady_fraction", "modulation", "t_end_T",
@@ -246,7 +296,8 @@ def realizations_table(rows):
     df = pd.DataFrame(rows)
     for c in REALIZATION_COLUMNS:
         if c not in df:
-            df[c] = np.nan if c not in ("note", "status", "swirl_direction", "regime") else ""
+            df[c] = np.nan if c not in ("note", "status", "swirl_direction", "regime",
+                                        "variant") else ""
     order = ["liquid", "N", "frequency_ratio", "amplitude_ratio", "realization"]
     return df[list(REALIZATION_COLUMNS)].sort_values(order, na_position="first") \
         .reset_index(drop=True)
@@ -258,9 +309,12 @@ def pool_case(rows):
     and regime counts, the realizations whose window is not quasi-periodic."""
     first = dict(rows[0])
     done = [r for r in rows if r.get("status") == "complete"]
-    out = {k: first.get(k) for k in ("liquid", "N", "case", "frequency_ratio", "amplitude_ratio",
+    out = {k: first.get(k) for k in ("liquid", "N", "case", "variant", "frequency_ratio",
+                                     "amplitude_ratio",
                                      "Re", "Re_paper_printed", "P_diss_paper_W", "window_T",
-                                     "boundary", "turbulence", "n_fluid")}
+                                     "boundary", "turbulence", "kernel_support",
+                                     "period_error_expected", "sigma_ratio_numerical",
+                                     "n_fluid")}
     out["n_realizations"] = len(done)
     out["status"] = ("complete" if len(done) == len(rows) else
                      str(first.get("status")) if len(rows) == 1 else
@@ -320,13 +374,14 @@ def pool_realizations(rows):
     return [pool_case(rs) for rs in by_case.values()]
 
 
-DISSIPATION_COLUMNS = ("liquid", "N", "case", "frequency_ratio", "amplitude_ratio", "status",
+DISSIPATION_COLUMNS = ("liquid", "N", "case", "variant", "frequency_ratio", "amplitude_ratio", "status",
                        "n_realizations", "Re", "Re_paper_printed", "P_diss_W", "P_diss_std_W",
                        "P_diss_ci95_W", "P_diss_min_W", "P_diss_max_W", "P_input_W",
                        "P_diss_balance_W", "quasi_periodic", "closure_error", "P_diss_paper_W",
                        "rel_diff_paper", "swirl_fraction", "swirl_onset_T", "swirl_onset_min_T",
                        "swirl_onset_max_T", "swirl_onset_std_T", "swirl_direction", "regime",
-                       "regime_counts", "t_end_T", "window_T", "boundary", "turbulence", "n_fluid",
+                       "regime_counts", "t_end_T", "window_T", "boundary", "turbulence",
+                       "kernel_support", "period_error_expected", "sigma_ratio_numerical", "n_fluid",
                        "wall_seconds", "max_rss_MB", "statistics_note", "note")
 REGIME_COLUMNS = ("liquid", "N", "frequency_ratio", "amplitude_ratio", "regime", "swirl_fraction",
                   "regime_counts", "n_realizations", "P_diss_W", "P_diss_ci95_W", "case")
@@ -339,7 +394,7 @@ def dissipation_table(rows):
         rows = pool_realizations(rows)
     df = pd.DataFrame(rows)
     text = ("note", "status", "swirl_direction", "regime", "regime_counts", "statistics_note",
-            "case")
+            "case", "variant")
     for c in DISSIPATION_COLUMNS:
         if c not in df:
             df[c] = np.nan if c not in text else ""
@@ -367,7 +422,10 @@ def dissipation_markdown(df):
         "end; swirl: the fraction of realizations that swirl, the onset (mean, min-max, in "
         "periods), the direction counts; regime over the window (majority of the realizations); "
         "Re = sqrt(gH) H / nu (the paper prints half of it); P_diss_paper_W: the paper's Table II "
-        "at the same N where it has one (N = 40, 60, 80, one run each)." if len(window) else "")
+        "at the same N where it has one (N = 40, 60, 80, one run each); 2h/dx: the kernel support "
+        "the run used; sigma/sigma1_num: the forcing frequency over the natural frequency the "
+        "measured period-error law expects of the discretised tank (the forcing is at the "
+        "theory's sigma1; a coarse tank is detuned by its period error)." if len(window) else "")
     lines.append("")
 
     def pm(r):
@@ -388,6 +446,7 @@ def dissipation_markdown(df):
     import pandas as pd
     show = pd.DataFrame({
         "case": df["case"], "K": df["n_realizations"], "status": df["status"], "Re": df["Re"],
+        "2h/dx": df["kernel_support"], "sigma/sigma1_num": df["sigma_ratio_numerical"],
         "P_diss_W": [pm(r) for _, r in df.iterrows()], "P_input_W": df["P_input_W"],
         "quasi_periodic": df["quasi_periodic"], "closure_error": df["closure_error"],
         "P_diss_paper_W": df["P_diss_paper_W"], "swirl_fraction": df["swirl_fraction"],

@@ -41,7 +41,7 @@ MODEL_SCHEMA = {
     "shifting_length": ("choice", ("2h", "dx"), "2h"),
     "shifting_normal": ("choice", ("lambda", "kernel"), "lambda"),
     "sound_speed": ("number_or_auto", ">0", "auto"),
-    "kernel_support": ("number", ">0", 2.7),
+    "kernel_support": ("number_or_auto", ">0", "auto"),
     "cfl": ("number", ">0", 0.6),
     "dt_force_factor": ("number", ">0", 0.3),
     "dt_viscous_factor": ("number", ">0", 0.031),
@@ -260,6 +260,10 @@ class Case:
     turbulence: str = ""
     sigma1: float = 0.0
     T1: float = 0.0
+    # the expected numerical natural frequency of mode (1,0) from the measured period-error law
+    # (solver/support_law.py; nan for a support outside the table) and sigma_forcing / it
+    sigma1_numerical: float = math.nan
+    period_error_expected: float = math.nan
     decisions: dict = field(default_factory=dict)
     realization: int = 0
 
@@ -286,8 +290,21 @@ class Case:
         """Stokes-layer thickness sqrt(2 nu / sigma1) [m] of the first sloshing mode."""
         return math.sqrt(2.0 * self.nu / self.sigma1)
 
+    @property
+    def sigma_ratio(self):
+        """sigma / sigma1: forcing frequency over the linear theory's first natural frequency."""
+        return self.T1 / self.period
+
+    @property
+    def sigma_ratio_numerical(self):
+        """sigma / sigma1_numerical: the forcing frequency over the expected natural frequency of
+        the discretised tank (nan where the period-error law has no entry)."""
+        return 2 * math.pi / self.period / self.sigma1_numerical
+
     def to_dict(self):
         d = {k: getattr(self, k) for k in self.__dataclass_fields__}
+        d["sigma_ratio"] = self.sigma_ratio
+        d["sigma_ratio_numerical"] = self.sigma_ratio_numerical
         d["n_fluid"] = self.n_fluid
         d["reynolds"] = self.reynolds
         d["mass"] = self.mass
@@ -398,11 +415,27 @@ def _derive(case: Case, sigma1: float, T1: float) -> None:
     case.nx, case.ny = int(round(L / case.dz)), int(round(W / case.dz))
     case.dx_h, case.dy_h = L / case.nx, W / case.ny
     case.dx = (case.dx_h * case.dy_h * case.dz) ** (1.0 / 3.0)  # docs/model.md §6.3
-    case.h = 0.5 * m["kernel_support"] * case.dx
     if m["neighbour_inner_skin"] > m["neighbour_skin"]:
         _fail("model.neighbour_inner_skin", m["neighbour_inner_skin"],
               f"allowed: 0 <= neighbour_inner_skin <= neighbour_skin ({m['neighbour_skin']})")
     dec = {}
+    # Kernel support (issue 14): auto = the cheapest support whose measured period error of mode
+    # (1,0) meets the target at this N (solver/support_law.py); the resolved number replaces
+    # "auto" in the model mapping, so that everything downstream sees 2h/dx.
+    from .support_law import auto_kernel_support, expected_period_error
+    if m["kernel_support"] == "auto":
+        m["kernel_support"], why = auto_kernel_support(case.resolution)
+        dec["kernel_support"] = why
+    else:
+        m["kernel_support"] = float(m["kernel_support"])
+        e = expected_period_error(case.resolution, m["kernel_support"])
+        dec["kernel_support"] = (f"2h = {m['kernel_support']:g} dx set by the user"
+                                 + (f" (expected period error of mode (1,0) at N = {case.resolution}: "
+                                    f"{100 * e:+.2f} %)" if e == e else
+                                    " (no measured period-error law for this support)"))
+    case.h = 0.5 * m["kernel_support"] * case.dx
+    case.period_error_expected = expected_period_error(case.resolution, m["kernel_support"])
+    case.sigma1_numerical = sigma1 / (1.0 + case.period_error_expected)
 
     # Expected maximum flow speed (docs/model.md §3.1): linear theory, capped at sqrt(2 g H).
     sigma = 2 * math.pi / case.period

@@ -166,7 +166,7 @@ def info_text(case, threads=1, jobs=1):
         f"{case.n_fluid} fluid particles, ~{parent.shape[0]} ghosts at t = 0",
         f"spacing        dx = V0^(1/3) = {case.dx * 1e3:.3f} mm (dx_h = {case.dx_h * 1e3:.3f}, "
         f"dy_h = {case.dy_h * 1e3:.3f}, dz = {case.dz * 1e3:.3f} mm)",
-        f"kernel         Wendland C2, 2h = {m['kernel_support']} dx = {two_h * 1e3:.3f} mm",
+        f"kernel         Wendland C2, 2h = {m['kernel_support']:g} dx = {two_h * 1e3:.3f} mm",
         f"sound speed    c0 = {case.c0:.4g} m/s",
         f"time step      acoustic {dt_ac:.4g} s, viscous {dt_visc:.4g} s -> <= {dt:.4g} s "
         f"({'viscous' if dt_visc < dt_ac else 'acoustic'} governs at start); ~{est['steps']} steps",
@@ -175,6 +175,7 @@ def info_text(case, threads=1, jobs=1):
         f"duration       {case.end_time:.4g} s = {case.end_time / case.period:.4g} forcing periods",
         f"forcing        A = {case.amplitude} m, T = {case.period:.5g} s (T/T1 = "
         f"{case.period / case.T1:.4g}), ramp {case.ramp_periods} T",
+        numerical_mode_line(case),
         f"Reynolds       Re = sqrt(gH) H / nu = {case.reynolds:.4g}",
         f"boundary layer Stokes sqrt(2 nu/sigma1) = {case.stokes_layer * 1e3:.3f} mm "
         f"= {case.stokes_layer / case.dx:.3f} dx",
@@ -206,6 +207,18 @@ def info_text(case, threads=1, jobs=1):
     for w in case_warnings(case):
         lines.append(f"warning: {w}")
     return "\n".join(lines)
+
+
+def numerical_mode_line(case):
+    """What the measured period-error law expects of this discretisation (solver/support_law.py)."""
+    if not math.isfinite(case.period_error_expected):
+        return ("numerical mode no measured period-error law for 2h = "
+                f"{case.model['kernel_support']:g} dx: sigma1 of the discretised tank unknown")
+    sig = 2 * math.pi / case.period
+    return (f"numerical mode expected sigma1 of the discretised tank {case.sigma1_numerical:.5g} rad/s "
+            f"(period error {100 * case.period_error_expected:+.2f} % at N = {case.resolution}, "
+            f"2h = {case.model['kernel_support']:g} dx): forcing sigma/sigma1 = {sig / case.sigma1:.4g} "
+            f"of the theory, {case.sigma_ratio_numerical:.4g} of the discretised tank")
 
 
 def main(argv=None):

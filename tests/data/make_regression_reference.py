@@ -22,17 +22,18 @@ from solver.simulation import run_case  # noqa: E402
 CASES = {
     # resonant forcing, viscous no-slip liquid, LES and dynamic density diffusion on
     # (the model choices are pinned: the reference was made when auto gave these, in float64,
-    # the only precision before model.precision existed)
+    # the only precision before model.precision existed, with the kernel support 2.7 dx that was
+    # the default before the auto rule of issue 14)
     "castor_forced": make_raw(liquid="castor_oil", duration_periods=2,
                               forcing={"amplitude": 0.006, "ramp_periods": 0.5},
                               model={"boundary": "no-slip", "turbulence": "les",
-                                     "precision": "float64"},
+                                     "precision": "float64", "kernel_support": 2.7},
                               output={"sample_every_periods": 0.05}),
     # water, free-slip walls, a large forcing that throws liquid at the roof (roof ghosts)
     "water_roof": make_raw(tank={"length": 0.4, "width": 0.3, "height": 0.2},
                            duration_periods=1.5, forcing={"amplitude": 0.02},
                            model={"boundary": "free-slip", "turbulence": "les",
-                                  "precision": "float64"},
+                                  "precision": "float64", "kernel_support": 2.7},
                            output={"sample_every_periods": 0.05}),
 }
 

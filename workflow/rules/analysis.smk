@@ -94,3 +94,41 @@ rule surface_views:
         "../envs/sph-slosh.yaml"
     script:
         "../scripts/surfaces.py"
+
+
+rule settings_report:
+    # which model variant brings coarse P_diss closest to the paper's N = 80 value (issue 14)
+    input:
+        f"{SETR}/tables/dissipation.csv",
+    output:
+        csv=report(f"{SETR}/tables/settings.csv", caption="../report/settings.rst",
+                   category="Fidelity"),
+        md=f"{SETR}/tables/settings.md",
+    log:
+        f"{SETR}/logs/settings_report/settings_report.log",
+    params:
+        variants=lambda wc: (MATRICES[SETR][0].get("variants") or {}) if SETR in MATRICES else {},
+    localrule: True
+    conda:
+        "../envs/sph-slosh.yaml"
+    script:
+        "../scripts/settings_report.py"
+
+
+rule convergence_report:
+    # P_diss vs N toward the paper's Table II: order, Richardson, GCI (issue 14)
+    input:
+        f"{CR}/tables/dissipation.csv",
+    output:
+        csv=report(f"{CR}/convergence.csv", caption="../report/convergence.rst",
+                   category="Fidelity"),
+        md=f"{CR}/convergence.md",
+        fig=report(f"{CR}/figures/convergence.png", caption="../report/convergence.rst",
+                   category="Fidelity"),
+    log:
+        f"{CR}/logs/convergence_report/convergence_report.log",
+    localrule: True
+    conda:
+        "../envs/sph-slosh.yaml"
+    script:
+        "../scripts/convergence_report.py"

@@ -110,23 +110,53 @@ def scheduler_requests(config, runs):
     return out
 
 
-def regimes_config(config):
-    """The config of the regime map (snakemake regimes): the campaign's, with the keys of its
-    `regimes:` section replaced, written under <results>/regimes; None without the section."""
+SECTIONS = ("regimes", "settings", "study", "convergence_config")
+
+
+def section_config(config, name, section=None):
+    """The config of a matrix of its own (snakemake regimes / settings / convergence): the
+    campaign's, with the keys of ``section`` (default: the config's `name:` section) replaced,
+    written under <results>/<name>; None without the section."""
     import copy
 
-    section = config.get("regimes")
+    section = config.get(name) if section is None else section
     if not section:
         return None
-    cfg = copy.deepcopy({k: v for k, v in config.items() if k not in ("regimes", "study")})
+    cfg = copy.deepcopy({k: v for k, v in config.items() if k not in SECTIONS})
     for k, v in copy.deepcopy(section).items():
         if k in ("analysis", "output") and isinstance(v, dict):
             cfg[k] = {**cfg.get(k, {}), **v}
         else:
             cfg[k] = v
-    cfg["results"] = f"{config['results']}/regimes"
-    cfg.setdefault("realizations_per_liquid", {})
+    cfg["results"] = f"{config['results']}/{name}"
+    for k in ("realizations_per_liquid", "realizations_per_resolution", "resolutions_per_liquid",
+              "variants"):
+        cfg.setdefault(k, {})
     return cfg
+
+
+def convergence_section(config, basedir):
+    """The keys of the convergence campaign: the YAML file config["convergence_config"]
+    (relative to the repository root), or None when the file does not exist."""
+    path = config.get("convergence_config")
+    if not path:
+        return None
+    if not os.path.isabs(path):
+        path = os.path.join(basedir, path)
+    if not os.path.exists(path):
+        return None
+    check_yaml_syntax([path])
+    with open(path, encoding="utf-8") as fh:
+        data = yaml.safe_load(fh) or {}
+    allowed = {"liquids", "resolutions", "duration_periods", "forcing", "model",
+               "model_per_liquid", "output", "analysis", "variants", "realizations",
+               "realizations_per_liquid", "realizations_per_resolution", "resolutions_per_liquid",
+               "threads_per_run"}
+    for k in data:
+        if k not in allowed:
+            raise WorkflowError(f"config file '{path}': unknown key '{k}'; allowed: "
+                                + ", ".join(sorted(allowed)))
+    return data
 
 
 def _hours(seconds):

@@ -51,6 +51,27 @@ properties:
     type: object
     additionalProperties: {type: integer, minimum: 1}
     default: {}
+  realizations_per_resolution:
+    description: "K per resolution, e.g. {10: 2} (realizations_per_liquid wins where both give one)"
+    type: object
+    additionalProperties: {type: integer, minimum: 1}
+    default: {}
+  resolutions_per_liquid:
+    description: "resolutions of one liquid instead of `resolutions`, e.g. {glycerin: [5, 7, 10, 12]}"
+    type: object
+    additionalProperties:
+      type: array
+      minItems: 1
+      uniqueItems: true
+      items: {type: integer, minimum: 2}
+    default: {}
+  variants:
+    description: >
+      model variants run for every liquid and N: {name: {model key: value}} (sound_speed_factor:
+      c0 as a multiple of the auto value); runs named _v-{name}
+    type: object
+    additionalProperties: {type: object}
+    default: {}
   sweep:
     description: >
       forcing sweep for every liquid and N: sigma/sigma1 (linear theory of the case's tank: the
@@ -136,6 +157,36 @@ properties:
       sweep: {type: object}
       realizations: {type: integer, minimum: 1}
       threads_per_run: {type: integer, minimum: 1}
+  settings:
+    description: >
+      which model settings bring coarse P_diss closest to the seed paper's N = 80 value (snakemake
+      settings): campaign keys that replace the campaign's, with `variants`, written under
+      <results>/settings
+    type: object
+    additionalProperties: false
+    required: [variants]
+    properties:
+      liquids: {type: array, minItems: 1, items: {enum: [water, sunflower_oil, castor_oil, glycerin]}}
+      resolutions: {type: array, minItems: 1, items: {type: integer, minimum: 2}}
+      duration_periods: {type: number, exclusiveMinimum: 0}
+      forcing: {type: object}
+      model: {type: object}
+      model_per_liquid: {type: object}
+      output: {type: object}
+      analysis: {type: object}
+      variants: {type: object}
+      realizations: {type: integer, minimum: 1}
+      realizations_per_liquid: {type: object}
+      realizations_per_resolution: {type: object}
+      resolutions_per_liquid: {type: object}
+      threads_per_run: {type: integer, minimum: 1}
+  convergence_config:
+    description: >
+      the convergence campaign toward Table II (snakemake convergence): a YAML file of campaign
+      keys that replace the campaign's, written under <results>/convergence (config/convergence.yaml)
+    type: string
+    minLength: 1
+    default: config/convergence.yaml
   study:
     description: "speed/accuracy study and stability map (snakemake study); config/README.md"
     type: object

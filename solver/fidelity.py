@@ -1,0 +1,200 @@
+"""Fidelity at coarse resolution (issue 14): the settings comparison and the convergence campaign.
+
+Both are campaign matrices (solver/campaign.py) with their own reports:
+
+* **settings** (``snakemake settings``): every liquid at one coarse N, run with model variants; each
+  variant's P_diss (mean of K realizations, 95 % confidence interval) is compared with the seed
+  paper's N = 80 value, and the variant closest to it is named per liquid, with whether the
+  difference from the default settings is beyond the realizations' spread.
+* **convergence** (``snakemake convergence``): the paper's case at N = 5, 7, 10 (12), P_diss vs N
+  with error bars, the observed order, the Richardson estimate and its GCI, and how far the
+  finest N is from the paper.
+
+Pure functions of tables; the Snakemake scripts in workflow/scripts call them.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import analysis as an
+from .campaign import PAPER_P_DISS, markdown_table
+
+REFERENCE_N = 80  # the paper's finest resolution: the reference of every comparison here
+
+
+def paper_reference(liquid):
+    return PAPER_P_DISS.get(liquid, {}).get(REFERENCE_N, math.nan)
+
+
+# ----------------------------------------------------------------------------------------------
+# Settings comparison
+def settings_table(dissipation, base="default"):
+    """One row per (liquid, variant): P_diss, its CI, the relative difference from the paper's
+    N = 80 value and from the default settings, the cost relative to the default."""
+    import pandas as pd
+    df = dissipation.copy()
+    df["variant"] = df["variant"].fillna(base).replace("", base)
+    rows = []
+    for (liquid, n), g in df.groupby(["liquid", "N"], sort=False):
+        ref = paper_reference(liquid)
+        b = g[g["variant"] == base]
+        b = b.iloc[0] if len(b) else None
+        for _, r in g.iterrows():
+            per_run = r["wall_seconds"] / max(1, r["n_realizations"])
+            row = {"liquid": liquid, "N": int(n), "variant": r["variant"],
+                   "K": int(r["n_realizations"]), "P_diss_W": r["P_diss_W"],
+                   "P_diss_ci95_W": r["P_diss_ci95_W"], "P_diss_min_W": r["P_diss_min_W"],
+                   "P_diss_max_W": r["P_diss_max_W"], "P_input_W": r["P_input_W"],
+                   "quasi_periodic": r["quasi_periodic"], "regime": r["regime"],
+                   "P_diss_paper_N80_W": ref,
+                   "rel_diff_paper_N80": (r["P_diss_W"] - ref) / ref if ref == ref else math.nan,
+                   "wall_seconds_per_run": per_run, "status": r["status"]}
+            if b is not None:
+                row["change_vs_default"] = (r["P_diss_W"] - b["P_diss_W"]) / b["P_diss_W"]
+                ci = np.nan_to_num(r["P_diss_ci95_W"]) + np.nan_to_num(b["P_diss_ci95_W"])
+                row["beyond_spread"] = bool(abs(r["P_diss_W"] - b["P_diss_W"]) > ci) if ci > 0 \
+                    else False
+                row["cost_vs_default"] = per_run / (b["wall_seconds"] / max(1, b["n_realizations"]))
+            rows.append(row)
+    out = pd.DataFrame(rows)
+    out["abs_rel_diff_paper_N80"] = out["rel_diff_paper_N80"].abs()
+    return out
+
+
+def recommendations(table, base="default"):
+    """Per liquid: the variant closest to the paper's N = 80 value and the evidence."""
+    out = {}
+    for liquid, g in table.groupby("liquid", sort=False):
+        g = g[g["status"] == "complete"]
+        if not len(g):
+            continue
+        best = g.loc[g["abs_rel_diff_paper_N80"].idxmin()]
+        b = g[g["variant"] == base]
+        out[liquid] = {
+            "variant": best["variant"], "P_diss_W": float(best["P_diss_W"]),
+            "rel_diff_paper_N80": float(best["rel_diff_paper_N80"]),
+            "default_rel_diff_paper_N80": float(b["rel_diff_paper_N80"].iloc[0]) if len(b) else math.nan,
+            "beyond_spread": bool(best.get("beyond_spread", False)),
+            "cost_vs_default": float(best.get("cost_vs_default", math.nan)),
+        }
+    return out
+
+
+def settings_markdown(table, recs, variants, base="default"):
+    n = sorted(set(int(x) for x in table["N"]))
+    lines = [f"# Which settings bring coarse P_diss closest to the seed paper (N = {', '.join(map(str, n))})",
+             "",
+             f"Reference: the paper's Table II at N = {REFERENCE_N} (one run each). Each row is the "
+             "mean of K realizations +- the 95 % confidence interval of the mean; `beyond_spread` "
+             "says whether the change from the default settings exceeds the two intervals "
+             "together (otherwise it is not distinguishable from the chaotic spread with these "
+             "K). Cost: wall time per run relative to the default.", "",
+             "Variants: " + "; ".join(f"`{k}` = {v}" for k, v in variants.items()), ""]
+    show = table[["liquid", "variant", "K", "P_diss_W", "P_diss_ci95_W", "P_input_W",
+                  "rel_diff_paper_N80", "change_vs_default", "beyond_spread", "cost_vs_default",
+                  "regime", "status"]]
+    lines.append(markdown_table(show))
+    lines += ["", "## Closest to the paper, per liquid", ""]
+    for liquid, r in recs.items():
+        lines.append(f"- **{liquid}**: `{r['variant']}`, P_diss {r['P_diss_W']:.3g} W, "
+                     f"{100 * r['rel_diff_paper_N80']:+.0f} % from the paper's N = {REFERENCE_N} "
+                     f"(default: {100 * r['default_rel_diff_paper_N80']:+.0f} %); "
+                     + ("the change from the default is beyond the realizations' spread"
+                        if r["beyond_spread"] else
+                        "within the realizations' spread of the default")
+                     + (f", cost {r['cost_vs_default']:.2f}x" if r["cost_vs_default"] == r["cost_vs_default"] else ""))
+    return "\n".join(lines) + "\n"
+
+
+# ----------------------------------------------------------------------------------------------
+# Convergence campaign
+def convergence_table(dissipation):
+    """One row per (liquid, N) with the pooled P_diss, then per liquid the observed order,
+    the Richardson estimate and the GCI from the three finest N (columns repeated per row)."""
+    import pandas as pd
+    df = dissipation[dissipation["variant"].isna() | (dissipation["variant"] == "")].copy() \
+        if "variant" in dissipation else dissipation.copy()
+    rows = []
+    for liquid, g in df.groupby("liquid", sort=False):
+        g = g.sort_values("N")
+        done = g[(g["status"] == "complete") & np.isfinite(g["P_diss_W"])]
+        if len(done) >= 3:
+            rich = an.richardson(1.0 / done["N"].values, done["P_diss_W"].values)
+        else:
+            rich = {"p": math.nan, "f_extrapolated": math.nan, "gci_fine": math.nan,
+                    "oscillatory": False}
+        ref = paper_reference(liquid)
+        for _, r in g.iterrows():
+            rows.append({"liquid": liquid, "N": int(r["N"]), "K": int(r["n_realizations"]),
+                         "status": r["status"], "P_diss_W": r["P_diss_W"],
+                         "P_diss_ci95_W": r["P_diss_ci95_W"], "P_diss_min_W": r["P_diss_min_W"],
+                         "P_diss_max_W": r["P_diss_max_W"], "P_input_W": r["P_input_W"],
+                         "quasi_periodic": r["quasi_periodic"], "regime": r["regime"],
+                         "P_diss_paper_N80_W": ref,
+                         "rel_diff_paper_N80": (r["P_diss_W"] - ref) / ref,
+                         "observed_order": rich["p"], "oscillatory": rich["oscillatory"],
+                         "P_diss_richardson_W": rich["f_extrapolated"],
+                         "gci_fine": rich["gci_fine"],
+                         "wall_seconds": r["wall_seconds"]})
+    return pd.DataFrame(rows)
+
+
+def convergence_markdown(table, wall_note=""):
+    lines = ["# Convergence toward the seed paper's Table II", "",
+             "P_diss [W] per liquid and N (mean of K realizations +- 95 % CI), the paper's N = 40/"
+             "60/80 values, the observed order p and the Richardson estimate with its fine-grid "
+             "GCI from the three finest N (Celik et al. 2008; not given with fewer than three "
+             "complete N, and meaningless when the differences change sign: `oscillatory`).",
+             ""]
+    if wall_note:
+        lines += [wall_note, ""]
+    lines.append(markdown_table(table[["liquid", "N", "K", "status", "P_diss_W", "P_diss_ci95_W",
+                                       "P_input_W", "rel_diff_paper_N80", "regime",
+                                       "wall_seconds"]]))
+    lines += ["", "## Per liquid", ""]
+    for liquid, g in table.groupby("liquid", sort=False):
+        done = g[g["status"] == "complete"]
+        paper = PAPER_P_DISS.get(liquid, {})
+        words = f"- **{liquid}** (paper: " + ", ".join(f"N = {k}: {v} W" for k, v in paper.items()) + "): "
+        if not len(done):
+            lines.append(words + "no complete N yet.")
+            continue
+        f = done.iloc[-1]
+        words += (f"finest complete N = {int(f['N'])}: {f['P_diss_W']:.3g} W "
+                  f"({100 * f['rel_diff_paper_N80']:+.0f} % from the paper's N = {REFERENCE_N})")
+        if 10 not in set(done["N"]):
+            words += "; N = 10 not complete yet"
+        p = g["observed_order"].iloc[0]
+        if p == p:
+            words += (f"; observed order {p:.2g}"
+                      + (" (oscillatory)" if g["oscillatory"].iloc[0] else "")
+                      + f", Richardson {g['P_diss_richardson_W'].iloc[0]:.3g} W, "
+                        f"GCI {100 * g['gci_fine'].iloc[0]:.0f} %")
+        lines.append(words + ".")
+    return "\n".join(lines) + "\n"
+
+
+def convergence_figure(table, path):
+    from .plots import plt
+    fig, ax = plt.subplots(figsize=(7.5, 4.8))
+    for i, (liquid, g) in enumerate(table.groupby("liquid", sort=False)):
+        c = f"C{i}"
+        g = g[np.isfinite(g["P_diss_W"])]
+        err = np.nan_to_num(g["P_diss_ci95_W"].values)
+        ax.errorbar(g["N"], g["P_diss_W"], yerr=err, fmt="o-", color=c, capsize=3,
+                    label=f"{liquid.replace('_', ' ')} (sph-slosh)")
+        paper = PAPER_P_DISS.get(liquid, {})
+        ax.plot(list(paper), list(paper.values()), "s--", color=c, mfc="none",
+                label=f"{liquid.replace('_', ' ')} (paper)")
+    ax.set_xscale("log")
+    ax.set_xticks([5, 7, 10, 12, 20, 40, 60, 80])
+    ax.set_xticklabels(["5", "7", "10", "12", "20", "40", "60", "80"])
+    ax.set_xlabel("N = H / dz")
+    ax.set_ylabel("P_diss [W]")
+    ax.set_title("P_diss vs resolution (error bars: 95 % CI of the realizations' mean)", fontsize=9)
+    ax.legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

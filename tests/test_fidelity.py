@@ -1,0 +1,196 @@
+"""Issue 14: the free-decay fit, the viscous linear theory, the period-error law and the auto
+kernel-support rule, the numerical sigma1 a case reports, and the campaign dimensions and reports
+of the settings comparison and the convergence campaign."""
+import math
+import os
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from conftest import PAPER_TANK
+from solver import analysis as an
+from solver import support_law as sl
+from solver.campaign import (apply_variant, case_raw_spec, check_config, expand_matrix,
+                             realizations_of, resolutions_of)
+from solver.case import CaseError, resolve
+from solver.cli import info_text
+from solver.decay import fit_damped, fit_error_law, stokes_damping, viscous_linear
+from solver.fidelity import (convergence_markdown, convergence_table, recommendations,
+                             settings_table)
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+DECAY_CSV = os.path.join(ROOT, "reference_results", "decay", "decay.csv")
+
+
+# ---------------------------------------------------------------------------------------------
+def test_damped_fit_recovers_frequency_and_decay_with_noise_and_a_harmonic():
+    rng = np.random.default_rng(1)
+    t = np.linspace(0, 4, 801)
+    x = (0.3 + 2e-3 * np.exp(-0.07 * t) * np.cos(6.9 * t + 0.4)
+         + 2e-4 * np.cos(3 * 6.9 * t) + 2e-5 * rng.standard_normal(t.size))
+    f = fit_damped(t, x)
+    assert f["omega"] == pytest.approx(6.9, rel=2e-3)
+    assert f["gamma"] == pytest.approx(0.07, abs=0.01)
+    assert f["offset"] == pytest.approx(0.3, abs=1e-5)
+    with pytest.raises(ValueError):
+        fit_damped(t[:20], x[:20])  # less than two periods' crossings
+
+
+def test_viscous_theory_shifts_the_frequency_by_the_stokes_damping():
+    L, W, H, nu = 0.4, 0.2, 0.15, 1.04e-4
+    sigma0 = an.natural_frequency(L, W, H, 1, 0)
+    sig, gam = viscous_linear(L, W, H, nu, no_slip=True)
+    gs = stokes_damping(L, W, H, nu, sigma0)
+    assert sigma0 - sig == pytest.approx(gs, rel=1e-12)
+    # the damping is the one of the solver's linear theory (docs/model.md §10.3)
+    assert gam == pytest.approx(an.linear_damping_rate(L, W, H, nu, True), rel=1e-12)
+    sig_fs, gam_fs = viscous_linear(L, W, H, nu, no_slip=False)
+    assert sig_fs == pytest.approx(sigma0) and gam_fs == pytest.approx(2 * nu * (math.pi / L) ** 2)
+    # Stokes layers scale as sqrt(nu)
+    assert stokes_damping(L, W, H, 4 * nu, sigma0) == pytest.approx(2 * gs, rel=1e-12)
+
+
+def test_error_law_fit_recovers_a_known_law():
+    N = np.array([6, 7, 8, 10, 12, 14], dtype=float)
+    err = -0.02 + 0.9 * N ** -1.5
+    law = fit_error_law(N, err)
+    assert law["e_inf"] == pytest.approx(-0.02, abs=2e-4)
+    assert law["p"] == pytest.approx(1.5, abs=0.02)
+    assert law["rms"] < 1e-5
+
+
+# ---------------------------------------------------------------------------------------------
+def _measured():
+    df = pd.read_csv(DECAY_CSV)
+    return df[(df.tank == "paper") & (df.scene == "water")]
+
+
+def test_support_law_is_the_fit_of_the_committed_table():
+    df = _measured()
+    lo, hi = sl.FIT_RANGE
+    assert set(sl.AUTO_SUPPORTS) <= set(df["support"].round(3))
+    for s in sl.AUTO_SUPPORTS:
+        g = df[(df.support.round(3) == s) & (df.N >= lo) & (df.N <= hi)].sort_values("N")
+        law = fit_error_law(g["N"], g["period_error"])
+        for k in ("e_inf", "b", "p"):
+            assert sl.SUPPORT_LAW[s][k] == pytest.approx(law[k], rel=1e-3, abs=1e-5), (s, k)
+        # the law reproduces every measured point of its range to 0.3 % of the period
+        pred = np.array([sl.expected_period_error(n, s) for n in g["N"]])
+        assert np.max(np.abs(pred - g["period_error"].values)) < 0.003
+
+
+def test_auto_support_meets_the_target_inside_the_measured_range():
+    df = _measured()
+    lo, hi = sl.FIT_RANGE
+    for N in range(lo, hi + 1):
+        s, why = sl.auto_kernel_support(N)
+        assert "2h = " in why
+        row = df[(df.N == N) & (df.support.round(3) == s)]
+        if len(row):  # measured here: the chosen support meets the target, and no cheaper one does
+            assert abs(row["period_error"].iloc[0]) <= sl.target(N) + 0.002, (N, s)
+            for cheaper in [x for x in sl.AUTO_SUPPORTS if x < s]:
+                e = abs(sl.expected_period_error(N, cheaper))
+                assert e > sl.target(N), (N, cheaper, e)
+
+
+def test_auto_support_scenes_that_do_and_do_not_trigger_it():
+    # a coarse run (N = 6): the paper's 2.7 dx is 3 % short in period -> a larger support
+    s6, why6 = sl.auto_kernel_support(6)
+    assert s6 > sl.PAPER_SUPPORT and "cheapest" in why6
+    # beyond the measured range the paper's value is kept, and the reason says the law is unmeasured there
+    s40, why40 = sl.auto_kernel_support(40)
+    assert s40 == sl.PAPER_SUPPORT and "measured" in why40
+
+
+def _raw(N=6, **model):
+    return {"tank": dict(PAPER_TANK), "fill_height": 0.2998, "liquid": "water", "resolution": N,
+            "duration_periods": 2, "forcing": {"amplitude": 0.0092, "period": 0.9059},
+            "model": model}
+
+
+def test_case_reports_the_numerical_sigma1_and_the_effective_detuning():
+    c = resolve(_raw(6))
+    assert c.model["kernel_support"] == sl.auto_kernel_support(6)[0]
+    assert c.h == pytest.approx(0.5 * c.model["kernel_support"] * c.dx)
+    e = sl.expected_period_error(6, c.model["kernel_support"])
+    assert c.period_error_expected == pytest.approx(e)
+    assert c.sigma1_numerical == pytest.approx(c.sigma1 / (1 + e))
+    assert c.sigma_ratio_numerical == pytest.approx(2 * math.pi / 0.9059 / c.sigma1_numerical)
+    # the user's 2.7 at N = 6: the discretised tank's sigma1 is higher, the forcing sits below it
+    u = resolve(_raw(6, kernel_support=2.7))
+    assert u.period_error_expected < -0.02
+    assert u.sigma_ratio_numerical < u.sigma_ratio
+    assert "set by the user" in u.decisions["kernel_support"]
+    text = info_text(u, 1, 1)
+    assert "numerical mode" in text and f"{u.sigma1_numerical:.5g}" in text
+    # a support without a law: nan, said in words
+    v = resolve(_raw(6, kernel_support=2.4))
+    assert math.isnan(v.sigma1_numerical) and "no measured" in v.decisions["kernel_support"]
+    with pytest.raises(CaseError, match="model.kernel_support"):
+        resolve(_raw(6, kernel_support=-1))
+
+
+# ---------------------------------------------------------------------------------------------
+def _config(**over):
+    cfg = {"liquids": ["water", "glycerin"], "resolutions": [5, 7], "tank": dict(PAPER_TANK),
+           "fill_height": 0.2998, "forcing": {"amplitude": 0.0092, "period": 0.9059,
+                                              "ramp_periods": 1},
+           "duration_periods": 3, "model": {}, "model_per_liquid": {}, "output": {}}
+    cfg.update(over)
+    return cfg
+
+
+def test_campaign_dimensions_variants_and_per_resolution_realizations():
+    cfg = _config(realizations=3, realizations_per_resolution={7: 2},
+                  resolutions_per_liquid={"glycerin": [5, 7, 10]},
+                  variants={"default": {}, "c0_x0.7": {"sound_speed_factor": 0.7}})
+    runs = expand_matrix(cfg)
+    assert realizations_of(cfg, "water", 5) == 3 and realizations_of(cfg, "water", 7) == 2
+    assert resolutions_of(cfg, "glycerin") == [5, 7, 10] and resolutions_of(cfg, "water") == [5, 7]
+    # water: 2 N x 2 variants x (3 + 2); glycerin: (5: 3, 7: 2, 10: 3) x 2 variants
+    assert len(runs) == 2 * 5 + 2 * 8
+    assert "water_N7_v-c0_x0.7_r1" in runs and "water_N7_v-c0_x0.7_r2" not in runs
+    base = resolve(case_raw_spec(cfg, runs["water_N5_v-default_r0"]))
+    slow = resolve(case_raw_spec(cfg, runs["water_N5_v-c0_x0.7_r0"]))
+    assert slow.c0 == pytest.approx(0.7 * base.c0)
+    check_config(cfg)
+    with pytest.raises(ValueError, match="resolutions_per_liquid.castor_oil"):
+        check_config(_config(resolutions_per_liquid={"castor_oil": [5]}))
+    with pytest.raises(ValueError, match="variants.bad"):
+        check_config(_config(variants={"bad": 3}))
+    raw = apply_variant({"model": {}, **_raw(6)}, {"shifting": False})
+    assert raw["model"] == {"shifting": False}
+
+
+def _dissipation(rows):
+    cols = dict(P_diss_ci95_W=0.1, P_diss_min_W=np.nan, P_diss_max_W=np.nan, P_input_W=np.nan,
+                quasi_periodic=True, regime="planar", status="complete", wall_seconds=10.0)
+    return pd.DataFrame([{**cols, **r} for r in rows])
+
+
+def test_settings_report_names_the_variant_closest_to_the_paper():
+    d = _dissipation([
+        {"liquid": "water", "N": 6, "variant": "default", "n_realizations": 2, "P_diss_W": 4.0},
+        {"liquid": "water", "N": 6, "variant": "x", "n_realizations": 2, "P_diss_W": 7.0,
+         "wall_seconds": 30.0},
+        {"liquid": "water", "N": 6, "variant": "y", "n_realizations": 2, "P_diss_W": 4.1}])
+    t = settings_table(d)
+    recs = recommendations(t)
+    assert recs["water"]["variant"] == "x"  # paper N = 80: 7.62 W
+    assert recs["water"]["beyond_spread"] and recs["water"]["cost_vs_default"] == pytest.approx(3.0)
+    y = t[t.variant == "y"].iloc[0]
+    assert not y["beyond_spread"]  # 0.1 W apart, intervals 0.1 + 0.1
+
+
+def test_convergence_table_order_richardson_and_paper_distance():
+    # P(N) = 8 - 40 / N^2: order 2, extrapolated 8
+    rows = [{"liquid": "water", "N": n, "variant": np.nan, "n_realizations": 3,
+             "P_diss_W": 8 - 40 / n ** 2} for n in (5, 7, 10)]
+    t = convergence_table(_dissipation(rows))
+    assert t["observed_order"].iloc[0] == pytest.approx(2.0, rel=1e-6)
+    assert t["P_diss_richardson_W"].iloc[0] == pytest.approx(8.0, rel=1e-6)
+    n10 = t[t.N == 10].iloc[0]
+    assert n10["rel_diff_paper_N80"] == pytest.approx((7.6 - 7.62) / 7.62)
+    md = convergence_markdown(t)
+    assert "finest complete N = 10" in md and "observed order 2" in md
