@@ -1,9 +1,10 @@
 """Speed benchmark: the seed paper's tank (water, resonant forcing) at several resolutions.
 
 usage: python benchmarks/bench.py [--N 10 15 20 40] [--time 0.2] [--time40 0.02] [--threads 2]
-                                   [--repeat 3] [--precision float64|float32] [--profile]
+                                   [--repeat 3] [--precision float64|float32] [--support auto|S]
+                                   [--profile]
 
-Prints, per N: fluid particles, steps, mean dt, fluid-particle-steps per second, wall seconds per
+Prints, per N: the kernel support 2h/dx it ran (auto: 3.3 at N = 10-12, 2.7 from N = 13), fluid particles, steps, mean dt, fluid-particle-steps per second, wall seconds per
 simulated second, peak RSS, the RSS after each repeated run (equal values: no allocation that grows
 with time), threads and the machine load.  Each N runs in a fresh subprocess (so the peak RSS is
 that of N alone); a short compiling/warm-up run is discarded and the median of --repeat timed runs
@@ -36,12 +37,14 @@ PAPER = {
 
 
 PRECISION = None  # model.precision of the benchmark cases (--precision; None: the model default)
+SUPPORT = "auto"  # model.kernel_support (--support; auto: the resolution's rule, printed per N)
 
 
 def case_for(N, sim_time):
     raw = dict(PAPER, resolution=N, end_time=sim_time)
+    raw["model"] = dict(PAPER["model"], kernel_support=SUPPORT)
     if PRECISION is not None:
-        raw["model"] = dict(PAPER["model"], precision=PRECISION)
+        raw["model"]["precision"] = PRECISION
     return resolve(raw)
 
 
@@ -118,7 +121,8 @@ def single(N, sim_time, threads, repeat):
     wall = statistics.median(walls)
     steps = r["stats"]["steps"]
     print(json.dumps({
-        "N": N, "fluid": case.n_fluid, "steps": steps, "dt": sim_time / steps,
+        "N": N, "support": case.model["kernel_support"], "fluid": case.n_fluid, "steps": steps,
+        "dt": sim_time / steps,
         "fps": case.n_fluid * steps / wall, "wall_per_sim": wall / sim_time, "walls": walls,
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
         "rss_after_runs_mb": rss_mid, "rebuilds": r["stats"]["n_rebuilds"],
@@ -140,10 +144,13 @@ def main(argv=None):
     ap.add_argument("--profile", action="store_true")
     ap.add_argument("--precision", choices=("float64", "float32"), default=None,
                     help="model.precision of the pair loops (default: the model's default)")
+    ap.add_argument("--support", default="auto",
+                    help="model.kernel_support, 2h/dx (default auto: the resolution's rule)")
     ap.add_argument("--single", type=int, default=None, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
-    global PRECISION
+    global PRECISION, SUPPORT
     PRECISION = args.precision
+    SUPPORT = args.support if args.support == "auto" else float(args.support)
     if args.single is not None:
         single(args.single, args.time, args.threads, args.repeat)
         return
@@ -152,7 +159,7 @@ def main(argv=None):
           f"{os.environ.get('OMP_WAIT_POLICY')}), precision {case_for(10, 0.1).model['precision']}, "
           f"cpus {os.cpu_count()}, "
           f"load before {os.getloadavg()[0]:.2f}")
-    print(f"{'N':>4} {'fluid':>8} {'steps':>6} {'dt[s]':>9} {'fps/s':>10} {'wall/sim':>9} "
+    print(f"{'N':>4} {'2h/dx':>5} {'fluid':>8} {'steps':>6} {'dt[s]':>9} {'fps/s':>10} {'wall/sim':>9} "
           f"{'peakRSS[MB]':>11} {'RSS/run[MB]':>14} {'load':>5}")
     for N in args.N:
         t = args.time40 if N >= 40 else args.time
@@ -160,9 +167,10 @@ def main(argv=None):
                str(args.threads), "--repeat", str(args.repeat)]
         if args.precision is not None:
             cmd += ["--precision", args.precision]
+        cmd += ["--support", str(args.support)]
         out = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
         d = json.loads(out.strip().splitlines()[-1])
-        print(f"{N:4d} {d['fluid']:8d} {d['steps']:6d} {d['dt']:9.3e} {d['fps']:10.3e} "
+        print(f"{N:4d} {d['support']:5g} {d['fluid']:8d} {d['steps']:6d} {d['dt']:9.3e} {d['fps']:10.3e} "
               f"{d['wall_per_sim']:9.2f} {d['peak_rss_mb']:11.0f} "
               f"{'/'.join(f'{x:.0f}' for x in d['rss_after_runs_mb']):>14} {d['load']:5.2f}"
               f"   (runs: {', '.join(f'{w:.2f}' for w in d['walls'])} s, sim {t} s)")

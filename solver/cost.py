@@ -67,6 +67,19 @@ LOAD_SECONDS = 2.0
 # 175, 205, 256, 903 MB for 4,000-249,640 particles).
 MEMORY_BASE_MB = 163.0
 MEMORY_PER_PARTICLE_MB = 2.96e-3
+# Kernel support: the constants above were measured at 2h = 2.7 dx; the pair loops (~85 % of a
+# step, the benchmark's profile) grow with the neighbour count ~ (s / 2.7)^3, the rest does not:
+# per-step cost x 1 + 0.85 ((s / 2.7)^3 - 1) (the larger time step of a larger support is in
+# step_counts).  Measured on the study's N = 6 runs: 2h = 3.0 dx costs 1.21x the wall time of
+# 2.7 dx; this model gives 1.19x.
+SUPPORT_REFERENCE = 2.7
+PAIR_LOOP_SHARE = 0.85
+
+
+def support_factor(support):
+    return 1.0 + PAIR_LOOP_SHARE * ((float(support) / SUPPORT_REFERENCE) ** 3 - 1.0)
+
+
 # The relative error of the wall-time estimate against the measured campaign runs (docs).
 UNCERTAINTY = 0.3
 
@@ -116,7 +129,8 @@ def estimate(case, threads=1, jobs=1, cached=None, speed=None):
     settle, steps = step_counts(case)
     n = case.n_fluid
     small = SMALL_N_THROUGHPUT.get(case.resolution, 1.0) if case.resolution < 10 else 1.0
-    per_step = n * SECONDS_PER_PARTICLE_STEP / small / thread_speedup(threads)
+    per_step = (n * SECONDS_PER_PARTICLE_STEP / small / thread_speedup(threads)
+                * support_factor(case.model["kernel_support"]))
     factor, factor_source = speed_factor() if speed is None else (speed, "given")
     per_step *= (1.0 + SHARING_FACTOR_PER_EXTRA_JOB * max(0, jobs - 1)) * factor
     cached = kernels_cached() if cached is None else cached
@@ -192,7 +206,7 @@ def measure_speed(seconds_simulated=0.2):
     raw = {"tank": {"length": 0.5901, "width": 0.5901, "height": 0.6}, "fill_height": 0.2998,
            "liquid": "water", "resolution": 10,
            "forcing": {"amplitude": 0.0092, "period": 0.9059, "ramp_periods": 15},
-           "model": {"settling_time": 0, "settling_jitter": 0},
+           "model": {"settling_time": 0, "settling_jitter": 0, "kernel_support": 2.7},
            "output": {"sample_every_periods": 0.05, "snapshot_every_periods": None}}
     saved = numba.get_num_threads()
     numba.set_num_threads(1)

@@ -17,7 +17,7 @@ import os
 import subprocess
 import sys
 import time
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor, as_completed
 
 import numpy as np
 
@@ -150,11 +150,13 @@ def fit_error_law(N, err, p_grid=np.linspace(0.5, 4.0, 351)):
 def decay_raw(tank_key, scene_key, N, support, duration=DECAY_TIME):
     tk = TANKS[tank_key]
     sc = SCENES[scene_key]
-    return {"name": f"decay_{tank_key}_{scene_key}_N{N}_s{support}",
+    """The free-decay case of one table row (support None: the auto kernel support)."""
+    return {"name": f"decay_{tank_key}_{scene_key}_N{N}_s{support if support is not None else 'auto'}",
             "tank": dict(tk["tank"]), "fill_height": tk["fill_height"], "liquid": sc["liquid"],
             "resolution": int(N), "end_time": float(duration),
             "initial_wave": {"mode": [1, 0], "amplitude": tk["amplitude"]},
-            "model": {"kernel_support": float(support), "boundary": sc["boundary"]},
+            "model": ({"kernel_support": float(support)} if support is not None else {})
+            | {"boundary": sc["boundary"]},
             "output": {"sample_every_periods": 0.01, "snapshot_every_periods": None,
                        "progress_every_seconds": 60.0}}
 
@@ -176,6 +178,24 @@ def analyse_run(raw, h5_path):
             "damping_ratio": fit["gamma"] / fit["omega"],
             "damping_factor": fit["gamma"] / gam_v,
             "n_fluid": case.n_fluid, "dx": case.dx}
+
+
+def _finished(path, raw):
+    """Whether path is a complete output of exactly this case (then it is analysed, not rerun)."""
+    if not os.path.exists(path):
+        return False
+    import h5py
+    import yaml
+    from .case import resolve
+    try:
+        with h5py.File(path, "r") as f:
+            status = f.attrs.get("status")
+            stored = yaml.safe_load(f.attrs.get("case_yaml", "{}"))
+    except OSError:
+        return False
+    status = status.decode() if isinstance(status, bytes) else status
+    return status == "complete" and stored.get("model") == resolve(raw).model \
+        and stored.get("resolution") == raw["resolution"] and stored.get("name") == raw["name"]
 
 
 def _jobs(tanks, scenes, resolutions, supports):
@@ -206,10 +226,14 @@ def sweep(outdir, tanks=tuple(TANKS), scenes=tuple(SCENES), resolutions=RESOLUTI
         with open(base + ".yaml", "w", encoding="utf-8") as fh:
             yaml.safe_dump(raw, fh, sort_keys=False)
         t0 = time.time()
-        cmd = [sys.executable, "-m", "solver", "run", base + ".yaml", "-o", base + ".h5",
-               "--threads", str(threads), "--overwrite", "--quiet"]
-        p = subprocess.run(cmd, capture_output=True, text=True)
-        wall = time.time() - t0
+        if _finished(base + ".h5", raw):  # a run that ended after its sweep was stopped
+            p = subprocess.CompletedProcess([], 0)
+            wall = float("nan")
+        else:
+            cmd = [sys.executable, "-m", "solver", "run", base + ".yaml", "-o", base + ".h5",
+                   "--threads", str(threads), "--overwrite", "--quiet"]
+            p = subprocess.run(cmd, capture_output=True, text=True)
+            wall = time.time() - t0
         if p.returncode != 0:
             print(f"FAILED {raw['name']} (exit {p.returncode}): {p.stderr.strip()[-300:]}", flush=True)
             return None
@@ -221,12 +245,25 @@ def sweep(outdir, tanks=tuple(TANKS), scenes=tuple(SCENES), resolutions=RESOLUTI
         return row
 
     with ThreadPoolExecutor(max_workers=jobs) as ex:
-        for row in ex.map(one, todo):
+        for fut in as_completed([ex.submit(one, j) for j in todo]):  # each row as it finishes
+            row = fut.result()
             if row is not None:
                 rows.append(row)
                 pd.DataFrame(rows).sort_values(["scene", "tank", "support", "N"]).to_csv(
                     csv, index=False, float_format="%.6g")
     return csv
+
+
+def law_table(df):
+    """{tank: {support: law}} fitted on the free-slip water rows over support_law.FIT_RANGE: what
+    solver/support_law.py holds (rounded), refitted from a table."""
+    from .support_law import FIT_RANGE
+    out = {}
+    w = df[(df.scene == "water") & (df.N >= FIT_RANGE[0]) & (df.N <= FIT_RANGE[1])]
+    for (tank, s), g in w.groupby(["tank", "support"]):
+        if len(g) >= 4:
+            out.setdefault(tank, {})[round(float(s), 3)] = fit_error_law(g["N"], g["period_error"])
+    return out
 
 
 def report(outdir):
@@ -242,6 +279,8 @@ def report(outdir):
             fits[f"{tank}/{scene}/{s:g}"] = fit_error_law(g["N"], g["period_error"])
     with open(os.path.join(outdir, "decay_fit.json"), "w", encoding="utf-8") as fh:
         json.dump(fits, fh, indent=1, sort_keys=True)
+    with open(os.path.join(outdir, "decay.md"), "w", encoding="utf-8") as fh:
+        fh.write(decay_markdown(df, fits))
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -279,6 +318,45 @@ def report(outdir):
     fig.tight_layout()
     fig.savefig(os.path.join(outdir, "decay.png"), dpi=110)
     return fits
+
+
+def decay_markdown(df, fits):
+    """decay.md: period error and damping per tank, scene, N and support, and the fitted laws."""
+    from .campaign import markdown_table
+    from .support_law import FIT_RANGE
+    lines = ["# Free decay of mode (1,0): numerical period and damping", "",
+             "Period error = T_SPH / T_theory - 1 (theory: the inviscid sigma1 for free-slip water, "
+             "the viscous sigma1 - gamma_s for no-slip castor oil, docs/model.md §10.3), from a "
+             "damped-cosine fit of the centre of mass x over 4 s after the first quarter period. "
+             "Damping: the fitted decay rate gamma as gamma/omega (water: the physical one is "
+             "~1e-5) or as a multiple of the linear theory (castor oil, no-slip). Command: "
+             "`python -m solver.decay sweep DIR` then `python -m solver.decay report DIR` "
+             "(2 jobs of 1 thread).", ""]
+    order = [(t, sc) for sc in SCENES for t in TANKS]
+    for (tank, scene), g in sorted(df.groupby(["tank", "scene"]), key=lambda kv: order.index(kv[0])):
+        t = TANKS[tank]["tank"]
+        lines.append(f"## {tank} tank ({t['length']} x {t['width']} m, H = {TANKS[tank]['fill_height']} m), "
+                     f"{scene.replace('_', ' ')} ({SCENES[scene]['boundary']})")
+        lines.append("")
+        piv = g.pivot_table(index="N", columns="support", values="period_error")
+        cols = {f"period error 2h = {s:g} dx [%]": 100 * piv[s] for s in piv.columns}
+        dam = g.pivot_table(index="N", columns="support",
+                            values="damping_ratio" if scene == "water" else "damping_factor")
+        for s in dam.columns:
+            cols[(f"gamma/omega 2h = {s:g} dx [%]" if scene == "water"
+                  else f"gamma/theory 2h = {s:g} dx")] = (100 if scene == "water" else 1) * dam[s]
+        import pandas as pd
+        tab = pd.DataFrame(cols)
+        tab.insert(0, "N", tab.index)
+        lines.append(markdown_table(tab.reset_index(drop=True), floatfmt=3))
+        for s in piv.columns:
+            f = fits.get(f"{tank}/{scene}/{s:g}")
+            if f:
+                lines.append(f"- 2h = {s:g} dx: e(N) = {100 * f['e_inf']:+.2f} % + {100 * f['b']:.3g} % "
+                             f"N^-{f['p']:.2f} (fit over N = {FIT_RANGE[0]}-{FIT_RANGE[1]}, rms "
+                             f"{100 * f['rms']:.2f} %)")
+        lines.append("")
+    return "\n".join(lines) + "\n"
 
 
 def main(argv=None):

@@ -15,28 +15,45 @@ from __future__ import annotations
 
 import math
 
-# Fitted on the paper's tank (L = W = 0.5901 m, H = 0.2998 m), water, free-slip walls, mode (1,0)
-# of 6 mm, 4 s of free decay, N = 5-12 (the fit range; N = 4 is in the table, not in the fit:
-# the 2.7 dx series turns there).  rms of the fit: 0.19 / 0.06 / 0.03 % of the period.
+# Fitted per tank on water with free-slip walls, mode (1,0) of a/H = 0.02-0.027, 4 s of free
+# decay, N = 5-12 (the fit range; N = 4 is in the table, not in the fit: the 2.7 dx series turns
+# there): the seed paper's tank (L = W = 0.5901 m, H = 0.2998 m) and a non-square one
+# (0.4 x 0.2 m, H = 0.15 m).  The rule asks the target of both; a case's expected sigma1 uses the
+# paper tank's law (the other tank's errors are 0-1.5 % more negative, docs/validation.md).
+# rms of the fits: paper 0.19 / 0.06 / 0.03 %, non-square 0.62 / 0.28 / 0.08 % of the period
+# (2.7 / 3.0 / 3.3 dx; the non-square tank's 2.7 and 3.0 dx series scatter by +-1 %).
 SUPPORT_LAW = {
-    2.7: {"e_inf": -0.03159, "b": 4.96156, "p": 4.0},
-    3.0: {"e_inf": -0.03097, "b": 0.35153, "p": 1.4},
-    3.3: {"e_inf": -0.0101, "b": 0.62856, "p": 1.75},
+    "paper": {
+        2.7: {"e_inf": -0.03159, "b": 4.96156, "p": 4.0},
+        3.0: {"e_inf": -0.03097, "b": 0.35153, "p": 1.4},
+        3.3: {"e_inf": -0.0101, "b": 0.62856, "p": 1.75},
+    },
+    "rect": {
+        2.7: {"e_inf": -0.01866, "b": -0.04826, "p": 0.5},
+        3.0: {"e_inf": -0.03244, "b": 0.04645, "p": 0.5},
+        3.3: {"e_inf": -0.0067, "b": 0.78484, "p": 2.45},
+    },
 }
 FIT_RANGE = (5, 12)
-AUTO_SUPPORTS = tuple(sorted(SUPPORT_LAW))
+AUTO_SUPPORTS = tuple(sorted(SUPPORT_LAW["paper"]))
 PAPER_SUPPORT = 2.7
 # Targets of the auto rule: the largest period error it accepts, by resolution.
 TARGET_FINE = 0.01     # N >= 10
 TARGET_COARSE = 0.015  # N < 10
 
 
-def expected_period_error(N, support):
-    """e(N, s) from the fitted law; nan for a support the table does not have."""
-    law = SUPPORT_LAW.get(round(float(support), 3))
+def expected_period_error(N, support, tank="paper"):
+    """e(N, s) from the law fitted in one tank; nan for a support the table does not have."""
+    law = SUPPORT_LAW[tank].get(round(float(support), 3))
     if law is None:
         return math.nan
     return law["e_inf"] + law["b"] * float(N) ** (-law["p"])
+
+
+def worst_period_error(N, support):
+    """The expected error of larger magnitude over the tanks of the table."""
+    errs = [expected_period_error(N, support, t) for t in SUPPORT_LAW]
+    return max(errs, key=lambda e: abs(e) if e == e else -1.0)
 
 
 def target(N):
@@ -45,10 +62,10 @@ def target(N):
 
 def auto_kernel_support(N):
     """(support, reason).  Inside the measured range: the cheapest support whose expected
-    |period error| at N meets the target (1 % from N = 10 on, 1.5 % below); if none does, the one
-    with the smallest error.  Finer than the measured range: the paper's 2h = 2.7 dx (the law is
+    |period error| at N meets the target (1 % from N = 10 on, 1.5 % below) in both tanks of the
+    table; if none does, the one with the smallest error.  Finer than the measured range: the paper's 2h = 2.7 dx (the law is
     not measured there; its extrapolation is quoted)."""
-    errs = {s: expected_period_error(N, s) for s in AUTO_SUPPORTS}
+    errs = {s: worst_period_error(N, s) for s in AUTO_SUPPORTS}
     listing = ", ".join(f"{s:g} dx: {100 * e:+.2f} %" for s, e in errs.items())
     if N > FIT_RANGE[1]:
         return PAPER_SUPPORT, (
@@ -62,9 +79,11 @@ def auto_kernel_support(N):
     if ok:
         s = min(ok)
         why = (f"2h = {s:g} dx: the cheapest support whose expected period error of mode (1,0) "
-               f"meets the {100 * target(N):g} % target at N = {N} ({listing}){where}")
+               f"meets the {100 * target(N):g} % target at N = {N} in both measured tanks (worst "
+               f"of the two: {listing}){where}")
     else:
         s = min(AUTO_SUPPORTS, key=lambda x: abs(errs[x]))
-        why = (f"2h = {s:g} dx: no support meets the {100 * target(N):g} % target at N = {N}; the "
-               f"one with the smallest expected period error ({listing}){where}")
+        why = (f"2h = {s:g} dx: no support meets the {100 * target(N):g} % target at N = {N} in "
+               f"both measured tanks; the one with the smallest expected period error (worst of "
+               f"the two: {listing}){where}")
     return s, why

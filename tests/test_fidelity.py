@@ -15,7 +15,7 @@ from solver.campaign import (apply_variant, case_raw_spec, check_config, expand_
                              realizations_of, resolutions_of)
 from solver.case import CaseError, resolve
 from solver.cli import info_text
-from solver.decay import fit_damped, fit_error_law, stokes_damping, viscous_linear
+from solver.decay import fit_damped, fit_error_law, law_table, stokes_damping, viscous_linear
 from solver.fidelity import (convergence_markdown, convergence_table, recommendations,
                              settings_table)
 
@@ -62,36 +62,44 @@ def test_error_law_fit_recovers_a_known_law():
 
 # ---------------------------------------------------------------------------------------------
 def _measured():
-    df = pd.read_csv(DECAY_CSV)
-    return df[(df.tank == "paper") & (df.scene == "water")]
+    return pd.read_csv(DECAY_CSV)
 
 
 def test_support_law_is_the_fit_of_the_committed_table():
     df = _measured()
-    lo, hi = sl.FIT_RANGE
-    assert set(sl.AUTO_SUPPORTS) <= set(df["support"].round(3))
-    for s in sl.AUTO_SUPPORTS:
-        g = df[(df.support.round(3) == s) & (df.N >= lo) & (df.N <= hi)].sort_values("N")
-        law = fit_error_law(g["N"], g["period_error"])
-        for k in ("e_inf", "b", "p"):
-            assert sl.SUPPORT_LAW[s][k] == pytest.approx(law[k], rel=1e-3, abs=1e-5), (s, k)
-        # the law reproduces every measured point of its range to 0.3 % of the period
-        pred = np.array([sl.expected_period_error(n, s) for n in g["N"]])
-        assert np.max(np.abs(pred - g["period_error"].values)) < 0.003
+    laws = law_table(df)
+    assert set(laws) == set(sl.SUPPORT_LAW)
+    for tank, per in sl.SUPPORT_LAW.items():
+        assert set(per) == set(sl.AUTO_SUPPORTS)
+        for s, coef in per.items():
+            for k in ("e_inf", "b", "p"):
+                assert coef[k] == pytest.approx(laws[tank][s][k], rel=2e-3, abs=2e-5), (tank, s, k)
+            # the law reproduces every measured point of its range to 1 % of the period (the
+            # non-square tank's 2.7 dx series scatters by +-1 %: its rms is 0.6 %, the others 0.03-0.3 %)
+            lo, hi = sl.FIT_RANGE
+            g = df[(df.tank == tank) & (df.scene == "water") & (df.support.round(3) == s)
+                   & (df.N >= lo) & (df.N <= hi)]
+            pred = np.array([sl.expected_period_error(n, s, tank) for n in g["N"]])
+            assert np.max(np.abs(pred - g["period_error"].values)) < 0.01, (tank, s)
 
 
-def test_auto_support_meets_the_target_inside_the_measured_range():
+def test_auto_support_meets_the_target_where_it_was_measured():
     df = _measured()
+    w = df[df.scene == "water"]
     lo, hi = sl.FIT_RANGE
-    for N in range(lo, hi + 1):
+    for N in sorted(set(w["N"])):
+        if not lo <= N <= hi:
+            continue
         s, why = sl.auto_kernel_support(N)
         assert "2h = " in why
-        row = df[(df.N == N) & (df.support.round(3) == s)]
-        if len(row):  # measured here: the chosen support meets the target, and no cheaper one does
-            assert abs(row["period_error"].iloc[0]) <= sl.target(N) + 0.002, (N, s)
-            for cheaper in [x for x in sl.AUTO_SUPPORTS if x < s]:
-                e = abs(sl.expected_period_error(N, cheaper))
-                assert e > sl.target(N), (N, cheaper, e)
+        rows = w[(w.N == N) & (w.support.round(3) == s)]
+        assert len(rows) == len(sl.SUPPORT_LAW), (N, s)  # measured in every tank
+        # the chosen support meets the target in both tanks (measured, not only the law) ...
+        assert (rows["period_error"].abs() <= sl.target(N)).all(), (N, s, rows["period_error"].values)
+        # ... and every cheaper support misses it in at least one tank
+        for cheaper in [x for x in sl.AUTO_SUPPORTS if x < s]:
+            c = w[(w.N == N) & (w.support.round(3) == cheaper)]
+            assert (c["period_error"].abs() > sl.target(N)).any(), (N, cheaper)
 
 
 def test_auto_support_scenes_that_do_and_do_not_trigger_it():

@@ -1,8 +1,9 @@
 """Validation against linear theory at N >= 10 (minutes each): run with ``pytest -m slow``.
 
-* Free decay of mode (1,0) in a non-square tank (docs/model.md §9.2, §10.3): period within 3 % of linear
-  theory; the amplitude decays; for a viscous liquid with no-slip walls the decay rate is compared
-  with the Stokes-layer theory and the ratio printed (SPH at these resolutions cannot resolve the
+* Free decay of mode (1,0) with the default (auto) kernel support, the paper's tank and a non-square
+  one (docs/model.md §9.2, §10.3): period within 1.5 % of linear theory at N = 6 and 1 % at N = 10
+  (issue 14); for castor oil with no-slip walls the period is compared with the viscous theory and
+  the decay rate with the Stokes-layer theory (SPH at these resolutions cannot resolve the
   3.8-5.4 mm Stokes layers: expect over-prediction, docs/model.md §10.3).
 * Linear forced response away from resonance (docs/model.md §10.5): sigma/sigma1 = 0.7, A/L = 0.005, wall
   elevation and force amplitude within 15 %.
@@ -15,6 +16,7 @@ import pytest
 from conftest import PAPER_TANK
 from solver import analysis as an
 from solver.case import resolve
+from solver.decay import decay_raw, fit_damped, viscous_linear
 from solver.simulation import run_case
 
 pytestmark = pytest.mark.slow
@@ -33,35 +35,43 @@ def _decay_case(liquid, N, periods=4, model=None):
                     "output": {"sample_every_periods": 0.02}, "model": model or {}})
 
 
-# Measured (castor oil, x_cm): period error -3.45 % at N = 10, -2.42 % at N = 12 (water -2.76 %),
-# converging about as 1/N; the 3 % target of the solver issue is not met at N = 10 with the paper's
-# kernel support 2h = 2.7 dx.  The error is a small-support quadrature effect: at N = 6 it is
-# -4.7 % (2.7 dx), -1.1 % (3.0 dx), +1.1 % (3.4 dx); at N = 10 with 2h = 3.0 dx it is -1.44 %.
-N10_PERIOD = pytest.mark.xfail(strict=True, reason="period 3.45 % short of linear theory at N = 10")
-
-
-@pytest.mark.parametrize("liquid,N,support", [pytest.param("castor_oil", 10, 2.7, marks=N10_PERIOD),
-                                              ("castor_oil", 10, 3.0), ("castor_oil", 12, 2.7),
-                                              ("water", 12, 2.7)])
-def test_free_decay_period_and_damping(liquid, N, support):
-    case = _decay_case(liquid, N, model={"kernel_support": support})
+# Targets of issue 14 with the default (auto) kernel support: the period of mode (1,0) within
+# 1.5 % of linear theory at N >= 6 and within 1 % at N >= 10, in the paper's tank and in the
+# non-square one (water, free-slip: the inviscid period).  The table behind the auto rule is
+# reference_results/decay/decay.csv (docs/validation.md).
+@pytest.mark.parametrize("tank,N", [("paper", 6), ("paper", 10), ("rect", 6), ("rect", 10)])
+def test_free_decay_period_meets_the_target_with_the_auto_support(tank, N):
+    raw = decay_raw(tank, "water", N, None)
+    case = resolve(raw)
     r = run_case(case)
     s = r["series"]
-    t, x = s["t"], s["x_cm"]
-    T = an.oscillation_period(t, x)
-    T_lin = 2 * math.pi / case.sigma1
-    assert abs(T / T_lin - 1) < 0.03, (T, T_lin)
-    gamma = an.envelope_decay_rate(t, x)
-    assert gamma > 0  # the amplitude decays
-    g_th = an.linear_damping_rate(case.length, case.width, case.depth, case.nu,
-                                  case.boundary == "no-slip")
-    print(f"\n{liquid} N={N} 2h={support}dx: T = {T:.4f} s (linear {T_lin:.4f}, {100 * (T / T_lin - 1):+.2f} %), "
-          f"gamma = {gamma:.4f} 1/s, theory ({case.boundary}) {g_th:.4f} 1/s, "
-          f"ratio {gamma / g_th:.2f}")
-    if case.boundary == "no-slip":
-        assert 1 / DECAY_FACTOR < gamma / g_th < DECAY_FACTOR
+    fit = fit_damped(s["t"], s["x_cm"], t_from=0.25 * case.T1)
+    err = case.sigma1 / fit["omega"] - 1
+    target = 0.01 if N >= 10 else 0.015
+    print(f"\n{tank} N={N} 2h={case.model['kernel_support']:g}dx (auto): period error "
+          f"{100 * err:+.2f} % (law {100 * case.period_error_expected:+.2f} %), damping ratio "
+          f"{100 * fit['gamma'] / fit['omega']:.2f} %")
+    assert abs(err) <= target, (err, target)
+    assert fit["gamma"] > 0
     e, b = s["E_diss"], s["E_diss_balance"]
     assert abs(e[-1] - b[-1]) < 0.02 * abs(e[-1])
+
+
+@pytest.mark.parametrize("N", [10, 12])
+def test_free_decay_no_slip_castor_oil_against_the_viscous_theory(N):
+    """No-slip castor oil: damping within DECAY_FACTOR of the Stokes-layer theory, period against
+    the viscous theory (the Stokes layers lengthen it by 2.1 % in this tank)."""
+    case = _decay_case("castor_oil", N)
+    r = run_case(case)
+    s = r["series"]
+    fit = fit_damped(s["t"], s["x_cm"], t_from=0.25 * case.T1)
+    sig_v, g_th = viscous_linear(case.length, case.width, case.depth, case.nu, True)
+    err = sig_v / fit["omega"] - 1
+    print(f"\ncastor_oil N={N} 2h={case.model['kernel_support']:g}dx: period error {100 * err:+.2f} % "
+          f"vs the viscous theory ({100 * (case.sigma1 / fit['omega'] - 1):+.2f} % vs the inviscid), "
+          f"damping {fit['gamma']:.4f} 1/s, theory {g_th:.4f} 1/s, ratio {fit['gamma'] / g_th:.2f}")
+    assert abs(err) < 0.03
+    assert 1 / DECAY_FACTOR < fit["gamma"] / g_th < DECAY_FACTOR
 
 
 def test_linear_forced_response_away_from_resonance():
