@@ -10,6 +10,8 @@ rule case_file:
     params:
         # only this case: a change elsewhere in the config reruns nothing
         raw=lambda wc: case_raw_spec(MATRICES[wc.prefix][0], MATRICES[wc.prefix][1][wc.run]),
+        # a new solver version (a changed default, e.g. an auto rule) reruns every case
+        solver_version=SOLVER_VERSION,
     localrule: True
     conda:
         "../envs/sph-slosh.yaml"

@@ -26,6 +26,7 @@ rule study_case:
         f"{SR}/logs/study_case/{{sname}}.log",
     params:
         raw=lambda wc: ALL_STUDY[wc.sname][1],
+        solver_version=SOLVER_VERSION,  # a new solver version reruns the study
     localrule: True
     conda:
         "../envs/sph-slosh.yaml"
