@@ -54,6 +54,7 @@ SUBCONFIGS = {
 for _prefix, _cfg in SUBCONFIGS.items():
     if _cfg is None:
         continue
+    validate(_cfg, "workflow/schemas/config.schema.yaml")  # a section's values, e.g. convergence.yaml
     check_windows(_cfg)
     try:
         check_config(_cfg)
@@ -120,13 +121,18 @@ rule regimes:
 rule settings:
     # the settings comparison of the `settings:` section (under <results>/settings)
     input:
-        f"{SETR}/tables/settings.csv",
-        f"{SETR}/tables/settings.md",
+        lambda wc: section_target(MATRICES, SETR,
+                                  [f"{SETR}/tables/settings.csv", f"{SETR}/tables/settings.md"],
+                                  "snakemake settings: the config has no `settings:` section "
+                                  "(docs/campaign.md, 'Settings and convergence toward Table II')"),
 
 
 rule convergence:
     # the convergence campaign of config/convergence.yaml (under <results>/convergence)
     input:
-        f"{CR}/convergence.csv",
-        f"{CR}/convergence.md",
-        f"{CR}/figures/convergence.png",
+        lambda wc: section_target(MATRICES, CR,
+                                  [f"{CR}/convergence.csv", f"{CR}/convergence.md",
+                                   f"{CR}/figures/convergence.png"],
+                                  f"snakemake convergence: no convergence config (config key "
+                                  f"convergence_config = {config.get('convergence_config')!r}: "
+                                  "file not found)"),

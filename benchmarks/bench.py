@@ -4,7 +4,7 @@ usage: python benchmarks/bench.py [--N 10 15 20 40] [--time 0.2] [--time40 0.02]
                                    [--repeat 3] [--precision float64|float32] [--support auto|S]
                                    [--profile]
 
-Prints, per N: the kernel support 2h/dx it ran (auto: 3.3 at N = 10-12, 2.7 from N = 13), fluid particles, steps, mean dt, fluid-particle-steps per second, wall seconds per
+Prints, per N: the kernel support 2h/dx it ran (auto: 3.3 from N = 8), fluid particles, steps, mean dt, fluid-particle-steps per second, wall seconds per
 simulated second, peak RSS, the RSS after each repeated run (equal values: no allocation that grows
 with time), threads and the machine load.  Each N runs in a fresh subprocess (so the peak RSS is
 that of N alone); a short compiling/warm-up run is discarded and the median of --repeat timed runs

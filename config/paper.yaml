@@ -6,7 +6,10 @@ tank: {length: 0.5901, width: 0.5901, height: 0.6}
 fill_height: 0.2998
 forcing: {amplitude: 0.0092, period: 0.9059, ramp_periods: 15}
 duration_periods: 85
-model: {}
+# The paper's kernel support 2h = 2.7 dx, as the paper ran it (the auto rule would take 3.3 dx at
+# N = 40-80 from the period-error law extrapolated beyond its measured N = 5-12, at 1.4x the cost;
+# docs/validation.md "Numerical natural frequency and damping").
+model: {kernel_support: 2.7}
 model_per_liquid: {}
 output: {sample_every_periods: 0.025}
 analysis: {window_periods: 20, swirl_ratio: 0.3, swirl_persist: 3}

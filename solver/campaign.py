@@ -9,6 +9,7 @@ import copy
 import json
 import math
 import os
+import re
 
 import h5py
 import numpy as np
@@ -117,7 +118,7 @@ def case_raw_spec(config, spec):
                            spec.get("amplitude_ratio"), spec.get("realization"),
                            spec.get("variant"))
     if spec.get("variant") is not None:
-        apply_variant(raw, (config.get("variants") or {})[spec["variant"]])
+        apply_variant(raw, (config.get("variants") or {})[spec["variant"]], spec["variant"])
     forcing = raw["forcing"]
     if spec.get("frequency_ratio") is not None:
         from .case import natural_frequency
@@ -150,13 +151,17 @@ def case_raw(config, liquid, n):
     return raw
 
 
-def apply_variant(raw, knobs):
+def apply_variant(raw, knobs, name="?"):
     """Apply a campaign variant (a mapping of model keys) to a case mapping, in place.  The key
     sound_speed_factor means c0 = factor x the auto value 10 sqrt(2 g H)."""
     knobs = dict(knobs or {})
     factor = knobs.pop("sound_speed_factor", None)
     raw["model"].update(copy.deepcopy(knobs))
     if factor is not None:
+        if isinstance(factor, bool) or not isinstance(factor, (int, float)) or not factor > 0:
+            raise ValueError(f"campaign key 'variants.{name}.sound_speed_factor': "
+                             f"got {factor!r}; allowed: a number > 0 (c0 as a multiple of the "
+                             "automatic value)")
         probe = copy.deepcopy(raw)
         probe["model"]["sound_speed"] = "auto"
         raw["model"]["sound_speed"] = float(factor) * resolve(probe).c0
@@ -180,6 +185,9 @@ def check_config(config):
                 raise ValueError(f"campaign key '{key}.{liquid}': not one of the campaign's "
                                  "liquids (" + ", ".join(liquids) + ")")
     for name, knobs in (config.get("variants") or {}).items():
+        if not re.fullmatch(r"[A-Za-z0-9_.+-]+", str(name)):
+            raise ValueError(f"campaign key 'variants.{name}': not a valid variant name; allowed: "
+                             "letters, digits and _ . + - (it becomes part of file names)")
         if not isinstance(knobs, dict):
             raise ValueError(f"campaign key 'variants.{name}': got {knobs!r}; allowed: a mapping "
                              "of model keys (and sound_speed_factor)")

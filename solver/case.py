@@ -422,7 +422,7 @@ def _derive(case: Case, sigma1: float, T1: float) -> None:
     # Kernel support (issue 14): auto = the cheapest support whose measured period error of mode
     # (1,0) meets the target at this N (solver/support_law.py); the resolved number replaces
     # "auto" in the model mapping, so that everything downstream sees 2h/dx.
-    from .support_law import auto_kernel_support, expected_period_error
+    from .support_law import FIT_RANGE, auto_kernel_support, expected_period_error
     if m["kernel_support"] == "auto":
         m["kernel_support"], why = auto_kernel_support(case.resolution)
         dec["kernel_support"] = why
@@ -431,7 +431,10 @@ def _derive(case: Case, sigma1: float, T1: float) -> None:
         e = expected_period_error(case.resolution, m["kernel_support"])
         dec["kernel_support"] = (f"2h = {m['kernel_support']:g} dx set by the user"
                                  + (f" (expected period error of mode (1,0) at N = {case.resolution}: "
-                                    f"{100 * e:+.2f} %)" if e == e else
+                                    f"{100 * e:+.2f} %"
+                                    + ("" if FIT_RANGE[0] <= case.resolution <= FIT_RANGE[1]
+                                       else ", the law extrapolated")
+                                    + ")" if e == e else
                                     " (no measured period-error law for this support)"))
     case.h = 0.5 * m["kernel_support"] * case.dx
     case.period_error_expected = expected_period_error(case.resolution, m["kernel_support"])

@@ -214,11 +214,14 @@ def numerical_mode_line(case):
     if not math.isfinite(case.period_error_expected):
         return ("numerical mode no measured period-error law for 2h = "
                 f"{case.model['kernel_support']:g} dx: sigma1 of the discretised tank unknown")
+    from .support_law import FIT_RANGE
     sig = 2 * math.pi / case.period
+    extra = ("" if FIT_RANGE[0] <= case.resolution <= FIT_RANGE[1] else
+             f", extrapolated: the law is measured at N = {FIT_RANGE[0]}-{FIT_RANGE[1]}")
     return (f"numerical mode expected sigma1 of the discretised tank {case.sigma1_numerical:.5g} rad/s "
             f"(period error {100 * case.period_error_expected:+.2f} % at N = {case.resolution}, "
-            f"2h = {case.model['kernel_support']:g} dx): forcing sigma/sigma1 = {sig / case.sigma1:.4g} "
-            f"of the theory, {case.sigma_ratio_numerical:.4g} of the discretised tank")
+            f"2h = {case.model['kernel_support']:g} dx{extra}): forcing sigma/sigma1 = {sig / case.sigma1:.4f} "
+            f"of the theory, {case.sigma_ratio_numerical:.4f} of the discretised tank")
 
 
 def main(argv=None):

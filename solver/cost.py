@@ -76,8 +76,14 @@ SUPPORT_REFERENCE = 2.7
 PAIR_LOOP_SHARE = 0.85
 
 
-def support_factor(support):
-    return 1.0 + PAIR_LOOP_SHARE * ((float(support) / SUPPORT_REFERENCE) ** 3 - 1.0)
+# Memory per particle grows less (the neighbour lists, not the particle rows): peak RSS above the
+# base at N = 20 (30,420 particles, benchmarks/bench.py --time 0.01, one thread, 2026-12-15):
+# 47 MB with 2.7 dx, 73 MB with 3.3 dx, i.e. x 1 + 0.66 ((s / 2.7)^3 - 1).
+MEMORY_NEIGHBOUR_SHARE = 0.66
+
+
+def support_factor(support, share=PAIR_LOOP_SHARE):
+    return 1.0 + share * ((float(support) / SUPPORT_REFERENCE) ** 3 - 1.0)
 
 
 # The relative error of the wall-time estimate against the measured campaign runs (docs).
@@ -140,7 +146,8 @@ def estimate(case, threads=1, jobs=1, cached=None, speed=None):
     run_s = steps * per_step * (slosh_factor(case.resolution) if moving else 1.0)
     return {"wall_s": compile_s + settle_s + run_s, "compile_s": compile_s, "settle_s": settle_s,
             "run_s": run_s, "settle_steps": settle, "steps": steps,
-            "memory_mb": MEMORY_BASE_MB + MEMORY_PER_PARTICLE_MB * n, "cached": cached,
+            "memory_mb": MEMORY_BASE_MB + MEMORY_PER_PARTICLE_MB * n * support_factor(
+                case.model["kernel_support"], MEMORY_NEIGHBOUR_SHARE), "cached": cached,
             "uncertainty": UNCERTAINTY, "speed_factor": factor, "speed_source": factor_source}
 
 

@@ -72,8 +72,8 @@ def fit_damped(t, x, t_from=0.0):
     """Least-squares fit x(t) = c + A exp(-gamma t) cos(omega t + phi) over t >= t_from.
 
     Start values from the upward zero crossings (omega) and the half-period extrema (gamma), then
-    Gauss-Newton on the five parameters.  Returns a dict: omega, gamma, amplitude, phase, offset,
-    rms (residual rms / amplitude).
+    Gauss-Newton on the five parameters.  Returns a dict: omega, gamma, amplitude and phase (at
+    the first sample t >= t_from), offset, rms (residual rms / amplitude).
     """
     t = np.asarray(t, dtype=float)
     x = np.asarray(x, dtype=float)
@@ -141,16 +141,18 @@ def fit_error_law(N, err, p_grid=np.linspace(0.5, 4.0, 351)):
         if best is None or ss < best[0]:
             best = (ss, p, coef)
     ss, p, (e_inf, b) = best
+    # an exponent at the edge of the grid: the data do not pin the order (nor e_inf) down
+    at_bound = bool(p <= p_grid[0] + 1e-12 or p >= p_grid[-1] - 1e-12)
     return {"e_inf": float(e_inf), "b": float(b), "p": float(p),
-            "rms": float(math.sqrt(ss / len(N)))}
+            "rms": float(math.sqrt(ss / len(N))), "p_at_bound": at_bound}
 
 
 # ----------------------------------------------------------------------------------------------
 # The sweep
 def decay_raw(tank_key, scene_key, N, support, duration=DECAY_TIME):
+    """The free-decay case of one table row (support None: the auto kernel support)."""
     tk = TANKS[tank_key]
     sc = SCENES[scene_key]
-    """The free-decay case of one table row (support None: the auto kernel support)."""
     return {"name": f"decay_{tank_key}_{scene_key}_N{N}_s{support if support is not None else 'auto'}",
             "tank": dict(tk["tank"]), "fill_height": tk["fill_height"], "liquid": sc["liquid"],
             "resolution": int(N), "end_time": float(duration),
@@ -354,7 +356,10 @@ def decay_markdown(df, fits):
             if f:
                 lines.append(f"- 2h = {s:g} dx: e(N) = {100 * f['e_inf']:+.2f} % + {100 * f['b']:.3g} % "
                              f"N^-{f['p']:.2f} (fit over N = {FIT_RANGE[0]}-{FIT_RANGE[1]}, rms "
-                             f"{100 * f['rms']:.2f} %)")
+                             f"{100 * f['rms']:.2f} %"
+                             + ("; the exponent sits at the edge of the fitted range 0.5-4: the "
+                                "data do not determine the order, nor e_inf, well" if f.get("p_at_bound") else "")
+                             + ")")
         lines.append("")
     return "\n".join(lines) + "\n"
 

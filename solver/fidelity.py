@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pandas as pd
 
 from . import analysis as an
 from .campaign import PAPER_P_DISS, markdown_table
@@ -53,10 +54,14 @@ def settings_table(dissipation, base="default"):
                    "wall_seconds_per_run": per_run, "status": r["status"]}
             if b is not None:
                 row["change_vs_default"] = (r["P_diss_W"] - b["P_diss_W"]) / b["P_diss_W"]
-                ci = np.nan_to_num(r["P_diss_ci95_W"]) + np.nan_to_num(b["P_diss_ci95_W"])
-                row["beyond_spread"] = bool(abs(r["P_diss_W"] - b["P_diss_W"]) > ci) if ci > 0 \
-                    else False
+                ci = r["P_diss_ci95_W"] + b["P_diss_ci95_W"]
+                # unknown (None) without two realizations on each side: no interval to compare
+                row["beyond_spread"] = (bool(abs(r["P_diss_W"] - b["P_diss_W"]) > ci)
+                                        if np.isfinite(ci) else None)
                 row["cost_vs_default"] = per_run / (b["wall_seconds"] / max(1, b["n_realizations"]))
+            else:
+                row.update(change_vs_default=math.nan, beyond_spread=None,
+                           cost_vs_default=math.nan)
             rows.append(row)
     out = pd.DataFrame(rows)
     out["abs_rel_diff_paper_N80"] = out["rel_diff_paper_N80"].abs()
@@ -76,7 +81,7 @@ def recommendations(table, base="default"):
             "variant": best["variant"], "P_diss_W": float(best["P_diss_W"]),
             "rel_diff_paper_N80": float(best["rel_diff_paper_N80"]),
             "default_rel_diff_paper_N80": float(b["rel_diff_paper_N80"].iloc[0]) if len(b) else math.nan,
-            "beyond_spread": bool(best.get("beyond_spread", False)),
+            "beyond_spread": best.get("beyond_spread"),
             "cost_vs_default": float(best.get("cost_vs_default", math.nan)),
         }
     return out
@@ -90,7 +95,8 @@ def settings_markdown(table, recs, variants, base="default"):
              "mean of K realizations +- the 95 % confidence interval of the mean; `beyond_spread` "
              "says whether the change from the default settings exceeds the two intervals "
              "together (otherwise it is not distinguishable from the chaotic spread with these "
-             "K). Cost: wall time per run relative to the default.", "",
+             "K). Cost: wall time per run relative to the default (the first run of each kernel "
+             "support also settles the lattice, ~5 % of a run here).", "",
              "Variants: " + "; ".join(f"`{k}` = {v}" for k, v in variants.items()), ""]
     show = table[["liquid", "variant", "K", "P_diss_W", "P_diss_ci95_W", "P_input_W",
                   "rel_diff_paper_N80", "change_vs_default", "beyond_spread", "cost_vs_default",
@@ -102,8 +108,10 @@ def settings_markdown(table, recs, variants, base="default"):
                      f"{100 * r['rel_diff_paper_N80']:+.0f} % from the paper's N = {REFERENCE_N} "
                      f"(default: {100 * r['default_rel_diff_paper_N80']:+.0f} %); "
                      + ("the change from the default is beyond the realizations' spread"
-                        if r["beyond_spread"] else
-                        "within the realizations' spread of the default")
+                        if r["beyond_spread"] is True else
+                        "within the realizations' spread of the default"
+                        if r["beyond_spread"] is False else
+                        "no spread to compare with (fewer than two realizations)")
                      + (f", cost {r['cost_vs_default']:.2f}x" if r["cost_vs_default"] == r["cost_vs_default"] else ""))
     return "\n".join(lines) + "\n"
 
@@ -120,21 +128,29 @@ def convergence_table(dissipation):
     for liquid, g in df.groupby("liquid", sort=False):
         g = g.sort_values("N")
         done = g[(g["status"] == "complete") & np.isfinite(g["P_diss_W"])]
-        if len(done) >= 3:
+        supports = (done.sort_values("N", ascending=False)["kernel_support"].head(3)
+                    if "kernel_support" in done else pd.Series(dtype=float))
+        mixed = supports.nunique() > 1
+        if len(done) >= 3 and not mixed:
             rich = an.richardson(1.0 / done["N"].values, done["P_diss_W"].values)
         else:
             rich = {"p": math.nan, "f_extrapolated": math.nan, "gci_fine": math.nan,
                     "oscillatory": False}
+        rich["mixed_supports"] = bool(mixed)
         ref = paper_reference(liquid)
         for _, r in g.iterrows():
             rows.append({"liquid": liquid, "N": int(r["N"]), "K": int(r["n_realizations"]),
-                         "status": r["status"], "P_diss_W": r["P_diss_W"],
+                         "status": r["status"],
+                         "kernel_support": r.get("kernel_support", math.nan),
+                         "sigma_ratio_numerical": r.get("sigma_ratio_numerical", math.nan),
+                         "P_diss_W": r["P_diss_W"],
                          "P_diss_ci95_W": r["P_diss_ci95_W"], "P_diss_min_W": r["P_diss_min_W"],
                          "P_diss_max_W": r["P_diss_max_W"], "P_input_W": r["P_input_W"],
                          "quasi_periodic": r["quasi_periodic"], "regime": r["regime"],
                          "P_diss_paper_N80_W": ref,
                          "rel_diff_paper_N80": (r["P_diss_W"] - ref) / ref,
                          "observed_order": rich["p"], "oscillatory": rich["oscillatory"],
+                         "mixed_supports": rich["mixed_supports"],
                          "P_diss_richardson_W": rich["f_extrapolated"],
                          "gci_fine": rich["gci_fine"],
                          "wall_seconds": r["wall_seconds"]})
@@ -150,9 +166,9 @@ def convergence_markdown(table, wall_note=""):
              ""]
     if wall_note:
         lines += [wall_note, ""]
-    lines.append(markdown_table(table[["liquid", "N", "K", "status", "P_diss_W", "P_diss_ci95_W",
-                                       "P_input_W", "rel_diff_paper_N80", "regime",
-                                       "wall_seconds"]]))
+    lines.append(markdown_table(table[["liquid", "N", "K", "status", "kernel_support",
+                                       "P_diss_W", "P_diss_ci95_W", "P_input_W",
+                                       "rel_diff_paper_N80", "regime", "wall_seconds"]]))
     lines += ["", "## Per liquid", ""]
     for liquid, g in table.groupby("liquid", sort=False):
         done = g[g["status"] == "complete"]
@@ -167,7 +183,10 @@ def convergence_markdown(table, wall_note=""):
         if 10 not in set(done["N"]):
             words += "; N = 10 not complete yet"
         p = g["observed_order"].iloc[0]
-        if p == p:
+        if g["mixed_supports"].iloc[0]:
+            words += ("; no observed order: the three finest N ran with different kernel supports "
+                      "(not one discretisation family)")
+        elif p == p:
             words += (f"; observed order {p:.2g}"
                       + (" (oscillatory)" if g["oscillatory"].iloc[0] else "")
                       + f", Richardson {g['P_diss_richardson_W'].iloc[0]:.3g} W, "

@@ -61,21 +61,16 @@ def target(N):
 
 
 def auto_kernel_support(N):
-    """(support, reason).  Inside the measured range: the cheapest support whose expected
-    |period error| at N meets the target (1 % from N = 10 on, 1.5 % below) in both tanks of the
-    table; if none does, the one with the smallest error.  Finer than the measured range: the paper's 2h = 2.7 dx (the law is
-    not measured there; its extrapolation is quoted)."""
+    """(support, reason): the cheapest support whose expected |period error| at N meets the target
+    (1 % from N = 10 on, 1.5 % below) in both tanks of the table; if none does, the one with the
+    smallest error.  Outside the measured range N = 5-12 the laws are extrapolated, and the reason
+    says so."""
     errs = {s: worst_period_error(N, s) for s in AUTO_SUPPORTS}
     listing = ", ".join(f"{s:g} dx: {100 * e:+.2f} %" for s, e in errs.items())
-    if N > FIT_RANGE[1]:
-        return PAPER_SUPPORT, (
-            f"2h = {PAPER_SUPPORT:g} dx (the seed paper's): N = {N} is finer than the measured range "
-            f"of the period-error law (N = {FIT_RANGE[0]}-{FIT_RANGE[1]}); its extrapolation "
-            f"(unmeasured) gives {listing}")
     ok = [s for s in AUTO_SUPPORTS if abs(errs[s]) <= target(N)]
-    where = ("" if N >= FIT_RANGE[0] else
-             f" (N = {N} is below the fitted range N = {FIT_RANGE[0]}-{FIT_RANGE[1]}: the law is "
-             "extrapolated)")
+    where = ("" if FIT_RANGE[0] <= N <= FIT_RANGE[1] else
+             f" (N = {N} is outside the measured range N = {FIT_RANGE[0]}-{FIT_RANGE[1]}: the "
+             "laws are extrapolated)")
     if ok:
         s = min(ok)
         why = (f"2h = {s:g} dx: the cheapest support whose expected period error of mode (1,0) "

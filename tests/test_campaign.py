@@ -245,3 +245,33 @@ def test_regimes_target_runs_its_own_matrix(tmp_path):
     assert list(regimes["frequency_ratio"]) == [0.8, 1.0]
     assert (res / "figures" / "regime_map.png").exists()
     assert not (tmp_path / "results" / "tables").exists()  # the campaign itself did not run
+
+
+def test_settings_and_convergence_targets_run_their_own_matrices(tmp_path):
+    """snakemake settings (model variants x K) and snakemake convergence (N series with its own
+    realizations per N) end to end on the tiny config (issue 14)."""
+    shutil.copytree(os.path.join(REPO, ".test", "config"), tmp_path / "config")
+    cfg = tmp_path / "config" / "config.yaml"
+    cfg.write_text(cfg.read_text() + (
+        "settings:\n  liquids: [water]\n  resolutions: [4]\n  realizations: 2\n"
+        "  variants: {default: {}, c0_x0.7: {sound_speed_factor: 0.7}}\n"
+        "convergence_config: config/convergence.yaml\n"))
+    (tmp_path / "config" / "convergence.yaml").write_text(
+        "liquids: [water]\nresolutions: [3, 4, 5]\nrealizations: 1\n"
+        "realizations_per_resolution: {5: 2}\n")
+    r = snakemake(tmp_path, "settings", "convergence", "-c2", "-q")
+    assert r.returncode == 0, r.stderr[-3000:]
+    res = tmp_path / "results"
+    st = pd.read_csv(res / "settings" / "tables" / "settings.csv")
+    assert sorted(st["variant"]) == ["c0_x0.7", "default"] and (st["K"] == 2).all()
+    assert st.set_index("variant").loc["default", "change_vs_default"] == 0
+    assert "Closest to the paper" in (res / "settings" / "tables" / "settings.md").read_text()
+    conv = pd.read_csv(res / "convergence" / "convergence.csv")
+    assert list(conv["N"]) == [3, 4, 5] and list(conv["K"]) == [1, 1, 2]
+    assert conv["P_diss_W"].gt(0).all() and (conv["status"] == "complete").all()
+    # three complete N: the observed order column is filled in (a number, or nan when the three
+    # values are not monotonic) and the summary names the finest N
+    assert conv["observed_order"].nunique(dropna=False) == 1
+    assert "finest complete N = 5" in (res / "convergence" / "convergence.md").read_text()
+    assert (res / "convergence" / "figures" / "convergence.png").stat().st_size > 10_000
+    assert not (res / "tables").exists()  # the campaign itself did not run

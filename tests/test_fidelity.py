@@ -106,9 +106,13 @@ def test_auto_support_scenes_that_do_and_do_not_trigger_it():
     # a coarse run (N = 6): the paper's 2.7 dx is 3 % short in period -> a larger support
     s6, why6 = sl.auto_kernel_support(6)
     assert s6 > sl.PAPER_SUPPORT and "cheapest" in why6
-    # beyond the measured range the paper's value is kept, and the reason says the law is unmeasured there
+    # beyond the measured range the rule works on the extrapolated laws, and says so
     s40, why40 = sl.auto_kernel_support(40)
-    assert s40 == sl.PAPER_SUPPORT and "measured" in why40
+    assert "extrapolated" in why40 and "extrapolated" not in sl.auto_kernel_support(10)[1]
+    assert abs(sl.worst_period_error(40, s40)) <= sl.target(40)
+    # no support meets the target at N = 4 (measured): the one with the smallest error, said so
+    s4, why4 = sl.auto_kernel_support(4)
+    assert "no support meets" in why4
 
 
 def _raw(N=6, **model):

@@ -120,6 +120,9 @@ def test_info_estimates_the_default_campaign_within_30_percent_of_its_measured_w
             speed = float(json.load(fh)["speed_factor"])
     with open(os.path.join(ROOT, "config", "config.yaml"), encoding="utf-8") as fh:
         config = yaml.safe_load(fh)
+    # both campaigns ran with the kernel support of sph-slosh <= 0.2.0, 2h = 2.7 dx (the auto
+    # rule of 0.3.0 gives 3.0 dx at N = 5 and 7; the model scales with it, solver.cost)
+    config["model"] = dict(config.get("model") or {}, kernel_support=2.7)
     files = sorted(glob.glob(os.path.join(ROOT, folder, "benchmarks", "*.tsv")))
     assert len(files) >= 8
     errors = {}

@@ -1,5 +1,5 @@
 # One case file and one solver job per run of a matrix ({prefix}: the campaign's results folder,
-# or <results>/regimes for the regime map; {run}: {liquid}_N{N}[_f{ratio}][_a{ratio}][_r{k}]).
+# or <results>/regimes, settings, convergence; {run}: {liquid}_N{N}[_v-{variant}][_f{ratio}][_a{ratio}][_r{k}]).
 
 
 rule case_file:

@@ -111,6 +111,9 @@ def scheduler_requests(config, runs):
 
 
 SECTIONS = ("regimes", "settings", "study", "convergence_config")
+# keys that shape a matrix: a section config starts without the campaign's
+MATRIX_KEYS = ("sweep", "variants", "realizations_per_liquid", "realizations_per_resolution",
+               "resolutions_per_liquid")
 
 
 def section_config(config, name, section=None):
@@ -123,28 +126,40 @@ def section_config(config, name, section=None):
     if not section:
         return None
     cfg = copy.deepcopy({k: v for k, v in config.items() if k not in SECTIONS})
+    # the shape of the campaign's own matrix is not inherited: a section names its own
+    for k in MATRIX_KEYS:
+        cfg[k] = {}
     for k, v in copy.deepcopy(section).items():
         if k in ("analysis", "output") and isinstance(v, dict):
             cfg[k] = {**cfg.get(k, {}), **v}
         else:
             cfg[k] = v
     cfg["results"] = f"{config['results']}/{name}"
-    for k in ("realizations_per_liquid", "realizations_per_resolution", "resolutions_per_liquid",
-              "variants"):
-        cfg.setdefault(k, {})
+    if name == "settings" and "default" not in (cfg.get("variants") or {}):
+        raise WorkflowError("invalid campaign config: campaign key 'settings.variants': needs a "
+                            "variant named 'default' ({} = the default settings), the reference "
+                            "of every comparison")
     return cfg
+
+
+def section_target(matrices, prefix, files, what):
+    """The inputs of a section's target, or a one-line error when the section is not configured."""
+    if prefix not in matrices:
+        raise WorkflowError(what)
+    return files
 
 
 def convergence_section(config, basedir):
     """The keys of the convergence campaign: the YAML file config["convergence_config"]
-    (relative to the repository root), or None when the file does not exist."""
+    (a relative path from the working directory, else from the repository root), or None when
+    the file does not exist."""
     path = config.get("convergence_config")
     if not path:
         return None
-    if not os.path.isabs(path):
+    if not os.path.isabs(path) and not os.path.exists(path):
         path = os.path.join(basedir, path)
     if not os.path.exists(path):
-        return None
+        return None  # `snakemake convergence` then says which file is missing (Snakefile)
     check_yaml_syntax([path])
     with open(path, encoding="utf-8") as fh:
         data = yaml.safe_load(fh) or {}
