@@ -78,8 +78,6 @@ study:
     les_off: {turbulence: none}
     cfl_1.2: {cfl: 1.2}
     no_slip: {boundary: no-slip}
-    shifting_band: {shifting_free_surface: band}
-    delta_C_half: {delta_constant: 1.111}
   stability_periods: 4
   extremes:
     N3: {resolution: 3}

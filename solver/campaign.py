@@ -241,6 +241,11 @@ def summarise_run(path, liquid, n, window_periods=20.0, swirl_ratio=0.3, swirl_p
     p_diss = an.dissipation_rate(t, s["E_diss"], window)
     p_in = an.mean_input_power(t, s["W_NF"], window)
     p_bal = an.dissipation_rate(t, s["E_diss_balance"], window)
+    # where P_diss goes: the viscous and eddy-viscosity terms (the model's physics) and the
+    # numerical terms (density diffusion, shifting, wall terms: E_N), docs/output.md
+    p_model = (an.dissipation_rate(t, s["E_V"], window) + an.dissipation_rate(t, s["E_V_turb"], window)
+               if "E_V" in s and "E_V_turb" in s else math.nan)
+    p_num = an.dissipation_rate(t, s["E_N"], window) if "E_N" in s else math.nan
     onset = an.swirl_onset(t, s["F_x"], s["F_y"], period, swirl_ratio, swirl_persist)
     direction = (an.rotation_direction(s["F_x"], s["F_y"], t, onset * period)
                  if onset is not None else "none")
@@ -273,6 +278,8 @@ def summarise_run(path, liquid, n, window_periods=20.0, swirl_ratio=0.3, swirl_p
         "P_diss_W": p_diss,
         "P_diss_balance_W": p_bal,
         "P_input_W": p_in,
+        "P_model_W": p_model,
+        "P_numerical_W": p_num,
         "closure_error": an.closure_error(s["E_diss"], s["E_diss_balance"]),
         "swirl_onset_T": onset if onset is not None else math.nan,
         "swirl_direction": direction,
@@ -328,7 +335,8 @@ def pool_case(rows):
                      str(first.get("status")) if len(rows) == 1 else
                      f"{len(done)} of {len(rows)} complete")
     for key, name in (("P_diss_W", "P_diss"), ("P_input_W", "P_input"),
-                      ("P_diss_balance_W", "P_diss_balance")):
+                      ("P_diss_balance_W", "P_diss_balance"), ("P_model_W", "P_model"),
+                      ("P_numerical_W", "P_numerical")):
         st = an.ensemble_stats([r.get(key) for r in done])
         out[f"{name}_W"] = st["mean"]
         if name == "P_diss":
@@ -385,7 +393,7 @@ def pool_realizations(rows):
 DISSIPATION_COLUMNS = ("liquid", "N", "case", "variant", "frequency_ratio", "amplitude_ratio", "status",
                        "n_realizations", "Re", "Re_paper_printed", "P_diss_W", "P_diss_std_W",
                        "P_diss_ci95_W", "P_diss_min_W", "P_diss_max_W", "P_input_W",
-                       "P_diss_balance_W", "quasi_periodic", "closure_error", "P_diss_paper_W",
+                       "P_diss_balance_W", "P_model_W", "P_numerical_W", "quasi_periodic", "closure_error", "P_diss_paper_W",
                        "rel_diff_paper", "swirl_fraction", "swirl_onset_T", "swirl_onset_min_T",
                        "swirl_onset_max_T", "swirl_onset_std_T", "swirl_direction", "regime",
                        "regime_counts", "t_end_T", "window_T", "boundary", "turbulence",

@@ -48,6 +48,8 @@ def settings_table(dissipation, base="default"):
                    "K": int(r["n_realizations"]), "P_diss_W": r["P_diss_W"],
                    "P_diss_ci95_W": r["P_diss_ci95_W"], "P_diss_min_W": r["P_diss_min_W"],
                    "P_diss_max_W": r["P_diss_max_W"], "P_input_W": r["P_input_W"],
+                   "P_model_W": r.get("P_model_W", math.nan),
+                   "numerical_fraction": r.get("P_numerical_W", math.nan) / r["P_diss_W"],
                    "quasi_periodic": r["quasi_periodic"], "regime": r["regime"],
                    "P_diss_paper_N80_W": ref,
                    "rel_diff_paper_N80": (r["P_diss_W"] - ref) / ref if ref == ref else math.nan,
@@ -81,7 +83,12 @@ def recommendations(table, base="default"):
             "variant": best["variant"], "P_diss_W": float(best["P_diss_W"]),
             "rel_diff_paper_N80": float(best["rel_diff_paper_N80"]),
             "default_rel_diff_paper_N80": float(b["rel_diff_paper_N80"].iloc[0]) if len(b) else math.nan,
-            "beyond_spread": best.get("beyond_spread"),
+            "beyond_spread": (None if best.get("beyond_spread") is None
+                              or pd.isna(best.get("beyond_spread"))
+                              else bool(best.get("beyond_spread"))),
+            "numerical_fraction": float(best.get("numerical_fraction", math.nan)),
+            "default_numerical_fraction": (float(b["numerical_fraction"].iloc[0]) if len(b)
+                                           else math.nan),
             "cost_vs_default": float(best.get("cost_vs_default", math.nan)),
         }
     return out
@@ -95,12 +102,15 @@ def settings_markdown(table, recs, variants, base="default"):
              "mean of K realizations +- the 95 % confidence interval of the mean; `beyond_spread` "
              "says whether the change from the default settings exceeds the two intervals "
              "together (otherwise it is not distinguishable from the chaotic spread with these "
-             "K). Cost: wall time per run relative to the default (the first run of each kernel "
-             "support also settles the lattice, ~5 % of a run here).", "",
+             "K). numerical_fraction: the share of P_diss from the numerical terms (density "
+             "diffusion, shifting, wall terms: E_N) rather than the viscous and eddy-viscosity "
+             "ones; a variant that gets closer to the paper by dissipating numerically is not "
+             "better physics. Cost: wall time per run relative to the default (the first run of "
+             "each kernel support also settles the lattice, ~5 % of a run here).", "",
              "Variants: " + "; ".join(f"`{k}` = {v}" for k, v in variants.items()), ""]
     show = table[["liquid", "variant", "K", "P_diss_W", "P_diss_ci95_W", "P_input_W",
-                  "rel_diff_paper_N80", "change_vs_default", "beyond_spread", "cost_vs_default",
-                  "regime", "status"]]
+                  "numerical_fraction", "rel_diff_paper_N80", "change_vs_default",
+                  "beyond_spread", "cost_vs_default", "regime", "status"]]
     lines.append(markdown_table(show))
     lines += ["", "## Closest to the paper, per liquid", ""]
     for liquid, r in recs.items():
@@ -112,7 +122,10 @@ def settings_markdown(table, recs, variants, base="default"):
                         "within the realizations' spread of the default"
                         if r["beyond_spread"] is False else
                         "no spread to compare with (fewer than two realizations)")
-                     + (f", cost {r['cost_vs_default']:.2f}x" if r["cost_vs_default"] == r["cost_vs_default"] else ""))
+                     + (f", cost {r['cost_vs_default']:.2f}x" if r["cost_vs_default"] == r["cost_vs_default"] else "")
+                     + (f"; numerical share of P_diss {100 * r['numerical_fraction']:.0f} % "
+                        f"(default {100 * r['default_numerical_fraction']:.0f} %)"
+                        if r["numerical_fraction"] == r["numerical_fraction"] else ""))
     return "\n".join(lines) + "\n"
 
 
