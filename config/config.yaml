@@ -44,6 +44,9 @@ regimes:
 # under <results>/settings (tables/settings.csv, settings.md).
 settings:
   resolutions: [6]
+  # frozen as it ran: the oils' wall as the auto rule gave it before this comparison (free-slip at
+  # N = 6); its `no_slip` row is what the wall rule of 0.3.0 now chooses for them
+  model_per_liquid: {sunflower_oil: {boundary: free-slip}, castor_oil: {boundary: free-slip}}
   duration_periods: 40
   analysis: {window_periods: 20}
   realizations: 2

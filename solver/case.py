@@ -18,7 +18,13 @@ from .liquids import LIQUIDS
 
 G = 9.81  # gravity [m/s^2], the value used throughout docs/model.md
 # Auto-decision thresholds (issue 6; README "Scene-adaptive model choice").
-BL_RESOLVED_FRACTION = 0.25  # no-slip when H/sqrt(Re) >= this fraction of dx
+# no-slip when the Stokes layers damp mode (1,0) by at least this damping ratio gamma_s / sigma1
+# (issue 14; docs/validation.md): water 0.092 %, sunflower oil 0.64 %, castor oil 0.93 %,
+# glycerin 3.2 % in the paper's tank.  0.2 % is about half the numerical damping ratio of the
+# finest measured setting (0.45 %, N = 12, 2h = 3.3 dx): below it the wall layers' effect is lost
+# in the numerical damping at any affordable N; above it the no-slip ghost walls reproduce the
+# layers' damping even unresolved (castor oil, N = 5-10: 0.75-1.6x the Stokes-layer theory).
+STOKES_DAMPING_MIN = 0.002
 LES_MIN_REYNOLDS = 1500.0  # LES when Re = sqrt(gH) H / nu >= this (glycerin 428, castor oil 4943)
 
 
@@ -477,26 +483,36 @@ def _derive(case: Case, sigma1: float, T1: float) -> None:
         case.u_max = float(m["shifting_u_max"])
         dec["shifting_u_max"] = f"U_max = {case.u_max} m/s set by the user"
 
-    # Wall condition (issue 6): no-slip only where the wall boundary layer carries dissipation
-    # that the resolution can see.  Thickness estimate: the seed paper's H / sqrt(Re) with
-    # Re = sqrt(g H) H / nu; threshold: BL_RESOLVED_FRACTION of a particle spacing.  At the paper's
-    # resolutions this reproduces its choices: water 0.06-0.11 dx (N = 40-80) -> free-slip; the
-    # oils >= 0.39 dx (sunflower oil at N = 40) -> no-slip.
+    # Wall condition (issue 6, rule of issue 14): no-slip where the Stokes layers on the walls and
+    # the bottom carry a physically significant part of the damping of mode (1,0): damping ratio
+    # zeta_s = gamma_s / sigma1 >= STOKES_DAMPING_MIN (linear theory, docs/model.md §10.3).  The rule
+    # does not depend on the resolution: the free-decay table shows the no-slip ghost walls giving
+    # the layers' damping even when the layer is far thinner than dx, and the settings comparison
+    # (N = 6) that no-slip raises the oils' P_diss by 35 % while its numerical share falls.  It
+    # reproduces the seed paper's choices (free-slip for water, no-slip for the oils).
     re_num = math.sqrt(G * H) * H / case.nu
     delta_bl = H / math.sqrt(re_num)
     ratio = delta_bl / case.dx
+    kx = math.pi / L
+    gamma_s = math.sqrt(case.nu * sigma1 / 2) * (1 / L + 1 / W + kx * (1 - 2 * H / L)
+                                                  / math.sinh(2 * kx * H))
+    zeta_s = gamma_s / sigma1
     if m["boundary"] == "auto":
-        case.boundary = "no-slip" if ratio >= BL_RESOLVED_FRACTION else "free-slip"
+        case.boundary = "no-slip" if zeta_s >= STOKES_DAMPING_MIN else "free-slip"
         dec["boundary"] = (
-            f"{case.boundary}: boundary layer H/sqrt(Re) = {delta_bl * 1e3:.3g} mm = {ratio:.3g} dx "
-            f"{'>=' if ratio >= BL_RESOLVED_FRACTION else '<'} {BL_RESOLVED_FRACTION} dx "
-            + ("(resolved enough for the wall friction to carry dissipation)" if ratio >= BL_RESOLVED_FRACTION
-               else "(the wall layer is invisible at this resolution; no-slip costs the same, "
-                    "set model.boundary: no-slip to impose it)")
-            + "; the rule reproduces the seed paper's choices at N = 40-80")
+            f"{case.boundary}: the Stokes layers damp mode (1,0) by zeta_s = gamma_s/sigma1 = "
+            f"{100 * zeta_s:.3g} % {'>=' if zeta_s >= STOKES_DAMPING_MIN else '<'} "
+            f"{100 * STOKES_DAMPING_MIN:g} % "
+            + ("(a physical part of the damping: the no-slip walls carry it, even with the layer "
+               f"H/sqrt(Re) = {delta_bl * 1e3:.3g} mm = {ratio:.3g} dx unresolved)"
+               if zeta_s >= STOKES_DAMPING_MIN else
+               "(negligible next to the numerical damping; a no-slip wall would only add eddy "
+               "viscosity at the wall; set model.boundary: no-slip to impose it)")
+            + "; the rule reproduces the seed paper's choices")
     else:
         case.boundary = m["boundary"]
-        dec["boundary"] = (f"{case.boundary} set by the user (boundary layer H/sqrt(Re) = "
+        dec["boundary"] = (f"{case.boundary} set by the user (Stokes-layer damping ratio "
+                           f"{100 * zeta_s:.3g} %, boundary layer H/sqrt(Re) = "
                            f"{delta_bl * 1e3:.3g} mm = {ratio:.3g} dx)")
     # Turbulence (issue 6): the Smagorinsky term only where the Reynolds number calls for it.
     if m["turbulence"] == "auto":

@@ -23,15 +23,22 @@ def test_boundary_rule_reproduces_the_paper_choices_at_its_resolutions(n):
         assert paper(oil, n).boundary == "no-slip", oil
 
 
-def test_boundary_rule_follows_resolution_and_says_why():
-    # the same oil: wall layer invisible at N = 5 (0.05 dx), resolved at N = 40 (0.39 dx)
-    coarse, fine = paper("sunflower_oil", 5), paper("sunflower_oil", 40)
-    assert coarse.boundary == "free-slip" and fine.boundary == "no-slip"
-    assert "H/sqrt(Re)" in coarse.decisions["boundary"] and "invisible" in coarse.decisions["boundary"]
-    assert "0.25 dx" in fine.decisions["boundary"]
+def test_boundary_rule_follows_the_stokes_layer_damping_not_the_resolution():
+    # issue 14: no-slip where the wall layers damp the mode by >= 0.2 % (the oils), at any N;
+    # free-slip for water (0.09 %)
+    for n in (5, 40):
+        assert paper("sunflower_oil", n).boundary == "no-slip"
+        assert paper("water", n).boundary == "free-slip"
+    c = paper("sunflower_oil", 5)
+    assert "zeta_s" in c.decisions["boundary"] and "unresolved" in c.decisions["boundary"]
+    assert "negligible" in paper("water", 5).decisions["boundary"]
+    # a liquid between the two: the threshold decides (nu such that zeta_s straddles 0.2 %)
+    thin, thick = paper({"density": 1000.0, "kinematic_viscosity": 2e-6}, 5), \
+        paper({"density": 1000.0, "kinematic_viscosity": 1e-5}, 5)
+    assert thin.boundary == "free-slip" and thick.boundary == "no-slip"
     # a user's choice always wins, and the decision says so
-    c = paper("sunflower_oil", 5, boundary="no-slip")
-    assert c.boundary == "no-slip" and "set by the user" in c.decisions["boundary"]
+    c = paper("sunflower_oil", 5, boundary="free-slip")
+    assert c.boundary == "free-slip" and "set by the user" in c.decisions["boundary"]
 
 
 def test_les_only_where_the_reynolds_number_calls_for_it():
