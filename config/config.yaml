@@ -57,8 +57,6 @@ settings:
     shifting_off: {shifting: false}
     c0_x0.7: {sound_speed_factor: 0.7}
     no_slip: {boundary: no-slip}
-    shifting_band: {shifting_free_surface: band}
-    delta_C_half: {delta_constant: 1.111}
 # Speed/accuracy study and stability map (`snakemake study --cores 2`, issue 6): one liquid, a
 # short window of the paper's case, swept in resolution and in the numerical knobs.
 study:

@@ -79,7 +79,15 @@ def recommendations(table, base="default"):
             continue
         best = g.loc[g["abs_rel_diff_paper_N80"].idxmin()]
         b = g[g["variant"] == base]
+        # the closest among the variants that do not get there by dissipating numerically: the
+        # numerical share of P_diss at most 5 points above the default's
+        share0 = float(b["numerical_fraction"].iloc[0]) if len(b) else math.nan
+        fair = g[g["numerical_fraction"] <= share0 + 0.05] if share0 == share0 else g.iloc[0:0]
+        fair_best = fair.loc[fair["abs_rel_diff_paper_N80"].idxmin()] if len(fair) else None
         out[liquid] = {
+            "variant_not_numerical": fair_best["variant"] if fair_best is not None else None,
+            "rel_diff_not_numerical": (float(fair_best["rel_diff_paper_N80"])
+                                       if fair_best is not None else math.nan),
             "variant": best["variant"], "P_diss_W": float(best["P_diss_W"]),
             "rel_diff_paper_N80": float(best["rel_diff_paper_N80"]),
             "default_rel_diff_paper_N80": float(b["rel_diff_paper_N80"].iloc[0]) if len(b) else math.nan,
@@ -125,7 +133,10 @@ def settings_markdown(table, recs, variants, base="default"):
                      + (f", cost {r['cost_vs_default']:.2f}x" if r["cost_vs_default"] == r["cost_vs_default"] else "")
                      + (f"; numerical share of P_diss {100 * r['numerical_fraction']:.0f} % "
                         f"(default {100 * r['default_numerical_fraction']:.0f} %)"
-                        if r["numerical_fraction"] == r["numerical_fraction"] else ""))
+                        if r["numerical_fraction"] == r["numerical_fraction"] else "")
+                     + (f". Closest without a larger numerical share: `{r['variant_not_numerical']}` "
+                        f"({100 * r['rel_diff_not_numerical']:+.0f} %)"
+                        if r.get("variant_not_numerical") else ""))
     return "\n".join(lines) + "\n"
 
 

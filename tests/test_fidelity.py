@@ -183,14 +183,20 @@ def _dissipation(rows):
 
 def test_settings_report_names_the_variant_closest_to_the_paper():
     d = _dissipation([
-        {"liquid": "water", "N": 6, "variant": "default", "n_realizations": 2, "P_diss_W": 4.0},
+        {"liquid": "water", "N": 6, "variant": "default", "n_realizations": 2, "P_diss_W": 4.0,
+         "P_numerical_W": 0.4},
         {"liquid": "water", "N": 6, "variant": "x", "n_realizations": 2, "P_diss_W": 7.0,
-         "wall_seconds": 30.0},
-        {"liquid": "water", "N": 6, "variant": "y", "n_realizations": 2, "P_diss_W": 4.1}])
+         "wall_seconds": 30.0, "P_numerical_W": 3.5},
+        {"liquid": "water", "N": 6, "variant": "y", "n_realizations": 2, "P_diss_W": 4.1,
+         "P_numerical_W": 0.4}])
     t = settings_table(d)
     recs = recommendations(t)
     assert recs["water"]["variant"] == "x"  # paper N = 80: 7.62 W
     assert recs["water"]["beyond_spread"] and recs["water"]["cost_vs_default"] == pytest.approx(3.0)
+    # x gets there by dissipating numerically (50 % of its P_diss against 10 %): the closest
+    # variant without a larger numerical share is y
+    assert recs["water"]["variant_not_numerical"] == "y"
+    assert t.set_index("variant").loc["x", "numerical_fraction"] == pytest.approx(0.5)
     y = t[t.variant == "y"].iloc[0]
     assert not y["beyond_spread"]  # 0.1 W apart, intervals 0.1 + 0.1
 

@@ -120,15 +120,20 @@ def test_info_estimates_the_default_campaign_within_30_percent_of_its_measured_w
             speed = float(json.load(fh)["speed_factor"])
     with open(os.path.join(ROOT, "config", "config.yaml"), encoding="utf-8") as fh:
         config = yaml.safe_load(fh)
-    # both campaigns ran with the kernel support of sph-slosh <= 0.2.0, 2h = 2.7 dx (the auto
-    # rule of 0.3.0 gives 3.0 dx at N = 5 and 7; the model scales with it, solver.cost)
-    config["model"] = dict(config.get("model") or {}, kernel_support=2.7)
     files = sorted(glob.glob(os.path.join(ROOT, folder, "benchmarks", "*.tsv")))
     assert len(files) >= 8
     errors = {}
     for f in files:
         liquid, n = re.match(r"(.+)_N(\d+)(_r\d+)?\.tsv", os.path.basename(f)).groups()[:2]
         measured = float(pd.read_csv(f, sep="\t")["s"].iloc[0])
+        # the model settings the run had: its summary's kernel support and wall (runs of
+        # sph-slosh <= 0.2.0 have neither: 2h = 2.7 dx and the wall rule of then, free-slip at
+        # N = 5-7 except glycerin N = 7; the wall does not change the cost)
+        summary = os.path.join(ROOT, folder, "summaries", os.path.basename(f)[:-4] + ".json")
+        ran = json.load(open(summary, encoding="utf-8")) if os.path.exists(summary) else {}
+        support = ran.get("kernel_support")
+        config["model"] = {"kernel_support": 2.7 if support is None or support != support
+                           else float(support)}
         case = resolve(case_raw(config, liquid, int(n)))
         est = estimate(case, threads=config["threads_per_run"], jobs=2, cached=True, speed=speed)
         errors[os.path.basename(f)] = est["wall_s"] / measured - 1.0

@@ -1,0 +1,17 @@
+name: water_N6_v-support_2.7_r0
+tank:
+  length: 0.5901
+  width: 0.5901
+  height: 0.6
+fill_height: 0.2998
+liquid: water
+resolution: 6
+forcing:
+  amplitude: 0.0092
+  period: 0.9059
+  ramp_periods: 15
+duration_periods: 40
+model:
+  kernel_support: 2.7
+output:
+  sample_every_periods: 0.05
