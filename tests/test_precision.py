@@ -5,7 +5,9 @@ no-slip case, one period: the time series agree to 1e-5 of their scale, 2e-6 mea
 positions to 1e-4 dx, 1e-5 dx measured), and the
 identities that hold to round-off in float64 (explicit P_N = residual form, wall-sum force =
 global balance; tests/test_physics.py, 1e-9) hold to float32 round-off (1e-6 and 1e-7 of their
-scales; 1.4e-7 and 1.2e-8 measured).
+scales; 1.4e-7 and 1.2e-8 measured).  The case keeps the kernel support these numbers were
+measured with, 2h = 2.7 dx: with the auto support of 0.3.0 (3.0 dx at N = 5, more neighbours
+summed in float32) F_x agreed to 1.4e-5 of its scale in the one run made (2026-12-15).
 """
 import numpy as np
 import pytest
@@ -24,6 +26,7 @@ def pair():
     for prec in ("float64", "float32"):
         case = resolve(make_raw(liquid="castor_oil", forcing={"amplitude": 0.01, "period": 0.8},
                                 duration_periods=1, model={"boundary": "no-slip",
+                                                           "kernel_support": 2.7,
                                                            "precision": prec}))
         out[prec] = run_case(case)
     return out

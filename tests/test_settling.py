@@ -152,7 +152,7 @@ def test_the_cache_key_holds_exactly_the_settling_inputs():
         assert key(raw) == k0, raw
     differ = [dict(base, liquid="glycerin"), dict(base, resolution=6),
               dict(base, fill_height=0.16), dict(base, tank=dict(base["tank"], width=0.31)),
-              dict(base, model={"kernel_support": 3.0}), dict(base, model={"cfl": 0.5}),
+              dict(base, model={"kernel_support": 3.3}), dict(base, model={"cfl": 0.5}),
               dict(base, model={"sound_speed": 20.0}), dict(base, model={"shifting": False}),
               dict(base, model={"precision": "float64"}), dict(base, model={"settling_jitter": 0.2}),
               dict(base, model={"neighbour_skin": 0.2})]
