@@ -106,7 +106,7 @@ def test_version_and_a_help_without_markup():
 
 
 @pytest.mark.parametrize("folder", ["benchmarks/calibration_2026-12-13",
-                                    "reference_results/campaign"])
+                                    "benchmarks/calibration_2026-12-15"])
 def test_info_estimates_the_default_campaign_within_30_percent_of_its_measured_wall_times(folder):
     """The cost model against a campaign's Snakemake benchmark files (the runs two at a time on one
     thread each, as `snakemake --cores 2` runs them): the development machine the constants were
