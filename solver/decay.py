@@ -21,6 +21,7 @@ from concurrent.futures import ThreadPoolExecutor, as_completed
 
 import numpy as np
 
+from . import analysis as an
 from .case import G, natural_frequency
 
 # The two tanks of the table: the seed paper's (square base, H/L = 0.508) and a non-square one
@@ -79,20 +80,12 @@ def fit_damped(t, x, t_from=0.0):
     x = np.asarray(x, dtype=float)
     keep = t >= t_from
     t, x = t[keep], x[keep]
-    x0 = x - x.mean()
-    s = np.signbit(x0)
-    up = np.nonzero(s[:-1] & ~s[1:])[0]
-    if len(up) < 2:
+    period = an.oscillation_period(t, x)
+    if not period == period:
         raise ValueError("fit_damped: fewer than two upward zero crossings")
-    tc = t[up] - x0[up] * (t[up + 1] - t[up]) / (x0[up + 1] - x0[up])
-    omega = 2 * math.pi * (len(tc) - 1) / (tc[-1] - tc[0])
-    cuts = np.nonzero(s[:-1] != s[1:])[0] + 1
-    te, ae = [], []
-    for a, b in zip(cuts[:-1], cuts[1:]):
-        k = a + int(np.argmax(np.abs(x0[a:b])))
-        te.append(t[k])
-        ae.append(abs(x0[k]))
-    gamma = float(-np.polyfit(te, np.log(ae), 1)[0]) if len(ae) >= 3 else 0.0
+    omega = 2 * math.pi / period
+    gamma = an.envelope_decay_rate(t, x)
+    gamma = 0.0 if not gamma == gamma else gamma
     # linear least squares for (c, A cos phi, A sin phi) at the start (omega, gamma)
     tt = t - t[0]
 
