@@ -34,7 +34,6 @@ def paper_reference(liquid):
 def settings_table(dissipation, base="default"):
     """One row per (liquid, variant): P_diss, its CI, the relative difference from the paper's
     N = 80 value and from the default settings, the cost relative to the default."""
-    import pandas as pd
     df = dissipation.copy()
     df["variant"] = df["variant"].fillna(base).replace("", base)
     rows = []
@@ -145,7 +144,6 @@ def settings_markdown(table, recs, variants, base="default"):
 def convergence_table(dissipation):
     """One row per (liquid, N) with the pooled P_diss, then per liquid the observed order,
     the Richardson estimate and the GCI from the three finest N (columns repeated per row)."""
-    import pandas as pd
     df = dissipation[dissipation["variant"].isna() | (dissipation["variant"] == "")].copy() \
         if "variant" in dissipation else dissipation.copy()
     rows = []
