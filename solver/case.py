@@ -428,6 +428,7 @@ def _derive(case: Case, sigma1: float, T1: float) -> None:
     # Kernel support (issue 14): auto = the cheapest support whose measured period error of mode
     # (1,0) meets the target at this N (solver/support_law.py); the resolved number replaces
     # "auto" in the model mapping, so that everything downstream sees 2h/dx.
+    from .discretisation import auto_diffusion_cap, neighbour_reach
     from .support_law import FIT_RANGE, auto_kernel_support, expected_period_error
     if m["kernel_support"] == "auto":
         m["kernel_support"], why = auto_kernel_support(case.resolution)
@@ -530,20 +531,20 @@ def _derive(case: Case, sigma1: float, T1: float) -> None:
     # Roof (issue 6): ghosts are made only for particles within 2h + skin of a wall, so the roof
     # costs nothing until the liquid gets there; the run-up estimate says whether it will.
     runup = H + case.u_max ** 2 / (2 * G) if case.amplitude > 0 or case.initial_wave else H
+    reach = neighbour_reach(2 * case.h, m["neighbour_skin"])
     dec["roof"] = (f"roof ghosts only for particles within 2h + skin = "
-                   f"{(1 + m['neighbour_skin']) * 2 * case.h * 1e3:.3g} mm of the roof (none until the "
+                   f"{reach * 1e3:.3g} mm of the roof (none until the "
                    f"liquid gets there); run-up estimate H + U_max^2/(2g) = {runup:.3g} m vs roof "
                    f"{case.height} m -> "
                    + ("the liquid may reach the roof: roof ghosts will engage" if runup >= case.height
-                      - (1 + m['neighbour_skin']) * 2 * case.h else "not expected to reach it")
+                      - reach else "not expected to reach it")
                    + "; a particle above the roof is reflected and counted (n_reflections)")
     # Cap of the dynamic diffusion coefficient (an open choice, docs/model.md §2.3): in splashes
     # ||D|| spikes and the diffusion limit 0.031 (2h)^2 / max nu_delta would shrink the global step
     # by 10-20x (measured).  auto: the cap that makes the diffusion limit equal the acoustic one,
     # i.e. delta_i = nu_delta_i / (h c0) <= 0.031 * 2 * kernel_support / (cfl * ...) ~ 0.10.
-    two_h = 2 * case.h
     if m["delta_max"] == "auto":
-        case.nu_delta_cap = m["dt_viscous_factor"] * two_h * case.c0 / m["cfl"]
+        case.nu_delta_cap = auto_diffusion_cap(2 * case.h, case.c0, m["cfl"], m["dt_viscous_factor"])
         dec["delta_max"] = (f"nu_delta <= {case.nu_delta_cap:.4g} m^2/s (delta <= "
                             f"{case.nu_delta_cap / (case.h * case.c0):.3f}): the diffusion time-step "
                             "limit never falls below the acoustic one")

@@ -148,13 +148,14 @@ def info_text(case, threads=1, jobs=1):
     from .walls import generate_ghosts
     import numpy as np
 
+    from .discretisation import Discretisation
+    disc = Discretisation.of(case)
     pos, _ = lattice(case)
-    two_h = 2 * case.h
-    reach = two_h * (1 + case.model["neighbour_skin"])
-    parent, _ = generate_ghosts(pos, np.array([case.length, case.width, case.height]), reach)
+    two_h = disc.two_h
+    parent, _ = generate_ghosts(pos, np.array(disc.bounds), disc.reach)
     m = case.model
-    dt_ac = m["cfl"] * two_h / case.c0
-    dt_visc = m["dt_viscous_factor"] * two_h ** 2 / case.nu
+    dt_ac = disc.dt_acoustic
+    dt_visc = disc.dt_viscous(case.nu)
     dt = min(dt_ac, dt_visc)
     est = estimate(case, threads, jobs)
     snaps = snapshot_times(case)[0]

@@ -100,13 +100,13 @@ def thread_speedup(threads):
 
 def step_counts(case):
     """(settling steps, run steps) the time loop will take (at the t = 0 limits)."""
+    from .discretisation import Discretisation
     from .simulation import settling_time
-    m = case.model
-    two_h = 2 * case.h
-    dt_ac = m["cfl"] * two_h / case.c0
-    dt_diff = m["dt_viscous_factor"] * two_h ** 2 / (0.1 * case.h * case.c0)
+    d = Discretisation.of(case)
+    dt_ac = d.dt_acoustic
+    dt_diff = d.dt_diffusion(d.settling.delta_const)  # the settling phase's constant delta
     settle = math.ceil(settling_time(case) / min(dt_ac, dt_diff) - 1e-9)
-    dt_visc = m["dt_viscous_factor"] * two_h ** 2 / case.nu
+    dt_visc = d.dt_viscous(case.nu)
     dt = min(dt_ac, dt_visc)
     sample = case.output["sample_every_periods"] * case.period
     whole, rest = divmod(case.end_time, sample)

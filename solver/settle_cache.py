@@ -48,7 +48,8 @@ def default_dir():
 # the modules the settling phase runs (a change to any of them invalidates every cached state;
 # the CLI, the cost model, the analysis, plots, campaign and output code do not enter it)
 SETTLE_SOURCES = ("case.py", "liquids.py", "initial.py", "kernels.py", "neighbors.py", "walls.py",
-                  "rates.py", "diagnostics.py", "integrate.py", "simulation.py", "settle_cache.py")
+                  "rates.py", "diagnostics.py", "integrate.py", "simulation.py", "settle_cache.py",
+                  "discretisation.py", "backends/__init__.py", "backends/cpu.py")
 
 
 def _source_hash():

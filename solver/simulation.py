@@ -103,7 +103,7 @@ def apply_wave(case: Case, solver: Solver, state: State):
     """The optional standing wave of the case (zero velocity), after the settling."""
     if case.initial_wave:
         state.pos, state.rho, state.mass = apply_initial_wave(case, state.pos, state.rho, state.mass)
-        solver.ref_pos = None  # positions jumped: rebuild ghosts and neighbour list
+        solver.invalidate_lists()  # positions jumped: rebuild ghosts and neighbour lists
 
 
 class Recorder:
@@ -294,7 +294,7 @@ def _check(case: Case, solver: Solver, sums, dt, state: State):
         _, who = _worst_particle(case, state)
         raise SolverError(f"density out of the band {RHO_BAND} rho0 (min {lo:.4g}, max {hi:.4g}) "
                           f"{where}; {who}")
-    dt_ac = case.model["cfl"] * solver.two_h / case.c0
+    dt_ac = solver.disc.dt_acoustic
     if dt < DT_COLLAPSE * dt_ac:
         raise SolverError(f"time step collapsed to {dt:.3g} s (acoustic {dt_ac:.3g} s) {where}")
 

@@ -33,8 +33,8 @@ def pair():
 
 
 def test_float32_pair_loops_run_in_float32(pair):
-    assert pair["float32"]["solver"].jd_loops.dtype == np.float32
-    assert pair["float64"]["solver"].jd_loops.dtype == np.float64
+    assert pair["float32"]["solver"].backend.jd_loops.dtype == np.float32
+    assert pair["float64"]["solver"].backend.jd_loops.dtype == np.float64
     # not the float64 run: the option takes effect
     assert not np.array_equal(pair["float32"]["state"].pos, pair["float64"]["state"].pos)
     # the integrator state stays float64

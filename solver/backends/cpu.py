@@ -1,0 +1,356 @@
+"""The CPU backend: numba kernels, parallel over fluid particles, in the gather form (issue 15).
+
+A backend owns the particle rows of a stage, the ghosts, the two neighbour lists and the RK4
+buffers, and evaluates what the time loop (``integrate.Solver``) asks of it:
+
+* ``rates(t, pos, vel, rho, mass, body, a_tank, stage, full)``: one RK stage (ghosts, lists when
+  due, loop A, shifting, loop B, stage sums); fills ``acc``, ``drho``, ``shift``;
+* ``rk_stage_input``, ``rk_finish``: the RK4 combination and the stage states y = y0 + c dt k;
+* ``restore_neighbour_list``, ``reflect_inside``, ``lam`` (snapshots), the rebuild counters.
+
+Every coefficient comes from the case's ``Discretisation`` (solver/discretisation.py) and the
+``StageModel`` of the stage; the backend makes no model decision.
+"""
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+from .. import diagnostics as dg
+from ..case import G
+from ..kernels import wendland_w
+from ..neighbors import build_neighbour_list_split, compact_neighbour_list
+from ..rates import (J_GR, J_MT, J_ND, J_P, J_RHO, J_S, J_U, J_UV, J_VOL, J_X, NJ, loop_a2_shifting,
+                     loop_a_gradients, loop_b_rates, loop_constants, mark_surface_vicinity)
+from ..walls import copy_ghost_lambda, generate_ghosts, ghost_fields_row, ghost_state_row
+
+
+@nb.njit(cache=True, inline="always")
+def _pack_row(jd, k, c0, c1, x_off, rho_off, out):
+    """out[k, c0:c1] = jd[k, c0:c1] in out's precision (model.precision = float32), positions
+    relative to x_off (the tank centre) and density as rho - rho_off: the pair loops use only
+    differences of positions, and rho_j - rho_i (~1e-3 rho) keeps its digits."""
+    for c in range(c0, c1):
+        v = jd[k, c]
+        if c < J_X + 3:
+            v -= x_off[c]
+        elif c == J_RHO:
+            v -= rho_off
+        out[k, c] = v
+
+
+@nb.njit(cache=True, parallel=True)
+def _load_stage(pos, vel, rho, mass, c0, rho0, parent, code, bounds, g_eff, no_slip, clone,
+                pos_all, u_fs, u_vis, rho_all, p_all, vol_all, jd, single, x_off, jd32):
+    """Rows of the stage state: fluid rows [0, nf) from (pos, vel, rho, mass), pressure from the
+    EOS, and the ghost rows from their parents (walls.ghost_state_row, docs/model.md §5.2-5.3); with
+    ``single`` also the float32 copy of the columns known before loop A (all but J_S..J_MT).
+    One parallel loop for the three (issue 3: each parallel region costs a thread wake-up)."""
+    nf = pos.shape[0]
+    c2 = c0 * c0
+    inv_c2 = 1.0 / c2
+    for k in nb.prange(nf + parent.shape[0]):
+        if k < nf:
+            for a in range(3):
+                pos_all[k, a] = pos[k, a]
+                u_fs[k, a] = vel[k, a]
+                u_vis[k, a] = vel[k, a]
+            rho_all[k] = rho[k]
+            p_all[k] = c2 * (rho[k] - rho0)
+            vol_all[k] = mass[k] / rho[k]
+        else:
+            g = k - nf
+            i = parent[g]
+            ghost_state_row(g, k, i, code, bounds, g_eff, inv_c2, rho0, no_slip, clone, pos, vel,
+                            c2 * (rho[i] - rho0), rho[i], mass[i] / rho[i], pos_all, u_fs, u_vis,
+                            rho_all, p_all, vol_all)
+        if single:
+            _pack_row(jd, k, J_X, J_P + 1, x_off, rho0, jd32)
+            _pack_row(jd, k, J_UV, NJ, x_off, rho0, jd32)
+
+
+@nb.njit(cache=True, parallel=True)
+def _finish_rows(nf, parent, code, g_eff, c0, clone, rho_all, shift, grad_rho, nu_delta, mu_t,
+                 jd, single, x_off, rho0, jd32):
+    """Ghost rows of the loop-A fields (walls.ghost_fields_row); with ``single`` the float32 copy
+    of those columns (J_S..J_MT) for every row."""
+    inv_c2 = 1.0 / (c0 * c0)
+    for k in nb.prange(nf + parent.shape[0]):
+        if k >= nf:
+            ghost_fields_row(k - nf, k, parent[k - nf], code, g_eff, inv_c2, clone, rho_all,
+                             shift, grad_rho, nu_delta, mu_t)
+        if single:
+            _pack_row(jd, k, J_S, J_MT + 1, x_off, rho0, jd32)
+
+
+@nb.njit(cache=True)
+def _max_displacements2(pos, ref, ref2):
+    """Largest squared displacement of a particle from ref and from ref2 (one pass; serial: a
+    parallel region costs ~20 us to start, more than this pass at N = 10-20)."""
+    m1 = m2 = 0.0
+    for i in range(pos.shape[0]):
+        d = d2 = 0.0
+        for a in range(3):
+            e = pos[i, a] - ref[i, a]
+            e2 = pos[i, a] - ref2[i, a]
+            d += e * e
+            d2 += e2 * e2
+        m1 = max(m1, d)
+        m2 = max(m2, d2)
+    return m1, m2
+
+
+@nb.njit(cache=True, parallel=True)
+def _axpy_state(pos0, vel0, rho0_, c, dpos, dvel, drho, pos, vel, rho):
+    """Stage state y = y0 + c k."""
+    for i in nb.prange(pos0.shape[0]):
+        for a in range(3):
+            pos[i, a] = pos0[i, a] + c * dpos[i, a]
+            vel[i, a] = vel0[i, a] + c * dvel[i, a]
+        rho[i] = rho0_[i] + c * drho[i]
+
+
+@nb.njit(cache=True, inline="always")
+def _accumulate_row(i, w, reset, vel, shift, acc, drho, kpos, kvel, krho):
+    """Row i of k_sum (+)= w k for the RK4 combination; position rate is u + du."""
+    for a in range(3):
+        vp = w * (vel[i, a] + shift[i, a])
+        va = w * acc[i, a]
+        if reset:
+            kpos[i, a] = vp
+            kvel[i, a] = va
+        else:
+            kpos[i, a] += vp
+            kvel[i, a] += va
+    if reset:
+        krho[i] = w * drho[i]
+    else:
+        krho[i] += w * drho[i]
+
+
+@nb.njit(cache=True, parallel=True)
+def _accumulate(w, vel, shift, acc, drho, kpos, kvel, krho, reset):
+    """k_sum (+)= w k for the RK4 combination (the last stage of a step)."""
+    for i in nb.prange(vel.shape[0]):
+        _accumulate_row(i, w, reset, vel, shift, acc, drho, kpos, kvel, krho)
+
+
+@nb.njit(cache=True, parallel=True)
+def _accumulate_next(w, reset, vel, shift, acc, drho, kpos, kvel, krho, c, pos0, vel0, rho0_,
+                     ypos, yvel, yrho):
+    """_accumulate(w, ...) of the latest stage and the next stage state y = y0 + c k of that
+    stage (k = (u + du, du/dt, drho/dt)) in one parallel loop.  vel may be yvel: each element is
+    read before it is overwritten."""
+    for i in nb.prange(vel.shape[0]):
+        _accumulate_row(i, w, reset, vel, shift, acc, drho, kpos, kvel, krho)
+        for a in range(3):
+            ypos[i, a] = pos0[i, a] + c * (vel[i, a] + shift[i, a])
+            yvel[i, a] = vel0[i, a] + c * acc[i, a]
+        yrho[i] = rho0_[i] + c * drho[i]
+
+
+
+
+@nb.njit(cache=True)
+def _reflect_inside(pos, vel, bounds):
+    """Safety net (docs/model.md §5.1): reflect a particle found outside the box back inside."""
+    n = 0
+    for i in range(pos.shape[0]):
+        hit = False
+        for a in range(3):
+            if pos[i, a] < 0.0:
+                pos[i, a] = -pos[i, a]
+                vel[i, a] = -vel[i, a]
+                hit = True
+            elif pos[i, a] > bounds[a]:
+                pos[i, a] = 2.0 * bounds[a] - pos[i, a]
+                vel[i, a] = -vel[i, a]
+                hit = True
+        if hit:
+            n += 1
+    return n
+
+
+class CpuBackend:
+    """Stage evaluation and RK4 stage sums on the CPU (numba, ``numba.set_num_threads`` threads)."""
+
+    name = "cpu"
+
+    def __init__(self, disc):
+        self.disc = disc
+        self.h = disc.h
+        self.two_h = disc.two_h
+        self.skin, self.inner_skin = disc.skin, disc.inner_skin
+        self.bounds = np.array(disc.bounds)
+        self.c0, self.rho0 = disc.c0, disc.rho0
+        self.nu_delta_cap = disc.nu_delta_cap
+        self.w_dx = wendland_w(disc.dx, disc.h)
+        # model.precision: the pair loops run on self.jd (float64) or on a float32 copy of it
+        self.single = disc.single
+        ftype = disc.ftype
+        self.kc = loop_constants(self.h, ftype)
+        self.w_dx_c = ftype(self.w_dx)
+        self.rho_off = ftype(self.rho0 if self.single else 0.0)
+        self.x_off = 0.5 * self.bounds
+        self.ref_pos = None
+        self.inner_ref = None
+        self.n_rebuilds = 0
+        self.n_inner_rebuilds = 0
+
+    # -- workspace ---------------------------------------------------------------------------
+    def _allocate(self, nf, ng):
+        nt = nf + ng
+        z3 = lambda n: np.zeros((n, 3))
+        self.nf, self.ng = nf, ng
+        # What the pair loops read of a neighbour j sits in one row of self.jd (fluid and ghosts,
+        # columns in rates.J_*): one address per neighbour instead of one per array, which made
+        # the vectorised pair loops 15-20 % faster (issue 3).  The named arrays are views of it.
+        self.jd = np.zeros((nt, NJ))
+        jd = self.jd
+        self.pos_all, self.u_fs, self.u_vis = jd[:, J_X:J_X + 3], jd[:, J_U:J_U + 3], jd[:, J_UV:J_UV + 3]
+        self.rho_all, self.p_all, self.vol_all = jd[:, J_RHO], jd[:, J_P], jd[:, J_VOL]
+        self.shift, self.grad_rho = jd[:, J_S:J_S + 3], jd[:, J_GR:J_GR + 3]
+        self.nu_delta, self.mu_t = jd[:, J_ND], jd[:, J_MT]
+        # the rows the pair loops read: jd itself, or its float32 copy (packed before each loop)
+        self.jd_loops = np.zeros((nt, NJ), np.float32) if self.single else jd
+        self.lam, self.normal = np.zeros(nt), z3(nt)
+        self.lmat = np.zeros((nf, 9))
+        self.shift_raw = z3(nt)
+        self.norm_d = np.zeros(nt)
+        self.n_neigh = np.zeros(nf, np.int64)
+        self.near_surface = np.zeros(nf, np.bool_)
+        if not hasattr(self, "acc") or self.acc.shape[0] != nf:
+            self.acc, self.wall_acc, self.drho = z3(nf), z3(nf), np.zeros(nf)
+            self.powers = [np.zeros(nf) for _ in range(6)]
+
+    def _rebuild(self, pos):
+        parent, code = generate_ghosts(pos, self.bounds, self.disc.reach)
+        self.parent, self.code = parent, code
+        self._allocate(pos.shape[0], parent.shape[0])
+        self.ref_pos = pos.copy()
+        self.n_rebuilds += 1
+
+    def restore_neighbour_list(self, ref_pos, inner_ref, rho, mass, body):
+        """Rebuild the ghost set, the Verlet list and the inner list exactly as they were built at
+        ``ref_pos`` and ``inner_ref`` (resume from a checkpoint, issue 5): they depend only on
+        those positions."""
+        self._rebuild(ref_pos)
+        self.n_rebuilds -= 1
+        self._place(ref_pos, rho, mass, body)
+        self._build_list()
+        self._place(inner_ref, rho, mass, body)
+        self._compact_list(inner_ref)
+        self.n_inner_rebuilds -= 1
+
+    def _place(self, pos, rho, mass, body):
+        """Fluid and ghost positions (and a state at rest) for the list builds of a restore."""
+        self._load(pos, np.zeros_like(pos), rho, mass, body, self.disc.settling)
+
+    def _load(self, pos, vel, rho, mass, body, stage):
+        _load_stage(pos, vel, rho, mass, self.c0, self.rho0, self.parent, self.code, self.bounds,
+                    body, stage.no_slip, False, self.pos_all, self.u_fs, self.u_vis, self.rho_all,
+                    self.p_all, self.vol_all, self.jd, self.single, self.x_off, self.jd_loops)
+
+    def _compact_list(self, pos):
+        cut = self.disc.inner_cut
+        compact_neighbour_list(self.nf, self.start, self.gstart, self.idx, self.pos_all, cut * cut,
+                               self.cidx, self.cgstart, self.cend)
+        self.inner_ref = pos.copy()
+        self.n_inner_rebuilds += 1
+
+    def _build_list(self):
+        reach = self.disc.reach
+        lo = -reach * np.ones(3)
+        hi = self.bounds + reach
+        self.start, self.idx, self.gstart = build_neighbour_list_split(self.pos_all, self.nf, reach,
+                                                                       lo, hi)
+        self.cidx = np.empty_like(self.idx)
+        self.cgstart = np.empty(self.nf, np.int64)
+        self.cend = np.empty(self.nf, np.int64)
+
+    # -- one stage ---------------------------------------------------------------------------
+    def rates(self, t, pos, vel, rho, mass, body, a_tank, stage, full=True):
+        """One RK stage of the ``stage`` model (Discretisation.run or .settling) with the body
+        force ``body`` = g - a_tank: fills self.acc, self.drho, self.shift[:nf]; returns the stage
+        sums (with ``full=False`` only the powers and the finiteness flag: diagnostics.stage_sums)."""
+        # Two lists (issue 3): the Verlet list (2h + skin, cell-list build, with the ghost set) and
+        # the inner list the pair loops use (2h + inner skin, compacted from the Verlet list).  The
+        # inner one is refreshed when a particle has moved half the inner skin; it is complete
+        # only if the Verlet list still holds every pair within 2h + inner skin, i.e. no particle
+        # has moved more than (skin - inner skin) / 2 since the Verlet build.
+        rebuild = (self.ref_pos is None or self.ref_pos.shape != pos.shape
+                   or self.inner_ref is None)
+        d_outer, d_inner = (0.0, 0.0) if rebuild else _max_displacements2(pos, self.ref_pos,
+                                                                          self.inner_ref)
+        rebuild = rebuild or d_outer > (0.5 * self.skin) ** 2
+        inner = rebuild or d_inner > (0.5 * self.inner_skin) ** 2
+        if inner and d_outer > (0.5 * (self.skin - self.inner_skin)) ** 2:
+            rebuild = True
+        if rebuild:
+            self._rebuild(pos)
+        nf = self.nf
+        clone = False
+        self._load(pos, vel, rho, mass, body, stage)
+        if rebuild:
+            self._build_list()
+        if inner:
+            self._compact_list(pos)
+        disc = self.disc
+        jflat = self.jd_loops.reshape(-1)
+        loop_a_gradients(nf, self.start, self.cend, self.cidx, jflat, self.kc, self.w_dx_c,
+                         stage.les_coef, stage.delta_coef, stage.delta_const, self.nu_delta_cap,
+                         stage.shift_coef, self.lam, self.lmat, self.normal, self.shift_raw,
+                         self.grad_rho, self.norm_d, self.nu_delta, self.mu_t, self.n_neigh)
+        copy_ghost_lambda(nf, self.parent, self.lam)
+        if disc.vicinity and disc.shifting:
+            mark_surface_vicinity(nf, self.start, self.cend, self.cidx, jflat, self.kc, self.lam,
+                                  self.parent, self.near_surface)
+        loop_a2_shifting(nf, self.start, self.cend, self.cidx, jflat, self.kc,
+                         self.lam, self.lmat, self.normal, self.shift_raw, self.n_neigh,
+                         stage.u_cap, disc.vicinity, self.near_surface, disc.lambda_normal,
+                         disc.shifting, self.shift)
+        _finish_rows(nf, self.parent, self.code, body, self.c0, clone, self.rho_all, self.shift,
+                     self.grad_rho, self.nu_delta, self.mu_t, self.jd, self.single, self.x_off,
+                     self.rho0, self.jd_loops)
+        pv, pt, pd, psc, psm, pw = self.powers
+        loop_b_rates(nf, self.start, self.cgstart, self.cend, self.cidx, jflat, self.kc,
+                     stage.mu_loops, self.rho_off, body, self.drho, self.acc, self.wall_acc, pv,
+                     pt, pd, psc, psm, pw)
+        return dg.stage_sums(pos, vel, rho, mass, self.shift, self.acc, self.wall_acc, self.drho,
+                             self.mu_t, self.nu_delta, pv, pt, pd, psc, psm, pw, body, a_tank, G,
+                             self.c0, self.rho0, stage.mu, self.two_h, self.bounds, self.two_h,
+                             full)
+
+    # -- RK4 combination ---------------------------------------------------------------------
+    def rk_stage_input(self, state, w_prev, first, c_dt):
+        """k_sum (+)= w_prev k_prev (reset on the ``first`` stage) and the next stage state
+        y = y0 + c_dt k_prev, from the latest stage's rates; returns y = (pos, vel, rho)."""
+        nf = state.pos.shape[0]
+        if not hasattr(self, "_k") or self._k[0].shape[0] != nf:
+            self._k = (np.zeros((nf, 3)), np.zeros((nf, 3)), np.zeros(nf))
+            self._y = (np.zeros((nf, 3)), np.zeros((nf, 3)), np.zeros(nf))
+        kpos, kvel, krho = self._k
+        ypos, yvel, yrho = self._y
+        vel_prev = state.vel if first else yvel
+        _accumulate_next(w_prev, first, vel_prev, self.shift, self.acc, self.drho, kpos, kvel,
+                         krho, c_dt, state.pos, state.vel, state.rho, ypos, yvel, yrho)
+        return self._y
+
+    def rk_finish(self, state, dt6):
+        """The last stage into k_sum and y0 + dt/6 k_sum into ``state`` (in place)."""
+        kpos, kvel, krho = self._k
+        _accumulate(1.0, self._y[1], self.shift, self.acc, self.drho, kpos, kvel, krho, False)
+        _axpy_state(state.pos, state.vel, state.rho, dt6, kpos, kvel, krho,
+                    state.pos, state.vel, state.rho)
+
+    def stage_nonfinite(self):
+        """(index, position, acceleration, drho/dt) of the first particle of the latest stage with
+        a non-finite rate or stage position."""
+        ypos = self._y[0]
+        bad = ~(np.isfinite(self.acc).all(axis=1) & np.isfinite(self.drho)
+                & np.isfinite(ypos).all(axis=1))
+        i = int(np.argmax(bad))
+        return i, ypos[i], self.acc[i], self.drho[i]
+
+    def reflect_inside(self, state):
+        return _reflect_inside(state.pos, state.vel, self.bounds)
