@@ -328,6 +328,137 @@ def output_paths(out_path):
     return out_path, out_path + ".partial", out_path + ".ckpt"
 
 
+class _Loop:
+    """The time loop's own state (what a checkpoint stores besides the particles and the lists)."""
+
+    def __init__(self, phase="settling", next_sample=0.0, settling_steps=0, wall_before=0.0):
+        self.phase, self.next_sample = phase, next_sample
+        self.settling_steps, self.wall_before = settling_steps, wall_before
+        self.wall0 = time.perf_counter()
+
+    def wall(self):
+        return self.wall_before + time.perf_counter() - self.wall0
+
+
+class Checkpointer:
+    """Observer of every step (both phases): the periodic checkpoint (every
+    ``checkpoint_every_seconds`` of wall time, every ``checkpoint_every_periods`` in the run), the
+    flush of the partial output, and the stop requests (a checkpoint, then Interrupted)."""
+
+    def __init__(self, case, out, path, solver, rec, loop, stop, threads, t_start):
+        self.case, self.out, self.path, self.solver = case, out, path, solver
+        self.rec, self.loop, self.stop, self.threads = rec, loop, stop, threads
+        self.eps = 1e-9 * case.period
+        self.every_wall = case.output["checkpoint_every_seconds"]
+        self.every_sim = (case.output["checkpoint_every_periods"] * case.period
+                          if case.output["checkpoint_every_periods"] else math.inf)
+        self.next_sim = ((math.floor(max(t_start, 0.0) / self.every_sim + 1e-9) + 1) * self.every_sim
+                         if self.every_sim < math.inf else math.inf)
+        self.last = self.last_flush = time.perf_counter()
+
+    def write(self, state):
+        from .checkpoint import write_checkpoint
+        loop, rec = self.loop, self.rec
+        self.out.flush()
+        write_checkpoint(self.path, self.case, state, self.solver, {
+            "phase": loop.phase, "next_sample": loop.next_sample,
+            "n_samples": len(rec.series.get("t", [])),
+            "n_snapshots": self.out.n_snap, "E_M0": rec.E_M0,
+            "settling_steps": loop.settling_steps, "wall_seconds": loop.wall()}, rec.series,
+            self.threads)
+
+    def __call__(self, state):
+        signum = self.stop.signum if self.stop is not None else 0
+        if self.out is None:
+            if signum:
+                raise Interrupted(signum, state.t, state.step)
+            return
+        now = time.perf_counter()
+        if (signum or now - self.last >= self.every_wall
+                or (self.loop.phase == "run" and state.t >= self.next_sim - self.eps)):
+            self.write(state)
+            self.last = self.last_flush = time.perf_counter()
+            while self.next_sim <= state.t + self.eps:
+                self.next_sim += self.every_sim
+            if signum:
+                raise Interrupted(signum, state.t, state.step)
+        elif now - self.last_flush > 30.0:
+            self.out.flush()
+            self.last_flush = time.perf_counter()
+
+
+class Snapshots:
+    """The snapshots still to write: the loop shortens a step to land on the next one and calls
+    ``at`` at every step boundary (the final state is always one, snapshot_times)."""
+
+    def __init__(self, case, out, solver, times):
+        self.case, self.out, self.solver, self.times = case, out, solver, list(times)
+        self.eps = 1e-9 * case.period
+
+    def target(self, target):
+        """The next step end: ``target``, or the next snapshot if it comes first."""
+        if self.times and self.times[0] < target - self.eps:
+            return self.times[0]
+        return target
+
+    def at(self, state):
+        if self.times and abs(state.t - self.times[0]) < self.eps:
+            self.times.pop(0)
+            if self.out is not None:
+                _write_snapshot(self.out, self.case, self.solver, state)
+
+
+def _resume(case, solver, ck, partial, log_stream):
+    """(state, output file, loop) of a run resumed from the checkpoint ``ck``."""
+    loop_d = ck["loop"]
+    loop = _Loop(loop_d.get("phase", "run"), loop_d.get("next_sample", 0.0),
+                 loop_d.get("settling_steps", 0), loop_d.get("wall_seconds", 0.0))
+    state = State(ck["pos"], ck["vel"], ck["rho"], ck["mass"], ck["t"], ck["step"],
+                  ck["works"], ck["n_reflections"])
+    solver.restore_neighbour_list(ck["ref_pos"], ck["inner_ref"], state.rho, state.mass)
+    solver.n_rebuilds = ck["n_rebuilds"]
+    solver.n_inner_rebuilds = ck["n_inner_rebuilds"]
+    solver.dt_limit_counts.update(ck["dt_limit_counts"])
+    out = None
+    if partial is not None:
+        try:
+            out = OutputFile.reopen(partial, loop_d["n_samples"], loop_d["n_snapshots"])
+        except (OSError, KeyError) as exc:  # partial file missing or damaged: rebuild the series
+            log.warning("partial output unusable (%s): rewritten from the checkpoint; snapshots "
+                        "before t = %.6g s are lost", exc, state.t)
+            out = OutputFile(partial, case, _root_attrs(case, state, loop.settling_steps))
+            for k in range(loop_d["n_samples"]):
+                out.add_sample({key: v[k] for key, v in ck["series"].items()})
+            out.flush()
+            out.n_snap = loop_d["n_snapshots"]
+    where = " (settling phase, before t = 0)" if loop.phase == "settling" else ""
+    log_stream.write(f"[sph-slosh] resuming from the checkpoint{where} at t = {state.t:.6g} s "
+                     f"({state.t / case.period:.3f} T), step {state.step}\n")
+    return state, out, loop
+
+
+def _open_checkpoint(case, ckpt_path, restart, threads):
+    """The checkpoint to resume from, or None (``restart`` deletes it)."""
+    from .checkpoint import CheckpointFormatError, case_hash, read_checkpoint
+    if ckpt_path is None or not os.path.exists(ckpt_path):
+        return None
+    if restart:
+        os.remove(ckpt_path)
+        return None
+    try:
+        ck = read_checkpoint(ckpt_path)
+    except CheckpointFormatError as exc:
+        raise ResumeError(f"{exc}; rerun with --restart to start over") from None
+    if ck["case_hash"] != case_hash(case):
+        raise ResumeError(
+            f"checkpoint '{ckpt_path}' was written for a different case (the case file or "
+            "an option changed since); rerun with --restart to start over, or restore the case")
+    if ck["threads"] != threads:
+        log.warning("resuming with %d thread(s), the checkpoint was written with %d: results "
+                    "will not be bitwise equal to an uninterrupted run", threads, ck["threads"])
+    return ck
+
+
 def run_case(case: Case, out_path=None, progress=False, snapshot_extra=False, restart=False,
              stop=None, threads=1, log_stream=sys.stderr, settle_cache=None):
     """Run one case.  Returns a dict: series (numpy arrays), state, solver, stats.
@@ -340,153 +471,55 @@ def run_case(case: Case, out_path=None, progress=False, snapshot_extra=False, re
     ``restart``.  ``settle_cache``: a folder of settled states (solver.settle_cache), or None.
     Raises SolverError when the run goes unstable, Interrupted after a stop request, ResumeError
     for a checkpoint of another case.
-    """
-    from .checkpoint import CheckpointFormatError, case_hash, read_checkpoint, write_checkpoint
-    from .settle_cache import SettleCache, restore, settle_inputs, settle_key
 
-    wall0 = time.perf_counter()
+    The loop itself only steps; what happens around the steps is done by observers: ``Progress``
+    (the progress line), ``Checkpointer`` (checkpoints, flushes, stop requests), ``Recorder`` (the
+    samples), ``Snapshots``, and the instability checks (``_check``, ``_check_budget``).
+    """
     solver = Solver(case)
-    cache = SettleCache(settle_cache)
     final = partial = ckpt_path = None
     if out_path is not None:
         final, partial, ckpt_path = output_paths(out_path)
-    ck = None
-    if ckpt_path is not None and os.path.exists(ckpt_path):
-        if restart:
-            os.remove(ckpt_path)
-        else:
-            try:
-                ck = read_checkpoint(ckpt_path)
-            except CheckpointFormatError as exc:
-                raise ResumeError(f"{exc}; rerun with --restart to start over") from None
-            if ck["case_hash"] != case_hash(case):
-                raise ResumeError(
-                    f"checkpoint '{ckpt_path}' was written for a different case (the case file or "
-                    "an option changed since); rerun with --restart to start over, or restore the case")
-            if ck["threads"] != threads:
-                log.warning("resuming with %d thread(s), the checkpoint was written with %d: results "
-                            "will not be bitwise equal to an uninterrupted run", threads, ck["threads"])
-    loop = ck["loop"] if ck is not None else {}
-    phase = loop.get("phase", "run") if ck is not None else "settling"
-    n_settle = loop.get("settling_steps", 0)
-    wall_before = loop.get("wall_seconds", 0.0)
-    next_sample = loop.get("next_sample", 0.0)
-    out = None
+    ck = _open_checkpoint(case, ckpt_path, restart, threads)
     if ck is None:
+        loop = _Loop()
         state = settling_start(case)
-        if out_path is not None:
-            out = OutputFile(partial, case, _root_attrs(case, state, 0))
+        out = OutputFile(partial, case, _root_attrs(case, state, 0)) if out_path is not None else None
     else:
-        state = State(ck["pos"], ck["vel"], ck["rho"], ck["mass"], ck["t"], ck["step"],
-                      ck["works"], ck["n_reflections"])
-        solver.restore_neighbour_list(ck["ref_pos"], ck["inner_ref"], state.rho, state.mass)
-        solver.n_rebuilds = ck["n_rebuilds"]
-        solver.n_inner_rebuilds = ck["n_inner_rebuilds"]
-        solver.dt_limit_counts.update(ck["dt_limit_counts"])
-        try:
-            out = OutputFile.reopen(partial, loop["n_samples"], loop["n_snapshots"])
-        except (OSError, KeyError) as exc:  # partial file missing or damaged: rebuild the series
-            log.warning("partial output unusable (%s): rewritten from the checkpoint; snapshots "
-                        "before t = %.6g s are lost", exc, state.t)
-            out = OutputFile(partial, case, _root_attrs(case, state, n_settle))
-            for k in range(loop["n_samples"]):
-                out.add_sample({key: v[k] for key, v in ck["series"].items()})
-            out.flush()
-            out.n_snap = loop["n_snapshots"]
-        where = " (settling phase, before t = 0)" if phase == "settling" else ""
-        log_stream.write(f"[sph-slosh] resuming from the checkpoint{where} at t = {state.t:.6g} s "
-                         f"({state.t / case.period:.3f} T), step {state.step}\n")
+        state, out, loop = _resume(case, solver, ck, partial, log_stream)
     rec = Recorder(case, out)
-    if ck is not None and phase == "run":
+    if ck is not None and loop.phase == "run":
         rec.series = {k: list(v) for k, v in ck["series"].items()}
-        rec.E_M0 = loop["E_M0"]
+        rec.E_M0 = ck["loop"]["E_M0"]
     prog = Progress(case, case.output["progress_every_seconds"], stream=log_stream, enabled=progress)
     sample_dt = case.output["sample_every_periods"] * case.period
     eps = 1e-9 * case.period
     # snapshots still to write (one at exactly the checkpoint time is written after resuming)
-    snaps = [t for t in snapshot_times(case)[0] if ck is None or phase == "settling"
-             or t > state.t - eps]
-    ck_wall = case.output["checkpoint_every_seconds"]
-    ck_sim = (case.output["checkpoint_every_periods"] * case.period
-              if case.output["checkpoint_every_periods"] else math.inf)
-    next_ck_sim = (math.floor(max(state.t, 0.0) / ck_sim + 1e-9) + 1) * ck_sim if ck_sim < math.inf \
-        else math.inf
-    last_ck = last_flush = time.perf_counter()
-    status, reason = "failed", "interrupted"
-
-    def checkpoint():
-        out.flush()
-        write_checkpoint(ckpt_path, case, state, solver, {
-            "phase": phase, "next_sample": next_sample,
-            "n_samples": len(rec.series.get("t", [])),
-            "n_snapshots": out.n_snap, "E_M0": rec.E_M0, "settling_steps": n_settle,
-            "wall_seconds": wall_before + time.perf_counter() - wall0}, rec.series, threads)
+    snaps = Snapshots(case, out, solver, [t for t in snapshot_times(case)[0]
+                                          if ck is None or loop.phase == "settling"
+                                          or t > state.t - eps])
+    ckpt = Checkpointer(case, out, ckpt_path, solver, rec, loop, stop, threads, state.t)
+    observers = (prog, ckpt)
 
     def after_step(st):
-        """Progress, periodic checkpoints and stop requests after every step (both phases)."""
-        nonlocal last_ck, last_flush, next_ck_sim
-        prog(st)
-        signum = stop.signum if stop is not None else 0
-        if out is None:
-            if signum:
-                raise Interrupted(signum, st.t, st.step)
-            return
-        now = time.perf_counter()
-        if signum or now - last_ck >= ck_wall or (phase == "run" and st.t >= next_ck_sim - eps):
-            checkpoint()
-            last_ck = last_flush = time.perf_counter()
-            while next_ck_sim <= st.t + eps:
-                next_ck_sim += ck_sim
-            if signum:
-                raise Interrupted(signum, st.t, st.step)
-        elif now - last_flush > 30.0:
-            out.flush()
-            last_flush = time.perf_counter()
+        for obs in observers:
+            obs(st)
 
+    status, reason = "failed", "interrupted"
     try:
-        if phase == "settling":
-            t_kern = time.perf_counter()
-            if progress:
-                log_stream.write("[sph-slosh] loading the numba kernels (compiled on the first run "
-                                 "after an install or a solver change, then cached) ...\n")
-                log_stream.flush()
-            inputs = settle_inputs(case, threads, settling_time(case), settling_damping(case))
-            key = settle_key(inputs)
-            if settling_time(case) == 0:  # nothing to share: no cache file, no lock
-                cache = SettleCache(None)
-            cached = cache.load(key)  # (a disabled cache: None; its lock and store do nothing)
-            if cached is None:
-                with cache.lock(key, stop, log_stream if progress else None) as got:
-                    if not got:  # a signal while waiting for another job: nothing to save yet
-                        raise Interrupted(stop.signum, state.t, state.step)
-                    cached = cache.load(key)  # the other job may have stored it meanwhile
-                    if cached is None:
-                        n_settle = _run_settling(case, solver, state, prog, after_step, t_kern,
-                                                 progress, log_stream)
-                        _store_settled(cache, key, inputs, state, solver, n_settle)
-            if cached is not None:
-                state = restore(solver, State, cached)
-                n_settle = cached["steps"]
-                if progress:
-                    log_stream.write(f"[sph-slosh] settled state ({n_settle} steps) read from the "
-                                     f"cache {cache.path(key)}\n")
-            if out is not None:
-                out.set_attrs(settling_steps=n_settle)
-            phase = "run"
-            apply_wave(case, solver, state)
+        if loop.phase == "settling":
+            state = _settling_phase(case, solver, state, loop, out, stop, threads, settle_cache,
+                                    prog, after_step, progress, log_stream)
         prog.start(state.t, case.end_time, state.step)
         sums = solver.rates(state.t, state.pos, state.vel, state.rho, state.mass)
         while True:
             dt_lim, limit = solver.time_step(sums)
             _check(case, solver, sums, dt_lim, state)
-            if abs(state.t - next_sample) < eps:
+            if abs(state.t - loop.next_sample) < eps:
                 rec.sample(solver, state, sums, dt_lim, limit)
                 _check_budget(case, rec, state)
-                next_sample += sample_dt
-            if snaps and abs(state.t - snaps[0]) < eps:
-                snaps.pop(0)
-                if out is not None:
-                    _write_snapshot(out, case, solver, state)
+                loop.next_sample += sample_dt
+            snaps.at(state)
             if state.t >= case.end_time - eps:
                 if rec.series["t"][-1] < state.t - eps:  # the series always ends at the end
                     rec.sample(solver, state, sums, dt_lim, limit)
@@ -494,9 +527,7 @@ def run_case(case: Case, out_path=None, progress=False, snapshot_extra=False, re
                 break
             # land on the next sample time or the end; a snapshot in between shortens the step,
             # one within eps of them is taken there (so snapshots never change the sampled steps)
-            target = min(next_sample, case.end_time)
-            if snaps and snaps[0] < target - eps:
-                target = snaps[0]
+            target = snaps.target(min(loop.next_sample, case.end_time))
             n = max(1, math.ceil((target - state.t) / dt_lim - 1e-9))
             dt = (target - state.t) / n
             solver.dt_limit_counts[limit] += 1
@@ -515,32 +546,79 @@ def run_case(case: Case, out_path=None, progress=False, snapshot_extra=False, re
         reason = f"interrupted at t = {state.t:.6g} s (step {state.step}): {type(exc).__name__}: {exc}"
         raise
     finally:
-        wall = wall_before + time.perf_counter() - wall0
+        wall = loop.wall()
         prog(state, force=True)
-        z_max = rec.series.get("z_max", [np.nan])
-        stats = {"steps": state.step, "wall_seconds": wall, "n_rebuilds": solver.n_rebuilds,
-                 "n_inner_rebuilds": solver.n_inner_rebuilds,
-                 "max_z": float(np.max(z_max)) if len(z_max) else np.nan,
-                 "settling_steps": n_settle, "n_reflections": state.n_reflections,
-                 "dt_limit_counts": dict(solver.dt_limit_counts), "resumed": ck is not None}
-        if out is not None:
-            governing = max(solver.dt_limit_counts, key=solver.dt_limit_counts.get)
-            try:
-                out.close(status, reason=reason, steps=state.step, wall_seconds=wall,
-                          n_rebuilds=solver.n_rebuilds, n_inner_rebuilds=solver.n_inner_rebuilds,
-                          n_reflections=state.n_reflections,
-                          dt_governing_limit=governing,
-                          dt_limit_counts=str(dict(solver.dt_limit_counts)))
-            except OSError as exc:  # disk full while closing: keep the checkpoint, report
-                log.error("could not finalise %s: %s", partial, exc)
-                raise
-            if status in ("complete", "failed"):
-                # the run has ended: the result file appears in one rename, the checkpoint goes
-                os.replace(partial, final)
-                write_xdmf(final)  # (none is written for the partial file)
-                if os.path.exists(ckpt_path):
-                    os.remove(ckpt_path)
+        stats = _finish(case, solver, state, rec, loop, out, status, reason, wall, ck is not None,
+                        partial, final, ckpt_path)
     return {"series": rec.arrays(), "state": state, "solver": solver, "stats": stats}
+
+
+def _settling_phase(case, solver, state, loop, out, stop, threads, settle_cache, prog, after_step,
+                    progress, log_stream):
+    """The settling phase (fresh or resumed), or its result from the settle cache; then the
+    initial wave.  Returns the state at t = 0."""
+    from .settle_cache import SettleCache, restore, settle_inputs, settle_key
+    t_kern = time.perf_counter()
+    if progress:
+        log_stream.write("[sph-slosh] loading the numba kernels (compiled on the first run "
+                         "after an install or a solver change, then cached) ...\n")
+        log_stream.flush()
+    cache = SettleCache(settle_cache)
+    inputs = settle_inputs(case, threads, settling_time(case), settling_damping(case))
+    key = settle_key(inputs)
+    if settling_time(case) == 0:  # nothing to share: no cache file, no lock
+        cache = SettleCache(None)
+    cached = cache.load(key)  # (a disabled cache: None; its lock and store do nothing)
+    if cached is None:
+        with cache.lock(key, stop, log_stream if progress else None) as got:
+            if not got:  # a signal while waiting for another job: nothing to save yet
+                raise Interrupted(stop.signum, state.t, state.step)
+            cached = cache.load(key)  # the other job may have stored it meanwhile
+            if cached is None:
+                loop.settling_steps = _run_settling(case, solver, state, prog, after_step, t_kern,
+                                                    progress, log_stream)
+                _store_settled(cache, key, inputs, state, solver, loop.settling_steps)
+    if cached is not None:
+        state = restore(solver, State, cached)
+        loop.settling_steps = cached["steps"]
+        if progress:
+            log_stream.write(f"[sph-slosh] settled state ({loop.settling_steps} steps) read from the "
+                             f"cache {cache.path(key)}\n")
+    if out is not None:
+        out.set_attrs(settling_steps=loop.settling_steps)
+    loop.phase = "run"
+    apply_wave(case, solver, state)
+    return state
+
+
+def _finish(case, solver, state, rec, loop, out, status, reason, wall, resumed, partial, final,
+            ckpt_path):
+    """The run's statistics; with an output file: close it with its status and, when the run has
+    ended (complete or failed), rename it into place and drop the checkpoint."""
+    z_max = rec.series.get("z_max", [np.nan])
+    stats = {"steps": state.step, "wall_seconds": wall, "n_rebuilds": solver.n_rebuilds,
+             "n_inner_rebuilds": solver.n_inner_rebuilds,
+             "max_z": float(np.max(z_max)) if len(z_max) else np.nan,
+             "settling_steps": loop.settling_steps, "n_reflections": state.n_reflections,
+             "dt_limit_counts": dict(solver.dt_limit_counts), "resumed": resumed}
+    if out is not None:
+        governing = max(solver.dt_limit_counts, key=solver.dt_limit_counts.get)
+        try:
+            out.close(status, reason=reason, steps=state.step, wall_seconds=wall,
+                      n_rebuilds=solver.n_rebuilds, n_inner_rebuilds=solver.n_inner_rebuilds,
+                      n_reflections=state.n_reflections,
+                      dt_governing_limit=governing,
+                      dt_limit_counts=str(dict(solver.dt_limit_counts)))
+        except OSError as exc:  # disk full while closing: keep the checkpoint, report
+            log.error("could not finalise %s: %s", partial, exc)
+            raise
+        if status in ("complete", "failed"):
+            # the run has ended: the result file appears in one rename, the checkpoint goes
+            os.replace(partial, final)
+            write_xdmf(final)  # (none is written for the partial file)
+            if os.path.exists(ckpt_path):
+                os.remove(ckpt_path)
+    return stats
 
 
 def _store_settled(cache, key, inputs, state, solver, n_settle):
