@@ -101,6 +101,121 @@ def invert3(m00, m01, m02, m10, m11, m12, m20, m21, m22):
             c02 * inv, (m01 * m20 - m00 * m21) * inv, (m00 * m11 - m01 * m10) * inv)
 
 
+@nb.njit(cache=True, inline="always")
+def loop_a_row(i, start, end, idx, jd, kc, w_dx, les_coef, delta_coef, delta_const, nu_delta_cap,
+               shift_coef, lam, lmat, normal, shift_raw, grad_rho, norm_d, nu_delta, mu_t,
+               n_neigh):
+    """Loop A for fluid particle i (loop_a_gradients' body; a GPU thread runs it for one i)."""
+    inv_h, aw, af, two_h = kc[KC_INV_H], kc[KC_AW], kc[KC_AF], kc[KC_TWO_H]
+    zero, half, one, two, shift_r = kc[KC_ZERO], kc[KC_HALF], kc[KC_ONE], kc[KC_TWO], kc[KC_SHIFT_R]
+    inv_wdx = one / w_dx
+    # M_ab = sum V_j (grad W)_a (r_j - r_i)_b ; Gu_ab = sum (u_j - u_i)_a (grad W)_b V_j
+    m00 = m01 = m02 = m11 = m12 = m22 = zero
+    u00 = u01 = u02 = u10 = u11 = u12 = u20 = u21 = u22 = zero
+    g1x = g1y = g1z = zero
+    gsx = gsy = gsz = zero
+    grx = gry = grz = zero
+    bi = i * NJ
+    xi, yi, zi = jd[bi + J_X], jd[bi + J_X + 1], jd[bi + J_X + 2]
+    uix, uiy, uiz = jd[bi + J_U], jd[bi + J_U + 1], jd[bi + J_U + 2]
+    rhoi = jd[bi + J_RHO]
+    cnt = 0
+    for k in range(start[i], end[i]):
+        b = idx[k] * NJ
+        rx = xi - jd[b + J_X]
+        ry = yi - jd[b + J_X + 1]
+        rz = zi - jd[b + J_X + 2]
+        r = math.sqrt(rx * rx + ry * ry + rz * rz)
+        # no "r < 2h" branch: W = F = 0 beyond the support (see wendland_pair)
+        cnt += 1 if r < two_h else 0
+        w, f = wendland_pair(r, inv_h, aw, af, zero, half, one, two)
+        fv = f * jd[b + J_VOL]
+        gx, gy, gz = fv * rx, fv * ry, fv * rz  # grad_i W_ij V_j
+        m00 -= gx * rx
+        m01 -= gx * ry
+        m02 -= gx * rz
+        m11 -= gy * ry
+        m12 -= gy * rz
+        m22 -= gz * rz
+        g1x += gx
+        g1y += gy
+        g1z += gz
+        wr = w * inv_wdx
+        wr2 = wr * wr
+        anti = one + shift_r * wr2 * wr2
+        gsx += anti * gx
+        gsy += anti * gy
+        gsz += anti * gz
+        drho = jd[b + J_RHO] - rhoi
+        grx += drho * gx
+        gry += drho * gy
+        grz += drho * gz
+        d0 = jd[b + J_U] - uix
+        d1 = jd[b + J_U + 1] - uiy
+        d2 = jd[b + J_U + 2] - uiz
+        u00 += d0 * gx
+        u01 += d0 * gy
+        u02 += d0 * gz
+        u10 += d1 * gx
+        u11 += d1 * gy
+        u12 += d1 * gz
+        u20 += d2 * gx
+        u21 += d2 * gy
+        u22 += d2 * gz
+    n_neigh[i] = cnt
+    e0, e1, e2 = symmetric_eigenvalues(m00, m11, m22, m01, m02, m12)
+    lam[i] = e0
+    # Renormalisation L = M^-1, or I where M is ill-conditioned (docs/model.md §2.1).
+    if e0 < 0.05 or e2 > 1e3 * e0:
+        l00, l01, l02, l10, l11, l12, l20, l21, l22 = 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0
+    else:
+        l00, l01, l02, l10, l11, l12, l20, l21, l22 = invert3(m00, m01, m02, m01, m11, m12,
+                                                              m02, m12, m22)
+    lmat[i, 0], lmat[i, 1], lmat[i, 2] = l00, l01, l02
+    lmat[i, 3], lmat[i, 4], lmat[i, 5] = l10, l11, l12
+    lmat[i, 6], lmat[i, 7], lmat[i, 8] = l20, l21, l22
+    # outward normal n = -L sum grad W V (docs/model.md §3.2)
+    nx = -(l00 * g1x + l01 * g1y + l02 * g1z)
+    ny = -(l10 * g1x + l11 * g1y + l12 * g1z)
+    nz = -(l20 * g1x + l21 * g1y + l22 * g1z)
+    nn = math.sqrt(nx * nx + ny * ny + nz * nz)
+    if nn > 0.0:
+        nx /= nn
+        ny /= nn
+        nz /= nn
+    normal[i, 0] = nx
+    normal[i, 1] = ny
+    normal[i, 2] = nz
+    grad_rho[i, 0] = l00 * grx + l01 * gry + l02 * grz
+    grad_rho[i, 1] = l10 * grx + l11 * gry + l12 * grz
+    grad_rho[i, 2] = l20 * grx + l21 * gry + l22 * grz
+    shift_raw[i, 0] = -shift_coef * gsx
+    shift_raw[i, 1] = -shift_coef * gsy
+    shift_raw[i, 2] = -shift_coef * gsz
+    # velocity gradient (grad u)_ab = sum_c Gu_ac L_bc; D = sym part; ||D|| = sqrt(2 D:D)
+    g00 = u00 * l00 + u01 * l01 + u02 * l02
+    g01 = u00 * l10 + u01 * l11 + u02 * l12
+    g02 = u00 * l20 + u01 * l21 + u02 * l22
+    g10 = u10 * l00 + u11 * l01 + u12 * l02
+    g11 = u10 * l10 + u11 * l11 + u12 * l12
+    g12 = u10 * l20 + u11 * l21 + u12 * l22
+    g20 = u20 * l00 + u21 * l01 + u22 * l02
+    g21 = u20 * l10 + u21 * l11 + u22 * l12
+    g22 = u20 * l20 + u21 * l21 + u22 * l22
+    d01 = 0.5 * (g01 + g10)
+    d02 = 0.5 * (g02 + g20)
+    d12 = 0.5 * (g12 + g21)
+    dd = g00 * g00 + g11 * g11 + g22 * g22 + 2.0 * (d01 * d01 + d02 * d02 + d12 * d12)
+    nd = math.sqrt(2.0 * dd)
+    norm_d[i] = nd
+    if e0 < LAMBDA_SPLASH or cnt < MIN_NEIGHBOURS:
+        mu_t[i] = 0.0
+        nu_delta[i] = 0.0
+    else:
+        mu_t[i] = les_coef * nd
+        nu_delta[i] = delta_const if delta_const > 0.0 else min(delta_coef * nd, nu_delta_cap)
+
+
 @nb.njit(cache=True, parallel=True, fastmath=True)
 def loop_a_gradients(nf, start, end, idx, jd, kc, w_dx,
                      les_coef, delta_coef, delta_const, nu_delta_cap, shift_coef,
@@ -114,115 +229,29 @@ def loop_a_gradients(nf, start, end, idx, jd, kc, w_dx,
     the particle rows (columns J_*); M is symmetric, so 6 of its 9 sums are accumulated.  The
     pair sums are in the precision of jd and kc; w_dx has it too.
     """
-    inv_h, aw, af, two_h = kc[KC_INV_H], kc[KC_AW], kc[KC_AF], kc[KC_TWO_H]
-    zero, half, one, two, shift_r = kc[KC_ZERO], kc[KC_HALF], kc[KC_ONE], kc[KC_TWO], kc[KC_SHIFT_R]
-    inv_wdx = one / w_dx
     for i in nb.prange(nf):
-        # M_ab = sum V_j (grad W)_a (r_j - r_i)_b ; Gu_ab = sum (u_j - u_i)_a (grad W)_b V_j
-        m00 = m01 = m02 = m11 = m12 = m22 = zero
-        u00 = u01 = u02 = u10 = u11 = u12 = u20 = u21 = u22 = zero
-        g1x = g1y = g1z = zero
-        gsx = gsy = gsz = zero
-        grx = gry = grz = zero
-        bi = i * NJ
-        xi, yi, zi = jd[bi + J_X], jd[bi + J_X + 1], jd[bi + J_X + 2]
-        uix, uiy, uiz = jd[bi + J_U], jd[bi + J_U + 1], jd[bi + J_U + 2]
-        rhoi = jd[bi + J_RHO]
-        cnt = 0
-        for k in range(start[i], end[i]):
-            b = idx[k] * NJ
-            rx = xi - jd[b + J_X]
-            ry = yi - jd[b + J_X + 1]
-            rz = zi - jd[b + J_X + 2]
-            r = math.sqrt(rx * rx + ry * ry + rz * rz)
-            # no "r < 2h" branch: W = F = 0 beyond the support (see wendland_pair)
-            cnt += 1 if r < two_h else 0
-            w, f = wendland_pair(r, inv_h, aw, af, zero, half, one, two)
-            fv = f * jd[b + J_VOL]
-            gx, gy, gz = fv * rx, fv * ry, fv * rz  # grad_i W_ij V_j
-            m00 -= gx * rx
-            m01 -= gx * ry
-            m02 -= gx * rz
-            m11 -= gy * ry
-            m12 -= gy * rz
-            m22 -= gz * rz
-            g1x += gx
-            g1y += gy
-            g1z += gz
-            wr = w * inv_wdx
-            wr2 = wr * wr
-            anti = one + shift_r * wr2 * wr2
-            gsx += anti * gx
-            gsy += anti * gy
-            gsz += anti * gz
-            drho = jd[b + J_RHO] - rhoi
-            grx += drho * gx
-            gry += drho * gy
-            grz += drho * gz
-            d0 = jd[b + J_U] - uix
-            d1 = jd[b + J_U + 1] - uiy
-            d2 = jd[b + J_U + 2] - uiz
-            u00 += d0 * gx
-            u01 += d0 * gy
-            u02 += d0 * gz
-            u10 += d1 * gx
-            u11 += d1 * gy
-            u12 += d1 * gz
-            u20 += d2 * gx
-            u21 += d2 * gy
-            u22 += d2 * gz
-        n_neigh[i] = cnt
-        e0, e1, e2 = symmetric_eigenvalues(m00, m11, m22, m01, m02, m12)
-        lam[i] = e0
-        # Renormalisation L = M^-1, or I where M is ill-conditioned (docs/model.md §2.1).
-        if e0 < 0.05 or e2 > 1e3 * e0:
-            l00, l01, l02, l10, l11, l12, l20, l21, l22 = 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0
-        else:
-            l00, l01, l02, l10, l11, l12, l20, l21, l22 = invert3(m00, m01, m02, m01, m11, m12,
-                                                                  m02, m12, m22)
-        lmat[i, 0], lmat[i, 1], lmat[i, 2] = l00, l01, l02
-        lmat[i, 3], lmat[i, 4], lmat[i, 5] = l10, l11, l12
-        lmat[i, 6], lmat[i, 7], lmat[i, 8] = l20, l21, l22
-        # outward normal n = -L sum grad W V (docs/model.md §3.2)
-        nx = -(l00 * g1x + l01 * g1y + l02 * g1z)
-        ny = -(l10 * g1x + l11 * g1y + l12 * g1z)
-        nz = -(l20 * g1x + l21 * g1y + l22 * g1z)
-        nn = math.sqrt(nx * nx + ny * ny + nz * nz)
-        if nn > 0.0:
-            nx /= nn
-            ny /= nn
-            nz /= nn
-        normal[i, 0] = nx
-        normal[i, 1] = ny
-        normal[i, 2] = nz
-        grad_rho[i, 0] = l00 * grx + l01 * gry + l02 * grz
-        grad_rho[i, 1] = l10 * grx + l11 * gry + l12 * grz
-        grad_rho[i, 2] = l20 * grx + l21 * gry + l22 * grz
-        shift_raw[i, 0] = -shift_coef * gsx
-        shift_raw[i, 1] = -shift_coef * gsy
-        shift_raw[i, 2] = -shift_coef * gsz
-        # velocity gradient (grad u)_ab = sum_c Gu_ac L_bc; D = sym part; ||D|| = sqrt(2 D:D)
-        g00 = u00 * l00 + u01 * l01 + u02 * l02
-        g01 = u00 * l10 + u01 * l11 + u02 * l12
-        g02 = u00 * l20 + u01 * l21 + u02 * l22
-        g10 = u10 * l00 + u11 * l01 + u12 * l02
-        g11 = u10 * l10 + u11 * l11 + u12 * l12
-        g12 = u10 * l20 + u11 * l21 + u12 * l22
-        g20 = u20 * l00 + u21 * l01 + u22 * l02
-        g21 = u20 * l10 + u21 * l11 + u22 * l12
-        g22 = u20 * l20 + u21 * l21 + u22 * l22
-        d01 = 0.5 * (g01 + g10)
-        d02 = 0.5 * (g02 + g20)
-        d12 = 0.5 * (g12 + g21)
-        dd = g00 * g00 + g11 * g11 + g22 * g22 + 2.0 * (d01 * d01 + d02 * d02 + d12 * d12)
-        nd = math.sqrt(2.0 * dd)
-        norm_d[i] = nd
-        if e0 < LAMBDA_SPLASH or cnt < MIN_NEIGHBOURS:
-            mu_t[i] = 0.0
-            nu_delta[i] = 0.0
-        else:
-            mu_t[i] = les_coef * nd
-            nu_delta[i] = delta_const if delta_const > 0.0 else min(delta_coef * nd, nu_delta_cap)
+        loop_a_row(i, start, end, idx, jd, kc, w_dx, les_coef, delta_coef, delta_const,
+                   nu_delta_cap, shift_coef, lam, lmat, normal, shift_raw, grad_rho, norm_d,
+                   nu_delta, mu_t, n_neigh)
+
+
+@nb.njit(cache=True, inline="always")
+def vicinity_row(p, nf, start, end, idx, jd, kc, lam, parent, near):
+    """The marks of fluid particle p (mark_surface_vicinity's body; ``near`` cleared before)."""
+    two_h = kc[KC_TWO_H]
+    two_h2 = two_h * two_h
+    if lam[p] <= LAMBDA_SURFACE:
+        near[p] = True
+        bp = p * NJ
+        xp, yp, zp = jd[bp + J_X], jd[bp + J_X + 1], jd[bp + J_X + 2]
+        for k in range(start[p], end[p]):
+            j = idx[k]
+            b = j * NJ
+            dx = xp - jd[b + J_X]
+            dy = yp - jd[b + J_X + 1]
+            dz = zp - jd[b + J_X + 2]
+            if dx * dx + dy * dy + dz * dz < two_h2:
+                near[j if j < nf else parent[j - nf]] = True
 
 
 @nb.njit(cache=True, parallel=True, fastmath=True)
@@ -236,22 +265,69 @@ def mark_surface_vicinity(nf, start, end, idx, jd, kc, lam, parent, near):
     Marking from the ~10 % surface particles replaces a scan of every particle's neighbours
     (issue 3).  Concurrent stores write the same value (True).
     """
-    two_h = kc[KC_TWO_H]
-    two_h2 = two_h * two_h
     near[:] = False
     for p in nb.prange(nf):
-        if lam[p] <= LAMBDA_SURFACE:
-            near[p] = True
-            bp = p * NJ
-            xp, yp, zp = jd[bp + J_X], jd[bp + J_X + 1], jd[bp + J_X + 2]
-            for k in range(start[p], end[p]):
+        vicinity_row(p, nf, start, end, idx, jd, kc, lam, parent, near)
+
+
+@nb.njit(cache=True, inline="always")
+def shifting_row(i, start, end, idx, jd, kc, lam, lmat, normal, shift_raw, n_neigh, u_cap,
+                 vicinity, near_surface, lambda_normal, enabled, shift):
+    """The final shifting velocity of fluid particle i (loop_a2_shifting's body)."""
+    inv_h, aw, af = kc[KC_INV_H], kc[KC_AW], kc[KC_AF]
+    zero, half, one, two = kc[KC_ZERO], kc[KC_HALF], kc[KC_ONE], kc[KC_TWO]
+    sx, sy, sz = shift_raw[i, 0], shift_raw[i, 1], shift_raw[i, 2]
+    li = lam[i]
+    if (not enabled) or li < LAMBDA_SPLASH or n_neigh[i] < MIN_NEIGHBOURS:
+        sx = sy = sz = 0.0
+    else:
+        band = li <= LAMBDA_SURFACE
+        near = band or (vicinity and near_surface[i])
+        bi = i * NJ
+        xi, yi, zi = jd[bi + J_X], jd[bi + J_X + 1], jd[bi + J_X + 2]
+        if near and lambda_normal:
+            glx = gly = glz = 0.0
+            for k in range(start[i], end[i]):
                 j = idx[k]
                 b = j * NJ
-                dx = xp - jd[b + J_X]
-                dy = yp - jd[b + J_X + 1]
-                dz = zp - jd[b + J_X + 2]
-                if dx * dx + dy * dy + dz * dz < two_h2:
-                    near[j if j < nf else parent[j - nf]] = True
+                rx = xi - jd[b + J_X]
+                ry = yi - jd[b + J_X + 1]
+                rz = zi - jd[b + J_X + 2]
+                # no "r < 2h" branch: F = 0 beyond the support (the loop vectorises)
+                _, f = wendland_pair(math.sqrt(rx * rx + ry * ry + rz * rz), inv_h, aw, af,
+                                     zero, half, one, two)
+                c = (lam[j] - li) * f * jd[b + J_VOL]
+                glx += c * rx
+                gly += c * ry
+                glz += c * rz
+        if near:
+            nx, ny, nz = normal[i, 0], normal[i, 1], normal[i, 2]
+            if lambda_normal:
+                nx = -(lmat[i, 0] * glx + lmat[i, 1] * gly + lmat[i, 2] * glz)
+                ny = -(lmat[i, 3] * glx + lmat[i, 4] * gly + lmat[i, 5] * glz)
+                nz = -(lmat[i, 6] * glx + lmat[i, 7] * gly + lmat[i, 8] * glz)
+                nn = math.sqrt(nx * nx + ny * ny + nz * nz)
+                if nn > 0.0:
+                    nx /= nn
+                    ny /= nn
+                    nz /= nn
+                    normal[i, 0] = nx
+                    normal[i, 1] = ny
+                    normal[i, 2] = nz
+            sn = sx * nx + sy * ny + sz * nz
+            if band or sn >= 0.0:
+                sx -= sn * nx
+                sy -= sn * ny
+                sz -= sn * nz
+        s = math.sqrt(sx * sx + sy * sy + sz * sz)
+        if s > u_cap:
+            f = u_cap / s
+            sx *= f
+            sy *= f
+            sz *= f
+    shift[i, 0] = sx
+    shift[i, 1] = sy
+    shift[i, 2] = sz
 
 
 @nb.njit(cache=True, parallel=True, fastmath=True)
@@ -271,61 +347,9 @@ def loop_a2_shifting(nf, start, end, idx, jd, kc, lam, lmat, normal, shift_raw, 
 
     jd: flat particle rows (columns J_*), kc: loop_constants in jd's precision.
     """
-    inv_h, aw, af = kc[KC_INV_H], kc[KC_AW], kc[KC_AF]
-    zero, half, one, two = kc[KC_ZERO], kc[KC_HALF], kc[KC_ONE], kc[KC_TWO]
     for i in nb.prange(nf):
-        sx, sy, sz = shift_raw[i, 0], shift_raw[i, 1], shift_raw[i, 2]
-        li = lam[i]
-        if (not enabled) or li < LAMBDA_SPLASH or n_neigh[i] < MIN_NEIGHBOURS:
-            sx = sy = sz = 0.0
-        else:
-            band = li <= LAMBDA_SURFACE
-            near = band or (vicinity and near_surface[i])
-            bi = i * NJ
-            xi, yi, zi = jd[bi + J_X], jd[bi + J_X + 1], jd[bi + J_X + 2]
-            if near and lambda_normal:
-                glx = gly = glz = 0.0
-                for k in range(start[i], end[i]):
-                    j = idx[k]
-                    b = j * NJ
-                    rx = xi - jd[b + J_X]
-                    ry = yi - jd[b + J_X + 1]
-                    rz = zi - jd[b + J_X + 2]
-                    # no "r < 2h" branch: F = 0 beyond the support (the loop vectorises)
-                    _, f = wendland_pair(math.sqrt(rx * rx + ry * ry + rz * rz), inv_h, aw, af,
-                                         zero, half, one, two)
-                    c = (lam[j] - li) * f * jd[b + J_VOL]
-                    glx += c * rx
-                    gly += c * ry
-                    glz += c * rz
-            if near:
-                nx, ny, nz = normal[i, 0], normal[i, 1], normal[i, 2]
-                if lambda_normal:
-                    nx = -(lmat[i, 0] * glx + lmat[i, 1] * gly + lmat[i, 2] * glz)
-                    ny = -(lmat[i, 3] * glx + lmat[i, 4] * gly + lmat[i, 5] * glz)
-                    nz = -(lmat[i, 6] * glx + lmat[i, 7] * gly + lmat[i, 8] * glz)
-                    nn = math.sqrt(nx * nx + ny * ny + nz * nz)
-                    if nn > 0.0:
-                        nx /= nn
-                        ny /= nn
-                        nz /= nn
-                        normal[i, 0] = nx
-                        normal[i, 1] = ny
-                        normal[i, 2] = nz
-                sn = sx * nx + sy * ny + sz * nz
-                if band or sn >= 0.0:
-                    sx -= sn * nx
-                    sy -= sn * ny
-                    sz -= sn * nz
-            s = math.sqrt(sx * sx + sy * sy + sz * sz)
-            if s > u_cap:
-                f = u_cap / s
-                sx *= f
-                sy *= f
-                sz *= f
-        shift[i, 0] = sx
-        shift[i, 1] = sy
-        shift[i, 2] = sz
+        shifting_row(i, start, end, idx, jd, kc, lam, lmat, normal, shift_raw, n_neigh, u_cap,
+                     vicinity, near_surface, lambda_normal, enabled, shift)
 
 
 @nb.njit(cache=True, inline="always")
@@ -404,6 +428,35 @@ def _loop_b_pairs(i, ka, kb, idx, jd, ghost, kc, mu, rho_off):
     return div_u, div_s, shift_c, diff, ax, ay, az, s_visc, s_turb, s_shift, pw
 
 
+@nb.njit(cache=True, inline="always")
+def loop_b_row(i, start, gstart, end, idx, jd, kc, mu, rho_off, body, drho_dt, acc, wall_acc,
+               pow_visc, pow_turb, pow_diff, pow_shift_c, pow_shift_m, pow_wall):
+    """Loop B for fluid particle i (loop_b_rates' body)."""
+    fl = _loop_b_pairs(i, start[i], gstart[i], idx, jd, False, kc, mu, rho_off)
+    gh = _loop_b_pairs(i, gstart[i], end[i], idx, jd, True, kc, mu, rho_off)
+    bi = i * NJ
+    pi_, vi = jd[bi + J_P], jd[bi + J_VOL]
+    rhoi = jd[bi + J_RHO] + rho_off
+    inv_rho = 1.0 / rhoi
+    acc[i, 0] = (fl[4] + gh[4]) * inv_rho + body[0]
+    acc[i, 1] = (fl[5] + gh[5]) * inv_rho + body[1]
+    acc[i, 2] = (fl[6] + gh[6]) * inv_rho + body[2]
+    # the ghost-pair part alone: F_tank = -sum m_i wall_acc_i (docs/model.md §8)
+    wall_acc[i, 0] = gh[4] * inv_rho
+    wall_acc[i, 1] = gh[5] * inv_rho
+    wall_acc[i, 2] = gh[6] * inv_rho
+    div_u, div_s = fl[0] + gh[0], fl[1] + gh[1]
+    shift_c, diff = fl[2] + gh[2], fl[3] + gh[3]
+    drho_dt[i] = -rhoi * (div_u + div_s) + shift_c + diff
+    # m_i / rho_i = V_i
+    pow_visc[i] = vi * K_VISC * mu * (fl[7] + gh[7])
+    pow_turb[i] = vi * K_VISC * (fl[8] + gh[8])
+    pow_diff[i] = vi * pi_ * inv_rho * diff
+    pow_shift_c[i] = vi * pi_ * inv_rho * (-rhoi * div_s + shift_c)
+    pow_shift_m[i] = vi * (fl[9] + gh[9])
+    pow_wall[i] = gh[10]
+
+
 @nb.njit(cache=True, parallel=True, fastmath=True)
 def loop_b_rates(nf, start, gstart, end, idx, jd, kc, mu, rho_off, body, drho_dt, acc, wall_acc, pow_visc,
                  pow_turb, pow_diff, pow_shift_c, pow_shift_m, pow_wall):
@@ -430,26 +483,5 @@ def loop_b_rates(nf, start, gstart, end, idx, jd, kc, mu, rho_off, body, drho_dt
       the density column.
     """
     for i in nb.prange(nf):
-        fl = _loop_b_pairs(i, start[i], gstart[i], idx, jd, False, kc, mu, rho_off)
-        gh = _loop_b_pairs(i, gstart[i], end[i], idx, jd, True, kc, mu, rho_off)
-        bi = i * NJ
-        pi_, vi = jd[bi + J_P], jd[bi + J_VOL]
-        rhoi = jd[bi + J_RHO] + rho_off
-        inv_rho = 1.0 / rhoi
-        acc[i, 0] = (fl[4] + gh[4]) * inv_rho + body[0]
-        acc[i, 1] = (fl[5] + gh[5]) * inv_rho + body[1]
-        acc[i, 2] = (fl[6] + gh[6]) * inv_rho + body[2]
-        # the ghost-pair part alone: F_tank = -sum m_i wall_acc_i (docs/model.md §8)
-        wall_acc[i, 0] = gh[4] * inv_rho
-        wall_acc[i, 1] = gh[5] * inv_rho
-        wall_acc[i, 2] = gh[6] * inv_rho
-        div_u, div_s = fl[0] + gh[0], fl[1] + gh[1]
-        shift_c, diff = fl[2] + gh[2], fl[3] + gh[3]
-        drho_dt[i] = -rhoi * (div_u + div_s) + shift_c + diff
-        # m_i / rho_i = V_i
-        pow_visc[i] = vi * K_VISC * mu * (fl[7] + gh[7])
-        pow_turb[i] = vi * K_VISC * (fl[8] + gh[8])
-        pow_diff[i] = vi * pi_ * inv_rho * diff
-        pow_shift_c[i] = vi * pi_ * inv_rho * (-rhoi * div_s + shift_c)
-        pow_shift_m[i] = vi * (fl[9] + gh[9])
-        pow_wall[i] = gh[10]
+        loop_b_row(i, start, gstart, end, idx, jd, kc, mu, rho_off, body, drho_dt, acc, wall_acc,
+                   pow_visc, pow_turb, pow_diff, pow_shift_c, pow_shift_m, pow_wall)
