@@ -47,27 +47,34 @@ def stage_sums(pos, vel, rho, mass, shift, acc, wall_acc, drho_dt, mu_t, nu_delt
                     pow_shift_c, pow_shift_m, pow_wall, body, g, c0, rho0, mu, two_h, bounds, tol,
                     full, part[blk])
     out = np.zeros(I_MASS)
+    combine_blocks(part, a_tank, out)
+    return out
+
+
+@nb.njit(cache=True, inline="always")
+def combine_blocks(part, a_tank, out):
+    """The SUMS from the block rows of ``part`` (_block_sums), in block order: sums, or max /
+    min; then P_NF and the centre of mass.  Shared with the GPU backend's reduction."""
     mtot = 0.0
-    for blk in range(N_BLOCKS):
-        row = part[blk]
-        mtot += row[I_MASS]
+    for blk in range(part.shape[0]):
+        mtot += part[blk, I_MASS]
         for k in range(I_MASS):
+            v = part[blk, k]
             if blk == 0:
-                out[k] = row[k]
+                out[k] = v
             elif (k == I_max_speed or k == I_max_acc or k == I_rho_max or k == I_nu_t_max
                   or k == I_nu_delta_max):
-                out[k] = max(out[k], row[k])
+                out[k] = max(out[k], v)
             elif k == I_rho_min or k == I_visc_dt_min or k == I_finite:
-                out[k] = min(out[k], row[k])
+                out[k] = min(out[k], v)
             else:
-                out[k] += row[k]
+                out[k] += v
     # P_NF = sum m_i f_NF . u_i = -a_tank . sum m u (docs/model.md §7.2)
     out[I_P_NF] = -(a_tank[0] * out[I_mom_x] + a_tank[1] * out[I_mom_y]
                        + a_tank[2] * out[I_mom_z])
     out[I_x_cm] /= mtot
     out[I_y_cm] /= mtot
     out[I_z_cm] /= mtot
-    return out
 
 
 @nb.njit(cache=True, inline="always")

@@ -137,6 +137,26 @@ def brute_force_neighbours(pos, nf, cutoff):
     return out
 
 
+@nb.njit(cache=True, inline="always")
+def compact_row(i, start, gstart, idx, pos, cut2, cidx, cgstart, cend):
+    """The inner-list slots of particle i (compact_neighbour_list's body)."""
+    xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
+    c = start[i]
+    for k in range(start[i], start[i + 1]):
+        if k == gstart[i]:
+            cgstart[i] = c
+        j = idx[k]
+        dx = xi - pos[j, 0]
+        dy = yi - pos[j, 1]
+        dz = zi - pos[j, 2]
+        if dx * dx + dy * dy + dz * dz < cut2:
+            cidx[c] = j
+            c += 1
+    if gstart[i] == start[i + 1]:
+        cgstart[i] = c
+    cend[i] = c
+
+
 @nb.njit(cache=True, parallel=True)
 def compact_neighbour_list(nf, start, gstart, idx, pos, cut2, cidx, cgstart, cend):
     """The inner list: the pairs of the Verlet list (start, gstart, idx) closer than sqrt(cut2),
@@ -145,18 +165,4 @@ def compact_neighbour_list(nf, start, gstart, idx, pos, cut2, cidx, cgstart, cen
     (a pass over the list, ~10x cheaper than a cell-list build) whenever a particle has moved
     half the inner skin (Solver.rates)."""
     for i in nb.prange(nf):
-        xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
-        c = start[i]
-        for k in range(start[i], start[i + 1]):
-            if k == gstart[i]:
-                cgstart[i] = c
-            j = idx[k]
-            dx = xi - pos[j, 0]
-            dy = yi - pos[j, 1]
-            dz = zi - pos[j, 2]
-            if dx * dx + dy * dy + dz * dz < cut2:
-                cidx[c] = j
-                c += 1
-        if gstart[i] == start[i + 1]:
-            cgstart[i] = c
-        cend[i] = c
+        compact_row(i, start, gstart, idx, pos, cut2, cidx, cgstart, cend)

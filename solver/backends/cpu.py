@@ -39,48 +39,77 @@ def _pack_row(jd, k, c0, c1, x_off, rho_off, out):
         out[k, c] = v
 
 
+@nb.njit(cache=True, inline="always")
+def load_row(k, nf, pos, vel, rho, mass, c2, inv_c2, rho0, parent, code, bounds, g_eff, no_slip,
+             clone, pos_all, u_fs, u_vis, rho_all, p_all, vol_all, jd, single, x_off, jd32):
+    """Row k of the stage state: a fluid row from (pos, vel, rho, mass) with the EOS pressure, or
+    a ghost row from its parent (walls.ghost_state_row, docs/model.md §5.2-5.3); with ``single``
+    also its float32 copy of the columns known before loop A (all but J_S..J_MT)."""
+    if k < nf:
+        for a in range(3):
+            pos_all[k, a] = pos[k, a]
+            u_fs[k, a] = vel[k, a]
+            u_vis[k, a] = vel[k, a]
+        rho_all[k] = rho[k]
+        p_all[k] = c2 * (rho[k] - rho0)
+        vol_all[k] = mass[k] / rho[k]
+    else:
+        g = k - nf
+        i = parent[g]
+        ghost_state_row(g, k, i, code, bounds, g_eff, inv_c2, rho0, no_slip, clone, pos, vel,
+                        c2 * (rho[i] - rho0), rho[i], mass[i] / rho[i], pos_all, u_fs, u_vis,
+                        rho_all, p_all, vol_all)
+    if single:
+        _pack_row(jd, k, J_X, J_P + 1, x_off, rho0, jd32)
+        _pack_row(jd, k, J_UV, NJ, x_off, rho0, jd32)
+
+
 @nb.njit(cache=True, parallel=True)
 def _load_stage(pos, vel, rho, mass, c0, rho0, parent, code, bounds, g_eff, no_slip, clone,
                 pos_all, u_fs, u_vis, rho_all, p_all, vol_all, jd, single, x_off, jd32):
-    """Rows of the stage state: fluid rows [0, nf) from (pos, vel, rho, mass), pressure from the
-    EOS, and the ghost rows from their parents (walls.ghost_state_row, docs/model.md §5.2-5.3); with
-    ``single`` also the float32 copy of the columns known before loop A (all but J_S..J_MT).
-    One parallel loop for the three (issue 3: each parallel region costs a thread wake-up)."""
+    """All rows of the stage state (load_row), fluid and ghosts in one parallel loop (issue 3:
+    each parallel region costs a thread wake-up)."""
     nf = pos.shape[0]
     c2 = c0 * c0
     inv_c2 = 1.0 / c2
     for k in nb.prange(nf + parent.shape[0]):
-        if k < nf:
-            for a in range(3):
-                pos_all[k, a] = pos[k, a]
-                u_fs[k, a] = vel[k, a]
-                u_vis[k, a] = vel[k, a]
-            rho_all[k] = rho[k]
-            p_all[k] = c2 * (rho[k] - rho0)
-            vol_all[k] = mass[k] / rho[k]
-        else:
-            g = k - nf
-            i = parent[g]
-            ghost_state_row(g, k, i, code, bounds, g_eff, inv_c2, rho0, no_slip, clone, pos, vel,
-                            c2 * (rho[i] - rho0), rho[i], mass[i] / rho[i], pos_all, u_fs, u_vis,
-                            rho_all, p_all, vol_all)
-        if single:
-            _pack_row(jd, k, J_X, J_P + 1, x_off, rho0, jd32)
-            _pack_row(jd, k, J_UV, NJ, x_off, rho0, jd32)
+        load_row(k, nf, pos, vel, rho, mass, c2, inv_c2, rho0, parent, code, bounds, g_eff,
+                 no_slip, clone, pos_all, u_fs, u_vis, rho_all, p_all, vol_all, jd, single, x_off,
+                 jd32)
+
+
+@nb.njit(cache=True, inline="always")
+def finish_row(k, nf, parent, code, g_eff, inv_c2, clone, rho_all, shift, grad_rho, nu_delta,
+               mu_t, jd, single, x_off, rho0, jd32):
+    """Row k after loop A: a ghost's loop-A fields (walls.ghost_fields_row); with ``single`` the
+    float32 copy of those columns (J_S..J_MT)."""
+    if k >= nf:
+        ghost_fields_row(k - nf, k, parent[k - nf], code, g_eff, inv_c2, clone, rho_all,
+                         shift, grad_rho, nu_delta, mu_t)
+    if single:
+        _pack_row(jd, k, J_S, J_MT + 1, x_off, rho0, jd32)
 
 
 @nb.njit(cache=True, parallel=True)
 def _finish_rows(nf, parent, code, g_eff, c0, clone, rho_all, shift, grad_rho, nu_delta, mu_t,
                  jd, single, x_off, rho0, jd32):
-    """Ghost rows of the loop-A fields (walls.ghost_fields_row); with ``single`` the float32 copy
-    of those columns (J_S..J_MT) for every row."""
+    """finish_row for every row."""
     inv_c2 = 1.0 / (c0 * c0)
     for k in nb.prange(nf + parent.shape[0]):
-        if k >= nf:
-            ghost_fields_row(k - nf, k, parent[k - nf], code, g_eff, inv_c2, clone, rho_all,
-                             shift, grad_rho, nu_delta, mu_t)
-        if single:
-            _pack_row(jd, k, J_S, J_MT + 1, x_off, rho0, jd32)
+        finish_row(k, nf, parent, code, g_eff, inv_c2, clone, rho_all, shift, grad_rho, nu_delta,
+                   mu_t, jd, single, x_off, rho0, jd32)
+
+
+@nb.njit(cache=True, inline="always")
+def displacement_row(i, pos, ref, ref2):
+    """Squared displacements of particle i from ref and from ref2."""
+    d = d2 = 0.0
+    for a in range(3):
+        e = pos[i, a] - ref[i, a]
+        e2 = pos[i, a] - ref2[i, a]
+        d += e * e
+        d2 += e2 * e2
+    return d, d2
 
 
 @nb.njit(cache=True)
@@ -89,29 +118,30 @@ def _max_displacements2(pos, ref, ref2):
     parallel region costs ~20 us to start, more than this pass at N = 10-20)."""
     m1 = m2 = 0.0
     for i in range(pos.shape[0]):
-        d = d2 = 0.0
-        for a in range(3):
-            e = pos[i, a] - ref[i, a]
-            e2 = pos[i, a] - ref2[i, a]
-            d += e * e
-            d2 += e2 * e2
+        d, d2 = displacement_row(i, pos, ref, ref2)
         m1 = max(m1, d)
         m2 = max(m2, d2)
     return m1, m2
+
+
+@nb.njit(cache=True, inline="always")
+def axpy_row(i, pos0, vel0, rho0_, c, dpos, dvel, drho, pos, vel, rho):
+    """Row i of y = y0 + c k."""
+    for a in range(3):
+        pos[i, a] = pos0[i, a] + c * dpos[i, a]
+        vel[i, a] = vel0[i, a] + c * dvel[i, a]
+    rho[i] = rho0_[i] + c * drho[i]
 
 
 @nb.njit(cache=True, parallel=True)
 def _axpy_state(pos0, vel0, rho0_, c, dpos, dvel, drho, pos, vel, rho):
     """Stage state y = y0 + c k."""
     for i in nb.prange(pos0.shape[0]):
-        for a in range(3):
-            pos[i, a] = pos0[i, a] + c * dpos[i, a]
-            vel[i, a] = vel0[i, a] + c * dvel[i, a]
-        rho[i] = rho0_[i] + c * drho[i]
+        axpy_row(i, pos0, vel0, rho0_, c, dpos, dvel, drho, pos, vel, rho)
 
 
 @nb.njit(cache=True, inline="always")
-def _accumulate_row(i, w, reset, vel, shift, acc, drho, kpos, kvel, krho):
+def accumulate_row(i, w, reset, vel, shift, acc, drho, kpos, kvel, krho):
     """Row i of k_sum (+)= w k for the RK4 combination; position rate is u + du."""
     for a in range(3):
         vp = w * (vel[i, a] + shift[i, a])
@@ -132,42 +162,53 @@ def _accumulate_row(i, w, reset, vel, shift, acc, drho, kpos, kvel, krho):
 def _accumulate(w, vel, shift, acc, drho, kpos, kvel, krho, reset):
     """k_sum (+)= w k for the RK4 combination (the last stage of a step)."""
     for i in nb.prange(vel.shape[0]):
-        _accumulate_row(i, w, reset, vel, shift, acc, drho, kpos, kvel, krho)
+        accumulate_row(i, w, reset, vel, shift, acc, drho, kpos, kvel, krho)
+
+
+@nb.njit(cache=True, inline="always")
+def accumulate_next_row(i, w, reset, vel, shift, acc, drho, kpos, kvel, krho, c, pos0, vel0,
+                        rho0_, ypos, yvel, yrho):
+    """Row i of accumulate and of the next stage state y = y0 + c k (k = (u + du, du/dt,
+    drho/dt)).  vel may be yvel: each element is read before it is overwritten."""
+    accumulate_row(i, w, reset, vel, shift, acc, drho, kpos, kvel, krho)
+    for a in range(3):
+        ypos[i, a] = pos0[i, a] + c * (vel[i, a] + shift[i, a])
+        yvel[i, a] = vel0[i, a] + c * acc[i, a]
+    yrho[i] = rho0_[i] + c * drho[i]
 
 
 @nb.njit(cache=True, parallel=True)
 def _accumulate_next(w, reset, vel, shift, acc, drho, kpos, kvel, krho, c, pos0, vel0, rho0_,
                      ypos, yvel, yrho):
-    """_accumulate(w, ...) of the latest stage and the next stage state y = y0 + c k of that
-    stage (k = (u + du, du/dt, drho/dt)) in one parallel loop.  vel may be yvel: each element is
-    read before it is overwritten."""
+    """_accumulate(w, ...) of the latest stage and the next stage state in one parallel loop."""
     for i in nb.prange(vel.shape[0]):
-        _accumulate_row(i, w, reset, vel, shift, acc, drho, kpos, kvel, krho)
-        for a in range(3):
-            ypos[i, a] = pos0[i, a] + c * (vel[i, a] + shift[i, a])
-            yvel[i, a] = vel0[i, a] + c * acc[i, a]
-        yrho[i] = rho0_[i] + c * drho[i]
+        accumulate_next_row(i, w, reset, vel, shift, acc, drho, kpos, kvel, krho, c, pos0, vel0,
+                            rho0_, ypos, yvel, yrho)
 
 
+@nb.njit(cache=True, inline="always")
+def reflect_row(i, pos, vel, bounds):
+    """Safety net (docs/model.md §5.1): reflect particle i back inside the box if it is outside;
+    returns 1 if it was."""
+    hit = 0
+    for a in range(3):
+        if pos[i, a] < 0.0:
+            pos[i, a] = -pos[i, a]
+            vel[i, a] = -vel[i, a]
+            hit = 1
+        elif pos[i, a] > bounds[a]:
+            pos[i, a] = 2.0 * bounds[a] - pos[i, a]
+            vel[i, a] = -vel[i, a]
+            hit = 1
+    return hit
 
 
 @nb.njit(cache=True)
 def _reflect_inside(pos, vel, bounds):
-    """Safety net (docs/model.md §5.1): reflect a particle found outside the box back inside."""
+    """reflect_row for every particle; the number reflected."""
     n = 0
     for i in range(pos.shape[0]):
-        hit = False
-        for a in range(3):
-            if pos[i, a] < 0.0:
-                pos[i, a] = -pos[i, a]
-                vel[i, a] = -vel[i, a]
-                hit = True
-            elif pos[i, a] > bounds[a]:
-                pos[i, a] = 2.0 * bounds[a] - pos[i, a]
-                vel[i, a] = -vel[i, a]
-                hit = True
-        if hit:
-            n += 1
+        n += reflect_row(i, pos, vel, bounds)
     return n
 
 
