@@ -61,6 +61,7 @@ MODEL_SCHEMA = {
     "neighbour_skin": ("number", ">=0", 0.1),
     "neighbour_inner_skin": ("number", ">=0", 0.03),
     "precision": ("choice", ("float32", "float64"), "float32"),
+    "backend": ("choice", ("cpu", "cuda"), "cpu"),
 }
 
 OUTPUT_SCHEMA = {

@@ -31,14 +31,18 @@ FORMAT = 2  # 2: the inner neighbour list (inner_ref, n_inner_rebuilds)
 
 # output keys that do not change the computed solution (they may change between two attempts)
 NOT_HASHED = ("checkpoint_every_seconds", "checkpoint_every_periods", "progress_every_seconds")
+NOT_HASHED_MODEL = ("backend",)
 
 
 def case_hash(case):
     """SHA-256 of the resolved case (every input, default and auto decision), except the output
-    keys that cannot change the solution (checkpoint cadence, progress interval)."""
+    keys that cannot change the solution (checkpoint cadence, progress interval) and the
+    backend (model.backend: the same solution to round-off; checkpoints are interchangeable)."""
     import yaml
     d = case.to_dict()
     d["output"] = {k: v for k, v in d["output"].items() if k not in NOT_HASHED}
+    # the backend computes the same solution (to round-off): a checkpoint of one resumes on the other
+    d["model"] = {k: v for k, v in d["model"].items() if k not in NOT_HASHED_MODEL}
     return hashlib.sha256(yaml.safe_dump(d, sort_keys=True).encode()).hexdigest()
 
 

@@ -38,6 +38,9 @@ def _parser():
     r.add_argument("--set", action="append", default=[], metavar="KEY.PATH=VALUE",
                    help="override a case key, e.g. --set model.boundary=no-slip (repeatable)")
     r.add_argument("--quiet", action="store_true", help="no progress line")
+    r.add_argument("--backend", choices=("cpu", "cuda"), default=None,
+                   help="where the stages run: cpu (numba, default) or cuda (one NVIDIA GPU, "
+                        "pip install -e '.[gpu]'); overrides model.backend")
     r.add_argument("--restart", action="store_true",
                    help="ignore (delete) a checkpoint of an earlier attempt and start from t = 0")
     r.add_argument("--overwrite", action="store_true",
@@ -234,7 +237,10 @@ def main(argv=None):
         except OSError as exc:
             return _error(f"calibrate: cannot write the result ({exc})", 4)
     try:
-        case = resolve(load_raw(args.case, args.set))
+        overrides = list(args.set)
+        if getattr(args, "backend", None):
+            overrides.append(f"model.backend={args.backend}")
+        case = resolve(load_raw(args.case, overrides))
         threads = _set_threads(args.threads)
         if args.command == "info":
             if args.jobs < 1:
@@ -242,6 +248,10 @@ def main(argv=None):
             print(info_text(case, threads, args.jobs))
             return 0
         _check_output_path(args.output, case, overwrite=args.overwrite)
+        from .backends import backend_status
+        ok, why = backend_status(case.model["backend"])
+        if not ok:
+            raise CaseError(f"model.backend = {case.model['backend']}: {why}")
     except CaseError as exc:
         return _error(str(exc))
     from .settle_cache import default_dir
@@ -258,7 +268,9 @@ def main(argv=None):
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, stop)
     sys.stderr.write(f"[sph-slosh] {case.name}: {case.n_fluid} fluid particles, "
-                     f"{case.end_time:.4g} s simulated, {threads} thread(s)\n")
+                     f"{case.end_time:.4g} s simulated, "
+                     + (f"{threads} thread(s)" if case.model["backend"] == "cpu" else
+                        "backend cuda") + "\n")
     try:
         result = run_case(case, out_path=args.output, progress=not args.quiet,
                           restart=args.restart, stop=stop, threads=threads,

@@ -423,10 +423,14 @@ def _resume(case, solver, ck, partial, log_stream):
     if partial is not None:
         try:
             out = OutputFile.reopen(partial, loop_d["n_samples"], loop_d["n_snapshots"])
+            before = str(out.f.attrs.get("backend", "cpu"))
+            if solver.backend.name not in before.split(","):  # resumed on another backend
+                out.set_attrs(backend=f"{before},{solver.backend.name}")
         except (OSError, KeyError) as exc:  # partial file missing or damaged: rebuild the series
             log.warning("partial output unusable (%s): rewritten from the checkpoint; snapshots "
                         "before t = %.6g s are lost", exc, state.t)
-            out = OutputFile(partial, case, _root_attrs(case, state, loop.settling_steps))
+            out = OutputFile(partial, case, _root_attrs(case, state, loop.settling_steps,
+                                                        solver.backend.name))
             for k in range(loop_d["n_samples"]):
                 out.add_sample({key: v[k] for key, v in ck["series"].items()})
             out.flush()
@@ -460,7 +464,7 @@ def _open_checkpoint(case, ckpt_path, restart, threads):
 
 
 def run_case(case: Case, out_path=None, progress=False, snapshot_extra=False, restart=False,
-             stop=None, threads=1, log_stream=sys.stderr, settle_cache=None):
+             stop=None, threads=1, log_stream=sys.stderr, settle_cache=None, backend=None):
     """Run one case.  Returns a dict: series (numpy arrays), state, solver, stats.
 
     With ``out_path`` the HDF5 file is written as the run goes, to ``OUT.h5.partial``, renamed to
@@ -470,13 +474,13 @@ def run_case(case: Case, out_path=None, progress=False, snapshot_extra=False, re
     ``stop`` is set (a signal); if one exists when the run starts, the run resumes from it unless
     ``restart``.  ``settle_cache``: a folder of settled states (solver.settle_cache), or None.
     Raises SolverError when the run goes unstable, Interrupted after a stop request, ResumeError
-    for a checkpoint of another case.
+    for a checkpoint of another case.  ``backend``: "cpu" or "cuda" (default: model.backend).
 
     The loop itself only steps; what happens around the steps is done by observers: ``Progress``
     (the progress line), ``Checkpointer`` (checkpoints, flushes, stop requests), ``Recorder`` (the
     samples), ``Snapshots``, and the instability checks (``_check``, ``_check_budget``).
     """
-    solver = Solver(case)
+    solver = Solver(case, backend or case.model["backend"])
     final = partial = ckpt_path = None
     if out_path is not None:
         final, partial, ckpt_path = output_paths(out_path)
@@ -484,7 +488,8 @@ def run_case(case: Case, out_path=None, progress=False, snapshot_extra=False, re
     if ck is None:
         loop = _Loop()
         state = settling_start(case)
-        out = OutputFile(partial, case, _root_attrs(case, state, 0)) if out_path is not None else None
+        out = (OutputFile(partial, case, _root_attrs(case, state, 0, solver.backend.name))
+               if out_path is not None else None)
     else:
         state, out, loop = _resume(case, solver, ck, partial, log_stream)
     rec = Recorder(case, out)
@@ -647,12 +652,12 @@ def _run_settling(case, solver, state, prog, after_step, t_kern, progress, log_s
     return settle(solver, state, settling_damping(case), after_step=hook)
 
 
-def _root_attrs(case, state, n_settle):
+def _root_attrs(case, state, n_settle, backend):
     """Root attributes of the output file known when it is created."""
     return {"n_fluid": case.n_fluid, "dx": case.dx, "h": case.h, "c0": case.c0,
             "mass": float(state.mass.sum()), "rho0": case.rho0, "nu": case.nu,
             "boundary": case.boundary, "turbulence": case.turbulence,
-            "settling_steps": n_settle}
+            "settling_steps": n_settle, "backend": backend}
 
 
 def _write_snapshot(out, case, solver, state):
