@@ -2,13 +2,15 @@
 
 usage: python benchmarks/bench.py [--N 10 15 20 40] [--time 0.2] [--time40 0.02] [--threads 2]
                                    [--repeat 3] [--precision float64|float32] [--support auto|S]
-                                   [--profile]
+                                   [--backend cpu|cuda] [--profile]
 
 Prints, per N: the kernel support 2h/dx it ran (auto: 3.3 from N = 8), fluid particles, steps, mean dt, fluid-particle-steps per second, wall seconds per
 simulated second, peak RSS, the RSS after each repeated run (equal values: no allocation that grows
 with time), threads and the machine load.  Each N runs in a fresh subprocess (so the peak RSS is
 that of N alone); a short compiling/warm-up run is discarded and the median of --repeat timed runs
-is quoted.  With --profile, a per-kernel time table of one run of the first N.
+is quoted.  With --profile, a per-kernel time table of one run of the first N (cpu backend).
+With --backend cuda: the stages on the GPU (solver/backends/cuda.py); the peak RSS is then the
+host's, and the GPU's peak memory is printed as gpu_peak_mb (numba's memory info, sampled).
 """
 from __future__ import annotations
 
@@ -38,6 +40,7 @@ PAPER = {
 
 PRECISION = None  # model.precision of the benchmark cases (--precision; None: the model default)
 SUPPORT = "auto"  # model.kernel_support (--support; auto: the resolution's rule, printed per N)
+BACKEND = "cpu"  # --backend
 
 
 def case_for(N, sim_time):
@@ -48,16 +51,32 @@ def case_for(N, sim_time):
     return resolve(raw)
 
 
+def _gpu_used_mb():
+    """Memory in use on the current GPU [MB] (nan without one)."""
+    try:
+        from numba import cuda
+        free, total = cuda.current_context().get_memory_info()
+        return (total - free) / 1e6
+    except Exception:
+        return float("nan")
+
+
+GPU_PEAK = [float("nan")]
+
+
 def timed(case):
     t0 = time.perf_counter()
-    r = run_case(case)
+    r = run_case(case, backend=BACKEND)
+    if BACKEND == "cuda":  # the run's device buffers are still held (r["solver"]): its footprint
+        used = _gpu_used_mb()
+        GPU_PEAK[0] = used if GPU_PEAK[0] != GPU_PEAK[0] else max(GPU_PEAK[0], used)
     wall = time.perf_counter() - t0
     return wall, r
 
 
 def profile(case):
     """Wall time per kernel over one run, by wrapping the solver's kernels."""
-    from solver import integrate, neighbors, rates, walls, diagnostics
+    from solver.backends import cpu
 
     totals = {}
 
@@ -73,15 +92,15 @@ def profile(case):
         return f
 
     saved = []
-    for mod, name in ((integrate, "loop_a_gradients"), (integrate, "loop_a2_shifting"),
-                      (integrate, "mark_surface_vicinity"),
-                      (integrate, "loop_b_rates"), (integrate, "_load_stage"),
-                      (integrate, "_finish_rows"), (integrate, "copy_ghost_lambda"),
-                      (integrate, "build_neighbour_list_split"), (integrate, "generate_ghosts"),
-                      (integrate, "compact_neighbour_list"),
-                      (integrate, "_axpy_state"), (integrate, "_accumulate"),
-                      (integrate, "_accumulate_next"),
-                      (integrate.dg, "stage_sums")):
+    for mod, name in ((cpu, "loop_a_gradients"), (cpu, "loop_a2_shifting"),
+                      (cpu, "mark_surface_vicinity"),
+                      (cpu, "loop_b_rates"), (cpu, "_load_stage"),
+                      (cpu, "_finish_rows"), (cpu, "copy_ghost_lambda"),
+                      (cpu, "build_neighbour_list_split"), (cpu, "generate_ghosts"),
+                      (cpu, "compact_neighbour_list"),
+                      (cpu, "_axpy_state"), (cpu, "_accumulate"),
+                      (cpu, "_accumulate_next"),
+                      (cpu.dg, "stage_sums")):
         saved.append((mod, name, wrap(mod, name)))
     wall, r = timed(case)
     for mod, name, f in saved:
@@ -126,8 +145,8 @@ def single(N, sim_time, threads, repeat):
         "fps": case.n_fluid * steps / wall, "wall_per_sim": wall / sim_time, "walls": walls,
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
         "rss_after_runs_mb": rss_mid, "rebuilds": r["stats"]["n_rebuilds"],
-        "inner_rebuilds": r["stats"]["n_inner_rebuilds"],
-        "load": os.getloadavg()[0]}))
+        "inner_rebuilds": r["stats"]["n_inner_rebuilds"], "backend": BACKEND,
+        "gpu_peak_mb": GPU_PEAK[0], "load": os.getloadavg()[0]}))
 
 
 def main(argv=None):
@@ -146,16 +165,18 @@ def main(argv=None):
                     help="model.precision of the pair loops (default: the model's default)")
     ap.add_argument("--support", default="auto",
                     help="model.kernel_support, 2h/dx (default auto: the resolution's rule)")
+    ap.add_argument("--backend", choices=("cpu", "cuda"), default="cpu")
     ap.add_argument("--single", type=int, default=None, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
-    global PRECISION, SUPPORT
+    global PRECISION, SUPPORT, BACKEND
     PRECISION = args.precision
+    BACKEND = args.backend
     SUPPORT = args.support if args.support == "auto" else float(args.support)
     if args.single is not None:
         single(args.single, args.time, args.threads, args.repeat)
         return
     numba.set_num_threads(args.threads)
-    print(f"threads {args.threads} (layer {numba.config.THREADING_LAYER}, OMP_WAIT_POLICY="
+    print(f"backend {args.backend}, threads {args.threads} (layer {numba.config.THREADING_LAYER}, OMP_WAIT_POLICY="
           f"{os.environ.get('OMP_WAIT_POLICY')}), precision {case_for(10, 0.1).model['precision']}, "
           f"cpus {os.cpu_count()}, "
           f"load before {os.getloadavg()[0]:.2f}")
@@ -167,13 +188,14 @@ def main(argv=None):
                str(args.threads), "--repeat", str(args.repeat)]
         if args.precision is not None:
             cmd += ["--precision", args.precision]
-        cmd += ["--support", str(args.support)]
+        cmd += ["--support", str(args.support), "--backend", args.backend]
         out = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
         d = json.loads(out.strip().splitlines()[-1])
         print(f"{N:4d} {d['support']:5g} {d['fluid']:8d} {d['steps']:6d} {d['dt']:9.3e} {d['fps']:10.3e} "
               f"{d['wall_per_sim']:9.2f} {d['peak_rss_mb']:11.0f} "
               f"{'/'.join(f'{x:.0f}' for x in d['rss_after_runs_mb']):>14} {d['load']:5.2f}"
-              f"   (runs: {', '.join(f'{w:.2f}' for w in d['walls'])} s, sim {t} s)")
+              f"   (runs: {', '.join(f'{w:.2f}' for w in d['walls'])} s, sim {t} s"
+              + (f", GPU peak {d['gpu_peak_mb']:.0f} MB" if args.backend == "cuda" else "") + ")")
         sys.stdout.flush()
     if args.profile:
         numba.set_num_threads(args.threads)

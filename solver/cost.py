@@ -154,6 +154,25 @@ def estimate(case, threads=1, jobs=1, cached=None, speed=None):
 CLUSTER_DEFAULTS = {"runtime_safety": 2.0, "memory_safety": 1.5, "max_runtime_hours": 72.0,
                     "node_memory_gb": 64.0, "speed_factor": 1.0}
 
+# The cuda backend's throughput [fluid-particle steps per second] for the scheduler's runtime
+# request.  NOT MEASURED: no GPU has been available yet (docs/backends.md); this is the target of
+# issue 15 on one H100, used until benchmarks/gpu_check.sh gives a number (cluster config key
+# gpu_fluid_particle_steps_per_s overrides it).
+GPU_FLUID_PARTICLE_STEPS_PER_S = 2.0e7
+GPU_COMPILE_SECONDS = 120.0  # numba compiling the kernels on a fresh node (not measured either)
+
+
+def gpu_estimate(case, fps=None):
+    """Wall time [s] of one run on the cuda backend from an assumed throughput, and host memory
+    [MB] (the host keeps the state and builds the neighbour lists: as a cpu run)."""
+    fps = fps or GPU_FLUID_PARTICLE_STEPS_PER_S
+    settle, steps = step_counts(case)
+    moving = case.amplitude > 0 or bool(case.initial_wave)
+    run_s = steps * case.n_fluid / fps * (slosh_factor(case.resolution) if moving else 1.0)
+    est = estimate(case, 1, jobs=1, cached=False, speed=1.0)
+    return {"wall_s": GPU_COMPILE_SECONDS + settle * case.n_fluid / fps + run_s,
+            "memory_mb": est["memory_mb"], "fps": fps}
+
 
 def scheduler_request(case, threads, cluster=None):
     """Runtime [min] per submission, memory [MB] and the number of submissions for a cluster job.
@@ -165,16 +184,25 @@ def scheduler_request(case, threads, cluster=None):
     multiplier against the development machine; default 1), not the calibration of the machine
     that submits."""
     c = dict(CLUSTER_DEFAULTS, **(cluster or {}))
-    est = estimate(case, threads, jobs=1, cached=False, speed=c["speed_factor"])
+    gpu = case.model.get("backend") == "cuda"
+    if gpu:
+        est = gpu_estimate(case, c.get("gpu_fluid_particle_steps_per_s"))
+    else:
+        est = estimate(case, threads, jobs=1, cached=False, speed=c["speed_factor"])
     total_min = est["wall_s"] * c["runtime_safety"] / 60.0
     max_min = c["max_runtime_hours"] * 60.0
     submissions = max(1, math.ceil(total_min / max_min))
     runtime = max(10, math.ceil(min(total_min, max_min)))
     mem_mb = max(1000, math.ceil(est["memory_mb"] * c["memory_safety"]))
-    note = (f"estimate {est['wall_s'] / 3600:.3g} h on {threads} thread(s), "
-            f"{est['memory_mb'] / 1e3:.3g} GB peak")
+    if gpu:
+        note = (f"estimate {est['wall_s'] / 3600:.3g} h on one GPU at an assumed (not measured) "
+                f"{est['fps']:.3g} fluid-particle steps/s, {est['memory_mb'] / 1e3:.3g} GB host peak")
+    else:
+        note = (f"estimate {est['wall_s'] / 3600:.3g} h on {threads} thread(s), "
+                f"{est['memory_mb'] / 1e3:.3g} GB peak")
     return {"runtime": runtime, "mem_mb": mem_mb, "submissions": submissions,
-            "estimate_s": est["wall_s"], "estimate_mb": est["memory_mb"], "note": note}
+            "estimate_s": est["wall_s"], "estimate_mb": est["memory_mb"], "note": note,
+            "gpus": 1 if gpu else 0}
 
 
 def format_seconds(s):

@@ -62,3 +62,47 @@ def test_cuda_backend_without_a_device_is_a_clear_input_error(tmp_path):
     assert r.returncode == 2, r.stderr
     assert "model.backend = cuda" in r.stderr and "GPU" in r.stderr
     assert sorted(os.listdir(tmp_path)) == ["c.yaml"]  # nothing written
+
+
+def test_every_cuda_kernel_compiles_for_the_device(tmp_path):
+    """Where numba-cuda and the CUDA compilers are installed (not in CI): the simulator records
+    the argument types of every kernel's first launch (float32 and float64 pair loops), then each
+    kernel is compiled to PTX for compute capability 9.0 (H100) - what the simulator cannot check."""
+    pytest.importorskip("numba_cuda")
+    script = os.path.join(HERE, "data", "cuda_compile_check.py")
+    sigs = str(tmp_path / "sigs.json")
+    env = dict(os.environ, OMP_WAIT_POLICY="passive", NUMBA_ENABLE_CUDASIM="1",
+               NUMBA_DISABLE_JIT="1")
+    r = subprocess.run([sys.executable, script, "record", sigs], capture_output=True, text=True,
+                       timeout=900, env=env)
+    assert r.returncode == 0, r.stderr[-3000:]
+    env = dict(os.environ, OMP_WAIT_POLICY="passive")
+    r = subprocess.run([sys.executable, script, "compile", sigs], capture_output=True, text=True,
+                       timeout=900, env=env)
+    if r.returncode != 0 and ("nvrtc" in r.stderr.lower() or "libnvvm" in r.stderr.lower()):
+        pytest.skip("the CUDA compilers (libnvvm, NVRTC) are not installed here")
+    assert r.returncode == 0, r.stderr[-3000:]
+    res = json.loads(r.stdout.strip().splitlines()[-1])
+    failed = {k: v for k, v in res.items() if not isinstance(v, int)}
+    if failed and all("nvrtc" in str(v).lower() or "nvvm" in str(v).lower() or "driver" in str(v).lower()
+                      for v in failed.values()):
+        pytest.skip("the CUDA compilers (libnvvm, NVRTC) are not usable here: "
+                    + next(iter(failed.values()))[:200])
+    assert not failed, failed
+    assert len(res) == 28  # 14 kernels x 2 precisions
+
+
+def test_a_cuda_campaign_job_asks_for_one_gpu_and_says_its_throughput_is_assumed():
+    from conftest import PAPER_TANK
+    from solver.case import resolve
+    from solver.cost import scheduler_request
+    raw = {"tank": PAPER_TANK, "fill_height": 0.2998, "liquid": "water", "resolution": 40,
+           "duration_periods": 85, "forcing": {"amplitude": 0.0092, "period": 0.9059,
+                                               "ramp_periods": 15}}
+    cpu = scheduler_request(resolve(raw), 16)
+    gpu = scheduler_request(resolve(dict(raw, model={"backend": "cuda"})), 16)
+    assert cpu["gpus"] == 0 and gpu["gpus"] == 1
+    assert "assumed (not measured)" in gpu["note"]
+    # at the assumed 2e7 fluid-particle steps/s the N = 40 case is well under the CPU estimate
+    assert gpu["estimate_s"] < 0.2 * cpu["estimate_s"]
+    assert gpu["mem_mb"] == cpu["mem_mb"]  # the host keeps the state and builds the lists

@@ -74,7 +74,7 @@ def _kernels():
     from numba import cuda as _cuda
     cuda = _cuda
 
-    @cuda.jit
+    @cuda.jit(cache=True)
     def k_load(nt, nf, pos, vel, rho, mass, c2, inv_c2, rho0, parent, code, bounds, g_eff,
                no_slip, clone, pos_all, u_fs, u_vis, rho_all, p_all, vol_all, jd, single, x_off,
                jd32):
@@ -84,7 +84,7 @@ def _kernels():
                      no_slip, clone, pos_all, u_fs, u_vis, rho_all, p_all, vol_all, jd, single,
                      x_off, jd32)
 
-    @cuda.jit(fastmath=True)
+    @cuda.jit(fastmath=True, cache=True)
     def k_loop_a(nf, start, end, idx, jd, kc, w_dx, les_coef, delta_coef, delta_const,
                  nu_delta_cap, shift_coef, lam, lmat, normal, shift_raw, grad_rho, norm_d,
                  nu_delta, mu_t, n_neigh):
@@ -94,25 +94,25 @@ def _kernels():
                        nu_delta_cap, shift_coef, lam, lmat, normal, shift_raw, grad_rho, norm_d,
                        nu_delta, mu_t, n_neigh)
 
-    @cuda.jit
+    @cuda.jit(cache=True)
     def k_ghost_lambda(nf, ng, parent, lam):
         g = cuda.grid(1)
         if g < ng:
             lam[nf + g] = lam[parent[g]]
 
-    @cuda.jit
+    @cuda.jit(cache=True)
     def k_clear(n, flags):
         i = cuda.grid(1)
         if i < n:
             flags[i] = False
 
-    @cuda.jit(fastmath=True)
+    @cuda.jit(fastmath=True, cache=True)
     def k_vicinity(nf, start, end, idx, jd, kc, lam, parent, near):
         p = cuda.grid(1)
         if p < nf:
             vicinity_row(p, nf, start, end, idx, jd, kc, lam, parent, near)
 
-    @cuda.jit(fastmath=True)
+    @cuda.jit(fastmath=True, cache=True)
     def k_shifting(nf, start, end, idx, jd, kc, lam, lmat, normal, shift_raw, n_neigh, u_cap,
                    vicinity, near_surface, lambda_normal, enabled, shift):
         i = cuda.grid(1)
@@ -120,7 +120,7 @@ def _kernels():
             shifting_row(i, start, end, idx, jd, kc, lam, lmat, normal, shift_raw, n_neigh, u_cap,
                          vicinity, near_surface, lambda_normal, enabled, shift)
 
-    @cuda.jit
+    @cuda.jit(cache=True)
     def k_finish(nt, nf, parent, code, g_eff, inv_c2, clone, rho_all, shift, grad_rho, nu_delta,
                  mu_t, jd, single, x_off, rho0, jd32):
         k = cuda.grid(1)
@@ -128,7 +128,7 @@ def _kernels():
             finish_row(k, nf, parent, code, g_eff, inv_c2, clone, rho_all, shift, grad_rho,
                        nu_delta, mu_t, jd, single, x_off, rho0, jd32)
 
-    @cuda.jit(fastmath=True)
+    @cuda.jit(fastmath=True, cache=True)
     def k_loop_b(nf, start, gstart, end, idx, jd, kc, mu, rho_off, body, drho_dt, acc, wall_acc,
                  pv, pt, pd, psc, psm, pw):
         i = cuda.grid(1)
@@ -136,7 +136,7 @@ def _kernels():
             loop_b_row(i, start, gstart, end, idx, jd, kc, mu, rho_off, body, drho_dt, acc,
                        wall_acc, pv, pt, pd, psc, psm, pw)
 
-    @cuda.jit
+    @cuda.jit(cache=True)
     def k_block_sums(nchunks, nf, pos, vel, rho, mass, shift, acc, wall_acc, drho_dt, mu_t,
                      nu_delta, pv, pt, pd, psc, psm, pw, body, g, c0, rho0, mu, two_h, bounds,
                      tol, full, part):
@@ -146,12 +146,12 @@ def _kernels():
                            acc, wall_acc, drho_dt, mu_t, nu_delta, pv, pt, pd, psc, psm, pw, body,
                            g, c0, rho0, mu, two_h, bounds, tol, full, part[c])
 
-    @cuda.jit
+    @cuda.jit(cache=True)
     def k_combine(part, a_tank, out):
         if cuda.grid(1) == 0:  # one thread: the chunks in their order
             dg.combine_blocks(part, a_tank, out)
 
-    @cuda.jit
+    @cuda.jit(cache=True)
     def k_displacements(nchunks, nf, pos, ref, ref2, out):
         c = cuda.grid(1)
         if c < nchunks:
@@ -163,13 +163,13 @@ def _kernels():
             out[c, 0] = m1
             out[c, 1] = m2
 
-    @cuda.jit
+    @cuda.jit(cache=True)
     def k_compact(nf, start, gstart, idx, pos, cut2, cidx, cgstart, cend):
         i = cuda.grid(1)
         if i < nf:
             compact_row(i, start, gstart, idx, pos, cut2, cidx, cgstart, cend)
 
-    @cuda.jit
+    @cuda.jit(cache=True)
     def k_accumulate_next(nf, w, reset, vel, shift, acc, drho, kpos, kvel, krho, c, pos0, vel0,
                           rho0_, ypos, yvel, yrho):
         i = cuda.grid(1)
@@ -177,7 +177,7 @@ def _kernels():
             accumulate_next_row(i, w, reset, vel, shift, acc, drho, kpos, kvel, krho, c, pos0,
                                 vel0, rho0_, ypos, yvel, yrho)
 
-    @cuda.jit
+    @cuda.jit(cache=True)
     def k_finish_step(nf, vel, shift, acc, drho, kpos, kvel, krho, dt6, pos0, vel0, rho0_,
                       bounds, hits):
         i = cuda.grid(1)

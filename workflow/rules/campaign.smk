@@ -39,6 +39,8 @@ rule run_case:
         # solver.cost.scheduler_request, computed once for the matrix in the Snakefile
         runtime=lambda wc: REQ[(wc.prefix, wc.run)]["runtime"],
         mem_mb=lambda wc: REQ[(wc.prefix, wc.run)]["mem_mb"],
+        # model.backend = cuda: one GPU per job (the slurm executor's gres; ignored locally)
+        gres=lambda wc: "gpu:1" if REQ[(wc.prefix, wc.run)].get("gpus") else "",
     params:
         py=PY,
         src=SRC,

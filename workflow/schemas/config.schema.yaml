@@ -273,6 +273,14 @@ properties:
         type: number
         exclusiveMinimum: 0
         default: 1.0
+      gpu_fluid_particle_steps_per_s:
+        description: >
+          throughput of one GPU for model.backend = cuda runs (fluid-particle steps per second;
+          benchmarks/gpu_check.sh measures it); default 2e7, an assumed value (the target on one
+          H100), not a measurement
+        type: number
+        exclusiveMinimum: 0
+        default: 20000000.0
     # the whole mapping as default: nested defaults are not filled into an inserted {}
     default: {runtime_safety: 2.0, memory_safety: 1.5, max_runtime_hours: 72, node_memory_gb: 64,
               speed_factor: 1.0}
