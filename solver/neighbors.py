@@ -7,8 +7,28 @@ reused over several RK stages and steps until some particle has moved more than 
 The pair loops use a second, inner list with a smaller skin, compacted from this one
 (``compact_neighbour_list``): fewer pairs per stage, and cheap to refresh.
 """
+import math
+
 import numba as nb
 import numpy as np
+
+
+@nb.njit(cache=True, inline="always")
+def cell_row(p, pos, lo, inv_cell, ncell, cc):
+    """Cell coordinates of particle p (clamped to the grid) into cc[p]."""
+    for a in range(3):
+        c = int(math.floor((pos[p, a] - lo[a]) * inv_cell[a]))
+        if c < 0:
+            c = 0
+        elif c >= ncell[a]:
+            c = ncell[a] - 1
+        cc[p, a] = c
+
+
+@nb.njit(cache=True, inline="always")
+def cell_index(p, cc, ncell):
+    """Flat index of particle p's cell (x-major, z fastest: a column of cells is contiguous)."""
+    return (cc[p, 0] * ncell[1] + cc[p, 1]) * ncell[2] + cc[p, 2]
 
 
 @nb.njit(cache=True)
@@ -16,24 +36,19 @@ def _cell_coords(pos, lo, inv_cell, ncell):
     n = pos.shape[0]
     cc = np.empty((n, 3), dtype=np.int64)
     for p in range(n):
-        for a in range(3):
-            c = int(np.floor((pos[p, a] - lo[a]) * inv_cell[a]))
-            if c < 0:
-                c = 0
-            elif c >= ncell[a]:
-                c = ncell[a] - 1
-            cc[p, a] = c
+        cell_row(p, pos, lo, inv_cell, ncell, cc)
     return cc
 
 
 @nb.njit(cache=True)
 def _counting_sort(cc, ncell):
+    """(cell_start, order): the particles sorted by cell, in index order within a cell."""
     n = cc.shape[0]
     ncells = ncell[0] * ncell[1] * ncell[2]
     cell_of = np.empty(n, dtype=np.int64)
     cell_start = np.zeros(ncells + 1, dtype=np.int64)
     for p in range(n):
-        c = (cc[p, 0] * ncell[1] + cc[p, 1]) * ncell[2] + cc[p, 2]
+        c = cell_index(p, cc, ncell)
         cell_of[p] = c
         cell_start[c + 1] += 1
     for c in range(ncells):
@@ -56,10 +71,12 @@ def _sorted_positions(pos, order):
     return ps
 
 
-@nb.njit(cache=True, parallel=True)
-def _count_or_fill(pos, ps, order, nf, cc, ncell, cell_start, cut2, start, n_fluid, idx, fill_pass):
-    """Count pass: neighbours of i (total, and how many are fluid); fill pass: write them, the
-    fluid neighbours (j < nf) first and the ghosts after them.
+@nb.njit(cache=True, inline="always")
+def count_or_fill_row(i, pos, ps, order, nf, cc, ncell, cell_start, cut2, start, n_fluid, idx,
+                      fill_pass):
+    """Neighbours of fluid particle i.  Count pass: returns (all, fluid) neighbour counts; fill
+    pass: writes them to idx[start[i]:], the fluid ones (j < nf) first, the ghosts after them
+    from start[i] + n_fluid[i] on (returns zeros).
 
     The candidates of i are the 3 x 3 columns of cells around it; along z the three cells of a
     column are adjacent in the sorted order, so each column is one contiguous range of the
@@ -67,39 +84,58 @@ def _count_or_fill(pos, ps, order, nf, cc, ncell, cell_start, cut2, start, n_flu
     cell by cell (issue 3), which matters because a sloshing run rebuilds the list every few
     steps.  (A branch-free fill, writing every candidate, measured 3x slower than this.)
     """
+    xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
+    kf = start[i] if fill_pass else 0
+    kg = start[i] + n_fluid[i] if fill_pass else 0
+    cnt = cf = 0
+    z0 = max(cc[i, 2] - 1, 0)
+    z1 = min(cc[i, 2] + 1, ncell[2] - 1)
+    for ax in range(max(cc[i, 0] - 1, 0), min(cc[i, 0] + 2, ncell[0])):
+        for ay in range(max(cc[i, 1] - 1, 0), min(cc[i, 1] + 2, ncell[1])):
+            col = (ax * ncell[1] + ay) * ncell[2]
+            for s in range(cell_start[col + z0], cell_start[col + z1 + 1]):
+                dx = xi - ps[s, 0]
+                dy = yi - ps[s, 1]
+                dz = zi - ps[s, 2]
+                if not fill_pass:  # branch-free count (i itself is counted, see below)
+                    inside = 1 if dx * dx + dy * dy + dz * dz < cut2 else 0
+                    cnt += inside
+                    cf += inside if order[s] < nf else 0
+                elif dx * dx + dy * dy + dz * dz < cut2:
+                    j = order[s]
+                    if j != i:
+                        if j < nf:
+                            idx[kf] = j
+                            kf += 1
+                        else:
+                            idx[kg] = j
+                            kg += 1
+    if not fill_pass:  # i is its own candidate (distance 0) and is fluid
+        return cnt - 1, cf - 1
+    return 0, 0
+
+
+@nb.njit(cache=True, parallel=True)
+def _count_or_fill(pos, ps, order, nf, cc, ncell, cell_start, cut2, start, n_fluid, idx, fill_pass):
+    """count_or_fill_row for every fluid particle; the counts of the count pass."""
     counts = np.zeros(nf, dtype=np.int64)
     fluid = np.zeros(nf, dtype=np.int64)
     for i in nb.prange(nf):
-        xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
-        kf = start[i] if fill_pass else 0
-        kg = start[i] + n_fluid[i] if fill_pass else 0
-        cnt = cf = 0
-        z0 = max(cc[i, 2] - 1, 0)
-        z1 = min(cc[i, 2] + 1, ncell[2] - 1)
-        for ax in range(max(cc[i, 0] - 1, 0), min(cc[i, 0] + 2, ncell[0])):
-            for ay in range(max(cc[i, 1] - 1, 0), min(cc[i, 1] + 2, ncell[1])):
-                col = (ax * ncell[1] + ay) * ncell[2]
-                for s in range(cell_start[col + z0], cell_start[col + z1 + 1]):
-                    dx = xi - ps[s, 0]
-                    dy = yi - ps[s, 1]
-                    dz = zi - ps[s, 2]
-                    if not fill_pass:  # branch-free count (i itself is counted, see below)
-                        inside = np.int64(dx * dx + dy * dy + dz * dz < cut2)
-                        cnt += inside
-                        cf += inside & np.int64(order[s] < nf)
-                    elif dx * dx + dy * dy + dz * dz < cut2:
-                        j = order[s]
-                        if j != i:
-                            if j < nf:
-                                idx[kf] = j
-                                kf += 1
-                            else:
-                                idx[kg] = j
-                                kg += 1
-        if not fill_pass:  # i is its own candidate (distance 0) and is fluid
-            counts[i] = cnt - 1
-            fluid[i] = cf - 1
+        c, f = count_or_fill_row(i, pos, ps, order, nf, cc, ncell, cell_start, cut2, start,
+                                 n_fluid, idx, fill_pass)
+        if not fill_pass:
+            counts[i] = c
+            fluid[i] = f
     return counts, fluid
+
+
+def cell_grid(cutoff, lo, hi):
+    """(lo, ncell, inv_cell) of the cell grid over the box [lo, hi]: cells of edge >= cutoff."""
+    lo = np.asarray(lo, dtype=np.float64)
+    span = np.asarray(hi, dtype=np.float64) - lo
+    ncell = np.maximum(1, np.floor(span / cutoff)).astype(np.int64)
+    inv_cell = ncell / span  # cell edge span/ncell >= cutoff along every axis
+    return lo, ncell, inv_cell
 
 
 def build_neighbour_list_split(pos, nf, cutoff, lo, hi):
@@ -109,10 +145,7 @@ def build_neighbour_list_split(pos, nf, cutoff, lo, hi):
     Returns (start, idx, ghost_start): neighbours of i are idx[start[i]:start[i+1]] (int32), the
     fluid ones first, the ghosts from ghost_start[i] on (the pair loops treat the two apart).
     """
-    lo = np.asarray(lo, dtype=np.float64)
-    span = np.asarray(hi, dtype=np.float64) - lo
-    ncell = np.maximum(1, np.floor(span / cutoff)).astype(np.int64)
-    inv_cell = ncell / span  # cell edge span/ncell >= cutoff along every axis
+    lo, ncell, inv_cell = cell_grid(cutoff, lo, hi)
     cc = _cell_coords(pos, lo, inv_cell, ncell)
     cell_start, order = _counting_sort(cc, ncell)
     ps = _sorted_positions(pos, order)

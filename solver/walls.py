@@ -16,18 +16,46 @@ import numba as nb
 import numpy as np
 
 
-@nb.njit(cache=True)
-def _axis_options(x, bound, reach, opts):
-    """Fill opts with the reflection codes available along one axis; return their number."""
-    n = 1
-    opts[0] = 0
-    if x < reach:
-        opts[n] = 1
-        n += 1
-    if bound - x < reach:
-        opts[n] = 2
-        n += 1
-    return n
+@nb.njit(cache=True, inline="always")
+def _axis_count(x, bound, reach):
+    """Number of reflection options of a coordinate: 1 (none) + the walls closer than reach."""
+    return 1 + (1 if x < reach else 0) + (1 if bound - x < reach else 0)
+
+
+@nb.njit(cache=True, inline="always")
+def _axis_code(x, reach, k):
+    """The k-th reflection option of a coordinate: 0 (none), then 1 (low wall) if it is within
+    reach of it, then 2 (high wall)."""
+    if k == 0:
+        return 0
+    if k == 1 and x < reach:
+        return 1
+    return 2
+
+
+@nb.njit(cache=True, inline="always")
+def ghost_count_row(i, pos, bounds, reach):
+    """Ghosts of fluid particle i: one per non-empty subset of the walls within reach."""
+    return (_axis_count(pos[i, 0], bounds[0], reach) * _axis_count(pos[i, 1], bounds[1], reach)
+            * _axis_count(pos[i, 2], bounds[2], reach) - 1)
+
+
+@nb.njit(cache=True, inline="always")
+def ghost_fill_row(i, g, pos, bounds, reach, parent, code):
+    """Write the ghosts of fluid particle i from slot g on (parent, per-axis codes)."""
+    nx = _axis_count(pos[i, 0], bounds[0], reach)
+    ny = _axis_count(pos[i, 1], bounds[1], reach)
+    nz = _axis_count(pos[i, 2], bounds[2], reach)
+    for a in range(nx):
+        for b in range(ny):
+            for c in range(nz):
+                if a == 0 and b == 0 and c == 0:
+                    continue
+                parent[g] = i
+                code[g, 0] = _axis_code(pos[i, 0], reach, a)
+                code[g, 1] = _axis_code(pos[i, 1], reach, b)
+                code[g, 2] = _axis_code(pos[i, 2], reach, c)
+                g += 1
 
 
 @nb.njit(cache=True)
@@ -35,35 +63,18 @@ def generate_ghosts(pos, bounds, reach):
     """Ghost parents and reflection codes for fluid positions ``pos`` (n, 3).
 
     bounds = (L, W, D); a wall makes ghosts of the particles closer to it than ``reach``.
-    Returns parent (ng,) int64 and code (ng, 3) int8.
+    Returns parent (ng,) int64 and code (ng, 3) int8, the ghosts of particle 0 first, then 1...
     """
     n = pos.shape[0]
-    ox = np.empty(3, np.int64)
-    oy = np.empty(3, np.int64)
-    oz = np.empty(3, np.int64)
     count = 0
     for i in range(n):
-        nx = _axis_options(pos[i, 0], bounds[0], reach, ox)
-        ny = _axis_options(pos[i, 1], bounds[1], reach, oy)
-        nz = _axis_options(pos[i, 2], bounds[2], reach, oz)
-        count += nx * ny * nz - 1
+        count += ghost_count_row(i, pos, bounds, reach)
     parent = np.empty(count, np.int64)
     code = np.empty((count, 3), np.int8)
     g = 0
     for i in range(n):
-        nx = _axis_options(pos[i, 0], bounds[0], reach, ox)
-        ny = _axis_options(pos[i, 1], bounds[1], reach, oy)
-        nz = _axis_options(pos[i, 2], bounds[2], reach, oz)
-        for a in range(nx):
-            for b in range(ny):
-                for c in range(nz):
-                    if a == 0 and b == 0 and c == 0:
-                        continue
-                    parent[g] = i
-                    code[g, 0] = ox[a]
-                    code[g, 1] = oy[b]
-                    code[g, 2] = oz[c]
-                    g += 1
+        ghost_fill_row(i, g, pos, bounds, reach, parent, code)
+        g += ghost_count_row(i, pos, bounds, reach)
     return parent, code
 
 

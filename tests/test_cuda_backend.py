@@ -47,6 +47,28 @@ def test_cuda_backend_in_the_simulator_agrees_with_the_cpu_and_resumes_on_it(tmp
     assert dev["final/position_abs"] < 1e-4 * dev["dx"], dev["final/position_abs"] / dev["dx"]
 
 
+def test_cuda_backend_builds_the_cpu_ghosts_and_lists_element_by_element():
+    """The device ghost generation, counting sort and list passes give the CPU backend's ghost
+    set and both lists in the same order (so the pair sums run in the same order too), for a
+    jittered state with particles near every face, edge and corner."""
+    r = _py("lists", sim=True)
+    assert all(r["same"].values()), r["same"]
+    assert r["n_ghosts"] > 500 and r["n_pairs"] > 10000
+    assert r["rates_deviation"]["acc"] < 1e-12 and r["rates_deviation"]["drho"] < 1e-12
+
+
+def test_a_cpu_checkpoint_resumes_on_the_cuda_backend(tmp_path):
+    ref, mixed = str(tmp_path / "cpu.h5"), str(tmp_path / "mixed.h5")
+    _py("run", "cpu", ref, "float32")
+    assert "interrupted" in _py("run", "cpu", mixed, "float32", "5")
+    _py("run", "cuda", mixed, "float32", sim=True)  # restores the lists on the device
+    dev = _py("compare", ref, mixed)
+    assert dev["backend"] == ["cpu", "cpu,cuda"]
+    for k in SERIES:
+        assert dev[k] < 1e-5, (k, dev[k])
+    assert dev["final/position_abs"] < 1e-4 * dev["dx"]
+
+
 def test_cuda_backend_without_a_device_is_a_clear_input_error(tmp_path):
     from numba import cuda
     if os.environ.get("NUMBA_ENABLE_CUDASIM") == "1" or cuda.is_available():
@@ -89,7 +111,9 @@ def test_every_cuda_kernel_compiles_for_the_device(tmp_path):
         pytest.skip("the CUDA compilers (libnvvm, NVRTC) are not usable here: "
                     + next(iter(failed.values()))[:200])
     assert not failed, failed
-    assert len(res) == 28  # 14 kernels x 2 precisions
+    with open(os.path.join(os.path.dirname(HERE), "solver", "backends", "cuda.py")) as fh:
+        n_kernels = sum(1 for line in fh if line.strip().startswith("def k_"))
+    assert len(res) == 2 * n_kernels  # every kernel, float32 and float64 pair loops
 
 
 def test_a_cuda_campaign_job_asks_for_one_gpu_and_says_its_throughput_is_assumed():

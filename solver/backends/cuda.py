@@ -11,12 +11,13 @@ What lives on the device: the particle rows, the ghost rows, both neighbour list
 stage states and sums, the per-particle powers; the stage sums are reduced on the device in a
 fixed order (SUM_CHUNKS particle chunks, then the chunks in order), so a run is reproducible.
 
-What does not, yet (measured cost on a GPU still to come): the ghost set and the Verlet list
-are built on the host when a particle has moved half the skin (positions copied back, the list
-copied up; the inner list is compacted on the device); the integrator state is copied up at
-the first stage of a step and back after it (the host ``State`` stays the loop's state, which
-keeps samples, snapshots, checkpoints and the settling damping unchanged and checkpoints
-interchangeable with the CPU backend).
+The ghost set and the Verlet list are built on the device (counts, a counting sort into cells
+with each cell put back in index order, count and fill passes), in the CPU backend's order; the
+prefix sums between the passes are done on the host (one copy of the counts each way).  What
+does not stay on the device, yet (its cost on a GPU still to be measured): the integrator state
+is copied up at the first stage of a step and back after it (the host ``State`` stays the loop's
+state, which keeps samples, snapshots, checkpoints and the settling damping unchanged and
+checkpoints interchangeable with the CPU backend).
 
 Runs without a GPU under numba's CUDA simulator (``NUMBA_ENABLE_CUDASIM=1``): slow (the
 kernels are interpreted), for tests on a few hundred particles.
@@ -30,10 +31,10 @@ import numpy as np
 from .. import diagnostics as dg
 from ..case import G
 from ..kernels import wendland_w
-from ..neighbors import build_neighbour_list_split, compact_row
+from ..neighbors import cell_grid, cell_index, cell_row, compact_row, count_or_fill_row
 from ..rates import (J_GR, J_MT, J_ND, J_P, J_RHO, J_S, J_U, J_UV, J_VOL, J_X, NJ, loop_a_row,
                      loop_b_row, loop_constants, shifting_row, vicinity_row)
-from ..walls import generate_ghosts
+from ..walls import ghost_count_row, ghost_fill_row
 from .cpu import (accumulate_next_row, accumulate_row, axpy_row, displacement_row, finish_row,
                   load_row, reflect_row)
 
@@ -186,6 +187,68 @@ def _kernels():
             axpy_row(i, pos0, vel0, rho0_, dt6, kpos, kvel, krho, pos0, vel0, rho0_)
             hits[i] = reflect_row(i, pos0, vel0, bounds)
 
+    # -- ghosts and the Verlet list on the device ---------------------------------------------
+    @cuda.jit(cache=True)
+    def k_ghost_count(nf, pos, bounds, reach, counts):
+        i = cuda.grid(1)
+        if i < nf:
+            counts[i] = ghost_count_row(i, pos, bounds, reach)
+
+    @cuda.jit(cache=True)
+    def k_ghost_fill(nf, pos, bounds, reach, offsets, parent, code):
+        i = cuda.grid(1)
+        if i < nf:
+            ghost_fill_row(i, offsets[i], pos, bounds, reach, parent, code)
+
+    @cuda.jit(cache=True)
+    def k_cells(nt, pos, lo, inv_cell, ncell, cc, cell_of, cell_count):
+        p = cuda.grid(1)
+        if p < nt:
+            cell_row(p, pos, lo, inv_cell, ncell, cc)
+            c = cell_index(p, cc, ncell)
+            cell_of[p] = c
+            cuda.atomic.add(cell_count, c, 1)  # a per-cell counter, not particle data
+
+    @cuda.jit(cache=True)
+    def k_cell_fill(nt, cell_of, fill, order):
+        p = cuda.grid(1)
+        if p < nt:
+            order[cuda.atomic.add(fill, cell_of[p], 1)] = p
+
+    @cuda.jit(cache=True)
+    def k_cell_sort(ncells, cell_start, order):
+        """Each cell's particles in index order (the fill above is in arrival order): the same
+        order as the CPU's counting sort, so the lists are those of the CPU backend."""
+        c = cuda.grid(1)
+        if c < ncells:
+            for a in range(cell_start[c] + 1, cell_start[c + 1]):
+                v = order[a]
+                b = a - 1
+                while b >= cell_start[c] and order[b] > v:
+                    order[b + 1] = order[b]
+                    b -= 1
+                order[b + 1] = v
+
+    @cuda.jit(cache=True)
+    def k_sorted(nt, pos, order, ps):
+        s = cuda.grid(1)
+        if s < nt:
+            p = order[s]
+            ps[s, 0] = pos[p, 0]
+            ps[s, 1] = pos[p, 1]
+            ps[s, 2] = pos[p, 2]
+
+    @cuda.jit(cache=True)
+    def k_neigh(nf, pos, ps, order, cc, ncell, cell_start, cut2, start, n_fluid, idx, fill_pass,
+                counts, fluid):
+        i = cuda.grid(1)
+        if i < nf:
+            c, f = count_or_fill_row(i, pos, ps, order, nf, cc, ncell, cell_start, cut2, start,
+                                     n_fluid, idx, fill_pass)
+            if not fill_pass:
+                counts[i] = c
+                fluid[i] = f
+
     _KERNELS = {k: v for k, v in locals().items() if k.startswith("k_")}
     _KERNELS["cuda"] = _cuda
     return _KERNELS
@@ -221,8 +284,8 @@ class CudaBackend:
         cu = self.cuda
         self.d_kc, self.d_bounds, self.d_x_off = (cu.to_device(self.kc), cu.to_device(self.bounds),
                                                   cu.to_device(self.x_off))
-        self.ref_pos = None  # host copies (checkpoints, settle cache)
-        self.inner_ref = None
+        self.d_ref = None  # the list reference positions (device; ref_pos / inner_ref: host copies)
+        self.d_inner = None
         self.n_rebuilds = 0
         self.n_inner_rebuilds = 0
         self.nf = -1
@@ -277,26 +340,87 @@ class CudaBackend:
         return self.d_lam.copy_to_host()
 
     # -- lists -------------------------------------------------------------------------------
-    def _rebuild(self, pos_host):
-        parent, code = generate_ghosts(pos_host, self.bounds, self.disc.reach)
-        cu = self.cuda
-        self.parent, self.code = cu.to_device(parent), cu.to_device(code)
-        self._allocate(pos_host.shape[0], parent.shape[0])
-        self.ref_pos = pos_host.copy()
-        self.d_ref = cu.to_device(self.ref_pos)
+    # list references: on the device; host copies only when asked (checkpoints, settle cache)
+    @property
+    def ref_pos(self):
+        return None if self.d_ref is None else self.d_ref.copy_to_host()
+
+    @ref_pos.setter
+    def ref_pos(self, value):  # None: rebuild the ghosts and both lists at the next stage
+        self.d_ref = None if value is None else self.cuda.to_device(np.ascontiguousarray(value))
+
+    @property
+    def inner_ref(self):
+        return None if self.d_inner is None else self.d_inner.copy_to_host()
+
+    @inner_ref.setter
+    def inner_ref(self, value):
+        self.d_inner = None if value is None else self.cuda.to_device(np.ascontiguousarray(value))
+
+    def _prefix(self, counts):
+        """Exclusive prefix sum of a device count array (on the host: one copy each way)."""
+        c = counts.copy_to_host()
+        out = np.zeros(c.shape[0] + 1, np.int64)
+        np.cumsum(c, out=out[1:])
+        return out
+
+    def _rebuild(self, pos):
+        """The ghost set of the fluid positions ``pos`` (device), in the CPU's order."""
+        K, cu = self.K, self.cuda
+        nf = pos.shape[0]
+        counts = cu.device_array(nf, np.int64)
+        reach = self.disc.reach
+        K["k_ghost_count"][_grid(nf)](nf, pos, self.d_bounds, reach, counts)
+        off = self._prefix(counts)
+        ng = int(off[-1])
+        self.parent = cu.device_array(max(ng, 1), np.int64)
+        self.code = cu.device_array((max(ng, 1), 3), np.int8)
+        if ng:
+            K["k_ghost_fill"][_grid(nf)](nf, pos, self.d_bounds, reach, cu.to_device(off[:-1]),
+                                         self.parent, self.code)
+        self._allocate(nf, ng)
+        self.d_ref = cu.device_array_like(pos)
+        self.d_ref.copy_to_device(pos)
         self.n_rebuilds += 1
 
     def _build_list(self):
+        """The Verlet list (2h + skin) of the rows' positions, built on the device by a counting
+        sort into cells and two passes (count, fill) over the 27 neighbouring cells."""
+        K, cu = self.K, self.cuda
+        nf, nt = self.nf, self.nt
         reach = self.disc.reach
-        pos_all = self.pos_all.copy_to_host()
-        start, idx, gstart = build_neighbour_list_split(np.ascontiguousarray(pos_all), self.nf,
-                                                        reach, -reach * np.ones(3),
-                                                        self.bounds + reach)
-        cu = self.cuda
-        self.start, self.idx, self.gstart = cu.to_device(start), cu.to_device(idx), cu.to_device(gstart)
-        self.cidx = cu.device_array(max(1, idx.shape[0]), np.int32)
-        self.cgstart = cu.device_array(self.nf, np.int64)
-        self.cend = cu.device_array(self.nf, np.int64)
+        lo, ncell, inv_cell = cell_grid(reach, -reach * np.ones(3), self.bounds + reach)
+        ncells = int(np.prod(ncell))
+        d_ncell = cu.to_device(ncell)
+        cc = cu.device_array((nt, 3), np.int64)
+        cell_of = cu.device_array(nt, np.int64)
+        cell_count = cu.to_device(np.zeros(ncells, np.int64))
+        K["k_cells"][_grid(nt)](nt, self.pos_all, cu.to_device(lo), cu.to_device(inv_cell),
+                                d_ncell, cc, cell_of, cell_count)
+        cell_start = self._prefix(cell_count)
+        d_cell_start = cu.to_device(cell_start)
+        order = cu.device_array(nt, np.int64)
+        K["k_cell_fill"][_grid(nt)](nt, cell_of, cu.to_device(cell_start[:-1].copy()), order)
+        K["k_cell_sort"][_grid(ncells)](ncells, d_cell_start, order)
+        ps = cu.device_array((nt, 3))
+        K["k_sorted"][_grid(nt)](nt, self.pos_all, order, ps)
+        counts = cu.device_array(nf, np.int64)
+        fluid = cu.device_array(nf, np.int64)
+        dummy = cu.device_array(1, np.int32)
+        dstart = cu.to_device(np.zeros(nf + 1, np.int64))
+        cut2 = reach * reach
+        K["k_neigh"][_grid(nf)](nf, self.pos_all, ps, order, cc, d_ncell, d_cell_start, cut2,
+                                dstart, dstart, dummy, False, counts, fluid)
+        start = self._prefix(counts)
+        fl = fluid.copy_to_host()
+        self.start = cu.to_device(start)
+        self.gstart = cu.to_device(start[:-1] + fl)
+        self.idx = cu.device_array(max(1, int(start[-1])), np.int32)
+        K["k_neigh"][_grid(nf)](nf, self.pos_all, ps, order, cc, d_ncell, d_cell_start, cut2,
+                                self.start, cu.to_device(fl), self.idx, True, counts, fluid)
+        self.cidx = cu.device_array(self.idx.shape[0], np.int32)
+        self.cgstart = cu.device_array(nf, np.int64)
+        self.cend = cu.device_array(nf, np.int64)
 
     def _compact_list(self, pos):
         """Inner list from the Verlet list on the device; ``pos``: the fluid positions (device)."""
@@ -304,8 +428,8 @@ class CudaBackend:
         self.K["k_compact"][_grid(self.nf)](self.nf, self.start, self.gstart, self.idx,
                                             self.pos_all, cut * cut, self.cidx, self.cgstart,
                                             self.cend)
-        self.inner_ref = pos.copy_to_host()
-        self.d_inner = self.cuda.to_device(self.inner_ref)
+        self.d_inner = self.cuda.device_array_like(pos)
+        self.d_inner.copy_to_device(pos)
         self.n_inner_rebuilds += 1
 
     def restore_neighbour_list(self, ref_pos, inner_ref, rho, mass, body):
@@ -313,15 +437,16 @@ class CudaBackend:
         nf = ref_pos.shape[0]
         self._state_buffers(nf)
         cu = self.cuda
-        self._rebuild(np.ascontiguousarray(ref_pos))
+        d_ref = cu.to_device(np.ascontiguousarray(ref_pos))
+        self._rebuild(d_ref)
         self.n_rebuilds -= 1
-        zero = np.zeros_like(ref_pos)
+        zero = cu.to_device(np.zeros_like(ref_pos))
         d_rho, d_mass = cu.to_device(rho), cu.to_device(mass)
-        self._load(cu.to_device(ref_pos), cu.to_device(zero), d_rho, d_mass, body,
-                   self.disc.settling)
+        d_body = cu.to_device(np.ascontiguousarray(body, dtype=np.float64))
+        self._load(d_ref, zero, d_rho, d_mass, d_body, self.disc.settling)
         self._build_list()
         d_inner = cu.to_device(np.ascontiguousarray(inner_ref))
-        self._load(d_inner, cu.to_device(zero), d_rho, d_mass, body, self.disc.settling)
+        self._load(d_inner, zero, d_rho, d_mass, d_body, self.disc.settling)
         self._compact_list(d_inner)
         self.n_inner_rebuilds -= 1
 
@@ -354,7 +479,7 @@ class CudaBackend:
         K, cu = self.K, self.cuda
         pos, vel, rho, mass = self._device_state(pos, vel, rho, mass)
         nf = pos.shape[0]
-        rebuild = self.ref_pos is None or self.ref_pos.shape[0] != nf or self.inner_ref is None
+        rebuild = self.d_ref is None or self.d_ref.shape[0] != nf or self.d_inner is None
         d_outer = d_inner = 0.0
         if not rebuild:
             K["k_displacements"][_grid(self.nchunks)](self.nchunks, nf, pos, self.d_ref,
@@ -367,7 +492,7 @@ class CudaBackend:
             rebuild = True
         d_body = cu.to_device(np.ascontiguousarray(body, dtype=np.float64))
         if rebuild:
-            self._rebuild(pos.copy_to_host())
+            self._rebuild(pos)
         self._load(pos, vel, rho, mass, d_body, stage)
         if rebuild:
             self._build_list()

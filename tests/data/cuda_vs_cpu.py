@@ -5,6 +5,8 @@ benchmarks/gpu_check.sh).
       (with STOP_AFTER_STEPS: stopped as by a signal after that many steps, checkpoint written;
       the same command with the other backend resumes it)
   python tests/data/cuda_vs_cpu.py compare A.h5 B.h5     -> JSON of the relative deviations
+  python tests/data/cuda_vs_cpu.py lists                  -> JSON: do both backends build the
+      same ghosts and lists (same order) for a disturbed state of the tiny case?
 
 Under numba's CUDA simulator (NUMBA_ENABLE_CUDASIM=1) the kernels run as Python and call the
 per-row functions as Python too, so the simulator run also needs NUMBA_DISABLE_JIT=1; the cpu
@@ -81,8 +83,46 @@ def compare(a, b):
     print(json.dumps(dev))
 
 
+def lists():
+    """One stage on each backend from the same jittered state of the tiny case (particles near
+    every wall: face, edge and corner ghosts); the ghost set and both lists, element by element."""
+    from solver.backends import make_backend
+    from solver.case import resolve
+    from solver.discretisation import Discretisation
+    from solver.initial import hydrostatic_state
+    case = resolve(tiny_raw("float64"))
+    disc = Discretisation.of(case)
+    pos, vel, rho, mass = hydrostatic_state(case)
+    rng = np.random.default_rng(3)
+    pos = pos + 0.3 * case.dx * rng.uniform(-1, 1, pos.shape)
+    pos = np.clip(pos, 1e-6, np.array(disc.bounds) - 1e-6)
+    vel = 0.05 * rng.normal(size=pos.shape)
+    body = np.array([0.3, 0.0, -9.81])
+    out = {}
+    for name in ("cpu", "cuda"):
+        b = make_backend(name, disc)
+        b.rates(0.0, pos, vel, rho, mass, body, np.zeros(3), disc.run, True)
+        get = (lambda a: a) if name == "cpu" else (lambda a: a.copy_to_host())
+        nf = pos.shape[0]
+        cend = get(b.cend)
+        out[name] = {"parent": get(b.parent)[:b.ng], "code": get(b.code)[:b.ng],
+                     "start": get(b.start), "gstart": get(b.gstart),
+                     "idx": get(b.idx)[:int(get(b.start)[-1])], "cgstart": get(b.cgstart),
+                     "cend": cend, "cidx": np.concatenate(
+                         [get(b.cidx)[get(b.start)[i]:cend[i]] for i in range(nf)]),
+                     "acc": get(b.acc), "drho": get(b.drho)}
+    same = {k: bool(np.array_equal(out["cpu"][k], out["cuda"][k]))
+            for k in out["cpu"] if k not in ("acc", "drho")}
+    dev = {k: float(np.max(np.abs(out["cpu"][k] - out["cuda"][k])) / np.max(np.abs(out["cpu"][k])))
+           for k in ("acc", "drho")}
+    print(json.dumps({"same": same, "n_ghosts": int(out["cpu"]["parent"].shape[0]),
+                      "n_pairs": int(out["cpu"]["idx"].shape[0]), "rates_deviation": dev}))
+
+
 if __name__ == "__main__":
     if sys.argv[1] == "run":
         run(sys.argv[2], sys.argv[3], *(sys.argv[4:6]))
+    elif sys.argv[1] == "lists":
+        lists()
     else:
         compare(sys.argv[2], sys.argv[3])
