@@ -207,6 +207,12 @@ def info_text(case, threads=1, jobs=1):
            if est["speed_source"] else "for the development machine: run 'sph-slosh calibrate' "
            "once to scale it to this one")
         + " (docs/performance.md)")
+    if case.model["backend"] == "cuda":
+        from .cost import gpu_estimate
+        g = gpu_estimate(case)
+        lines.append(f"cuda estimate       ~{format_seconds(g['wall_s'])} on one GPU at an assumed "
+                     f"{g['fps']:.3g} fluid-particle steps/s (not measured yet: "
+                     "benchmarks/gpu_check.sh measures it; docs/backends.md)")
     lines.append(f"memory estimate     ~{est['memory_mb']:.0f} MB peak")
     for w in case_warnings(case):
         lines.append(f"warning: {w}")
