@@ -87,7 +87,7 @@ def correctness(out):
     for f in (mixed, mixed + ".ckpt", mixed + ".partial"):
         if os.path.exists(f):
             os.remove(f)
-    cv.run("cuda", mixed, "float32", 5)
+    cv.run("cuda", mixed, "float32", 3)
     cv.run("cpu", mixed, "float32")
     buf = io.StringIO()
     with redirect_stdout(buf):

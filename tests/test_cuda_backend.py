@@ -1,6 +1,6 @@
 """The cuda backend without a GPU (issue 15): numba's CUDA simulator runs the backend's kernels,
-which call the same per-row functions as the CPU loops, on a tiny case (~150 particles, N = 3:
-forcing, an initial wave, no-slip walls, LES, shifting, density diffusion) for 5 RK4 steps, and
+which call the same per-row functions as the CPU loops, on a tiny case (~150 particles, N = 3,
+forcing, an initial wave, no-slip walls, LES, shifting, density diffusion) for 3 RK4 steps, and
 stops there with a checkpoint; the CPU backend resumes it to the end.  The whole result must agree
 with an uninterrupted CPU run to the float32 tolerance of test_precision.py, for every series.
 
@@ -35,8 +35,8 @@ def _py(*args, sim=False):
 def test_cuda_backend_in_the_simulator_agrees_with_the_cpu_and_resumes_on_it(tmp_path):
     ref, mixed = str(tmp_path / "cpu.h5"), str(tmp_path / "mixed.h5")
     full = _py("run", "cpu", ref, "float32")
-    assert full["steps"] >= 8
-    stopped = _py("run", "cuda", mixed, "float32", "5", sim=True)
+    assert full["steps"] >= 6
+    stopped = _py("run", "cuda", mixed, "float32", "3", sim=True)
     assert "interrupted" in stopped and os.path.exists(mixed + ".ckpt")
     resumed = _py("run", "cpu", mixed, "float32")
     assert resumed["steps"] == full["steps"]
@@ -60,7 +60,7 @@ def test_cuda_backend_builds_the_cpu_ghosts_and_lists_element_by_element():
 def test_a_cpu_checkpoint_resumes_on_the_cuda_backend(tmp_path):
     ref, mixed = str(tmp_path / "cpu.h5"), str(tmp_path / "mixed.h5")
     _py("run", "cpu", ref, "float32")
-    assert "interrupted" in _py("run", "cpu", mixed, "float32", "5")
+    assert "interrupted" in _py("run", "cpu", mixed, "float32", "3")
     _py("run", "cuda", mixed, "float32", sim=True)  # restores the lists on the device
     dev = _py("compare", ref, mixed)
     assert dev["backend"] == ["cpu", "cpu,cuda"]

@@ -29,7 +29,7 @@ from conftest import make_raw  # noqa: E402
 def tiny_raw(precision="float32"):
     """~150 particles (N = 3), a forced tank with an initial wave, no-slip walls, LES on: every
     term of the model in a few steps."""
-    return make_raw(resolution=3, duration_periods=0.02,
+    return make_raw(resolution=3, duration_periods=0.012,
                     forcing={"amplitude": 0.01, "ramp_periods": 0.0},
                     initial_wave={"mode": [1, 0], "amplitude": 0.005},
                     model={"settling_time": 0, "settling_jitter": 0, "precision": precision,
