@@ -84,6 +84,9 @@ FORCING_SCHEMA = {
     "transverse_perturbation": ("number", ">=0", 1.0e-3),
     "perturbation_periods": ("number", ">=0", 2.0),
     "realization": ("int", ">=0", 0),
+    # issue 16: x = A erf(2t/tau) sin(2 pi t / T + phase) along `direction` (x, y or degrees from x)
+    "phase": ("number", None, 0.0),
+    "direction": ("direction", None, "x"),
 }
 # Realization k of a case (campaign key `realizations`) differs from realization 0 in one thing
 # only: the transverse seed perturbation is eps (1 + REALIZATION_STEP k) instead of eps.
@@ -129,6 +132,13 @@ def _check_value(key, value, kind, constraint):
         if value is None or value == "none" or value == "auto":
             return "none" if value is None else value
         kind = "number"
+    if kind == "direction":  # forcing.direction: x, y or an angle in degrees from x
+        if value in ("x", "y"):
+            return value
+        if not _is_number(value) or not math.isfinite(value):
+            _fail(key, value, "allowed: x, y or an angle in degrees from the x axis "
+                  "(horizontal plane)")
+        return float(value)
     if kind == "list":
         if not isinstance(value, list) or not all(_is_number(v) for v in value):
             _fail(key, value, "allowed: a list of numbers")
@@ -273,6 +283,9 @@ class Case:
     period_error_expected: float = math.nan
     decisions: dict = field(default_factory=dict)
     realization: int = 0
+    # harmonic forcing (issue 16): phase [rad] and direction [deg from x] of the tank motion
+    forcing_phase: float = 0.0
+    forcing_direction: float = 0.0
 
     @property
     def transverse_seed(self):
@@ -406,6 +419,8 @@ def resolve(raw: dict) -> Case:
         transverse_perturbation=float(forcing["transverse_perturbation"]),
         perturbation_periods=float(forcing["perturbation_periods"]),
         realization=int(forcing["realization"]),
+        forcing_phase=float(forcing["phase"]),
+        forcing_direction={"x": 0.0, "y": 90.0}.get(forcing["direction"], forcing["direction"]),
         resolution=int(N), end_time=float(end_time), initial_wave=wave, model=model, output=output,
     )
     _derive(case, sigma1, T1)

@@ -43,6 +43,11 @@ def case_hash(case):
     d["output"] = {k: v for k, v in d["output"].items() if k not in NOT_HASHED}
     # the backend computes the same solution (to round-off): a checkpoint of one resumes on the other
     d["model"] = {k: v for k, v in d["model"].items() if k not in NOT_HASHED_MODEL}
+    # keys added after a checkpoint format: at their defaults they change nothing (so checkpoints
+    # of the cases that had no such key still resume)
+    for k, default in (("forcing_phase", 0.0), ("forcing_direction", 0.0)):
+        if d.get(k) == default:
+            d.pop(k)
     return hashlib.sha256(yaml.safe_dump(d, sort_keys=True).encode()).hexdigest()
 
 

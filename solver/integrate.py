@@ -20,18 +20,24 @@ from .discretisation import Discretisation
 
 # ----------------------------------------------------------------------------------------------
 class Forcing:
-    """Tank motion x(t) = A erf(2t/tau) sin(sigma t) along x (seed paper eq. 8), exact derivatives.
+    """Tank motion X(t) = A erf(2t/tau) sin(sigma t + phase) e along the horizontal direction
+    e = (cos theta, sin theta, 0) (seed paper eq. 8 for phase 0, theta 0), exact derivatives.
 
-    A symmetry-breaking transverse motion y(t) = eps A sin(sigma t) for t < perturbation time
-    (docs/model.md §6.3) can be added.
+    A symmetry-breaking transverse motion eps A sin(sigma t) along e_perp = (-sin theta, cos theta,
+    0) for t < perturbation time (docs/model.md §6.3) can be added.
     """
 
-    def __init__(self, amplitude, period, ramp_periods=0.0, eps=0.0, eps_periods=0.0):
+    def __init__(self, amplitude, period, ramp_periods=0.0, eps=0.0, eps_periods=0.0, phase=0.0,
+                 direction_deg=0.0):
         self.A = amplitude
         self.sigma = 2.0 * math.pi / period
         self.tau = ramp_periods * period
         self.eps = eps if amplitude > 0 else 0.0
         self.t_eps = eps_periods * period
+        self.phase = phase
+        self.along_x = direction_deg == 0.0  # the seed paper's case: the original expressions
+        th = math.radians(direction_deg)
+        self.e = (math.cos(th), math.sin(th))
 
     def ramp(self, t):
         """A(t), dA/dt, d2A/dt2."""
@@ -42,20 +48,29 @@ class Forcing:
         dda = -da * 8.0 * t / self.tau ** 2
         return a, da, dda
 
+    def _place(self, along, across):
+        """(x, y, 0) of a motion ``along`` the forcing direction and ``across`` it."""
+        if self.along_x:
+            return np.array([along, across, 0.0])
+        c, s = self.e
+        return np.array([c * along - s * across, s * along + c * across, 0.0])
+
     def position(self, t):
         a, _, _ = self.ramp(t)
         y = self.eps * self.A * math.sin(self.sigma * t) if t < self.t_eps else 0.0
-        return np.array([a * math.sin(self.sigma * t), y, 0.0])
+        return self._place(a * math.sin(self.sigma * t + self.phase), y)
 
     def acceleration(self, t):
         """Tank acceleration a_tank(t) = X''(t) [m/s^2]; the fluid feels f_NF = -a_tank."""
         if self.A == 0.0:
             return np.zeros(3)
         a, da, dda = self.ramp(t)
-        s, c = math.sin(self.sigma * t), math.cos(self.sigma * t)
+        arg = self.sigma * t + self.phase
+        s, c = math.sin(arg), math.cos(arg)
         ax = dda * s + 2.0 * da * self.sigma * c - a * self.sigma ** 2 * s
-        ay = -self.eps * self.A * self.sigma ** 2 * s if t < self.t_eps else 0.0
-        return np.array([ax, ay, 0.0])
+        st = math.sin(self.sigma * t)
+        ay = -self.eps * self.A * self.sigma ** 2 * st if t < self.t_eps else 0.0
+        return self._place(ax, ay)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -98,7 +113,8 @@ class Solver:
         self.backend = make_backend(backend, self.disc)
         self.two_h = self.disc.two_h
         self.forcing = Forcing(case.amplitude, case.period, case.ramp_periods,
-                               case.transverse_seed, case.perturbation_periods)
+                               case.transverse_seed, case.perturbation_periods,
+                               case.forcing_phase, case.forcing_direction)
         self.g_vec = np.array([0.0, 0.0, -G])
         self.settling = False
         self.dt_limit_counts = dict.fromkeys(DT_LIMITS, 0)
