@@ -72,7 +72,10 @@ OUTPUT_SCHEMA = {
     "progress_every_seconds": ("number", ">0", 5.0),
     "checkpoint_every_seconds": ("number", ">0", 300.0),
     "checkpoint_every_periods": ("number_or_none", ">0", None),
+    # issue 16: wave gauges and pressure probes, sampled with the time series (validate_probes)
+    "probes": ("probes", None, []),
 }
+PROBE_KEYS = {"elevation": ("name", "type", "x", "y"), "pressure": ("name", "type", "position")}
 
 TOP_KEYS = ("tank", "fill_height", "liquid", "forcing", "resolution", "duration_periods",
             "end_time", "initial_wave", "model", "output", "name")
@@ -132,6 +135,11 @@ def _check_value(key, value, kind, constraint):
         if value is None or value == "none" or value == "auto":
             return "none" if value is None else value
         kind = "number"
+    if kind == "probes":  # output.probes: checked against the tank in validate_probes
+        if not isinstance(value, list):
+            _fail(key, value, "allowed: a list of probes {name, type: elevation, x, y} or "
+                  "{name, type: pressure, position: [x, y, z]}")
+        return value
     if kind == "direction":  # forcing.direction: x, y or an angle in degrees from x
         if value in ("x", "y"):
             return value
@@ -334,6 +342,44 @@ class Case:
         return yaml.safe_dump(self.to_dict(), sort_keys=False)
 
 
+def validate_probes(probes, L, W, D):
+    """output.probes: unique names, a known type with its keys, every point inside the tank
+    (walls included); returns them normalised (floats).  Raises CaseError naming the entry."""
+    out, seen = [], set()
+    for k, p in enumerate(probes):
+        key = f"output.probes[{k}]"
+        if not isinstance(p, dict):
+            _fail(key, p, "allowed: a mapping {name, type, ...}")
+        kind = p.get("type")
+        if kind not in PROBE_KEYS:
+            _fail(f"{key}.type", kind, "allowed: elevation, pressure")
+        _check_mapping(key, p, PROBE_KEYS[kind])
+        name = p.get("name")
+        if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z0-9_.-]+", name):
+            _fail(f"{key}.name", name, "allowed: a name of letters, digits, _ . -")
+        if name in seen:
+            _fail(f"{key}.name", name, "allowed: a name no other probe has (duplicate)")
+        seen.add(name)
+        if kind == "elevation":
+            for c in ("x", "y"):
+                if c not in p:
+                    raise CaseError(f"case key '{key}.{c}': missing (required for an elevation probe)")
+            xyz = [_check_value(f"{key}.x", p["x"], "number", None),
+                   _check_value(f"{key}.y", p["y"], "number", None), 0.0]
+        else:
+            xyz = p.get("position")
+            if not isinstance(xyz, list) or len(xyz) != 3 or not all(_is_number(v) for v in xyz):
+                _fail(f"{key}.position", xyz, "allowed: [x, y, z] in metres, tank coordinates")
+        xyz = [float(v) for v in xyz]
+        for v, lim, c in zip(xyz, (L, W, D), "xyz"):
+            if not 0.0 <= v <= lim:
+                _fail(f"{key}", f"{c} = {v}", f"allowed: inside the tank, 0 <= {c} <= {lim} m")
+        q = {"name": name, "type": kind}
+        q.update({"x": xyz[0], "y": xyz[1]} if kind == "elevation" else {"position": xyz})
+        out.append(q)
+    return out
+
+
 def resolve(raw: dict) -> Case:
     """Validate a raw case mapping and derive everything the solver needs (raises CaseError)."""
     _check_mapping("", raw, TOP_KEYS)
@@ -410,6 +456,7 @@ def resolve(raw: dict) -> Case:
 
     model = _apply_schema("model", raw.get("model") or {}, MODEL_SCHEMA)
     output = _apply_schema("output", raw.get("output") or {}, OUTPUT_SCHEMA)
+    output["probes"] = validate_probes(output["probes"], L, W, D)
 
     case = Case(
         name=str(raw.get("name", liquid_name)), length=L, width=W, height=D, depth=float(H),

@@ -32,6 +32,7 @@ FORMAT = 2  # 2: the inner neighbour list (inner_ref, n_inner_rebuilds)
 # output keys that do not change the computed solution (they may change between two attempts)
 NOT_HASHED = ("checkpoint_every_seconds", "checkpoint_every_periods", "progress_every_seconds")
 NOT_HASHED_MODEL = ("backend",)
+SLASH = "::"  # stands for "/" in the names of the checkpoint's series
 
 
 def case_hash(case):
@@ -48,6 +49,8 @@ def case_hash(case):
     for k, default in (("forcing_phase", 0.0), ("forcing_direction", 0.0)):
         if d.get(k) == default:
             d.pop(k)
+    if d["output"].get("probes") == []:
+        d["output"].pop("probes")
     return hashlib.sha256(yaml.safe_dump(d, sort_keys=True).encode()).hexdigest()
 
 
@@ -74,8 +77,8 @@ def write_checkpoint(path, case, state, solver, loop, series, threads):
         f.create_dataset("inner_ref", data=solver.inner_ref)
         a["n_inner_rebuilds"] = solver.n_inner_rebuilds
         g = f.create_group("series")
-        for k, v in series.items():
-            g.create_dataset(k, data=np.asarray(v, dtype=np.float64))
+        for k, v in series.items():  # ("probes/<name>" keys: "/" would make a group)
+            g.create_dataset(k.replace("/", SLASH), data=np.asarray(v, dtype=np.float64))
     os.replace(tmp, path)
 
 
@@ -100,5 +103,5 @@ def read_checkpoint(path):
         out["n_inner_rebuilds"] = int(a["n_inner_rebuilds"])
         for k in ("pos", "vel", "rho", "mass", "ref_pos", "inner_ref"):
             out[k] = f[k][()]
-        out["series"] = {k: list(f["series"][k][()]) for k in f["series"]}
+        out["series"] = {k.replace(SLASH, "/"): list(f["series"][k][()]) for k in f["series"]}
     return out

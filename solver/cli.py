@@ -187,6 +187,13 @@ def info_text(case, threads=1, jobs=1):
         + (f"every {cadence / case.period:.4g} T, " if cadence else "")
         + f"the final state included), {len(snaps) * case.n_fluid * 72 / 1e6:.3g} MB",
     ]
+    for pr in case.output["probes"]:
+        where = (f"x = {pr['x']:.4g}, y = {pr['y']:.4g} m (height of the free surface, column "
+                 f"rule: +-{case.dx_h * 1e3:.3g} x {case.dy_h * 1e3:.3g} mm, resolution dz = "
+                 f"{case.dz * 1e3:.3g} mm)" if pr["type"] == "elevation" else
+                 f"at {pr['position']} m (kernel-interpolated over 2h = {2e3 * case.h:.3g} mm, "
+                 "ghosts included on a wall; nan out of the liquid)")
+        lines.append(f"probe          {pr['name']}: {pr['type']} {where}")
     for mn in ((1, 0), (0, 1), (1, 1), (2, 0)):
         s, _ = natural_frequency(case.length, case.width, case.depth, *mn)
         lines.append(f"mode {mn}       sigma = {s:.5g} rad/s, T = {2 * math.pi / s:.5g} s")

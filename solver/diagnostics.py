@@ -190,3 +190,34 @@ def wall_probe_elevations(pos, case):
         if np.any(s):
             out[k] = z[s].max() + 0.5 * d - H
     return out
+
+
+def gauge_elevation(pos, case, x, y):
+    """Free-surface height above the floor at (x, y) [m], the column rule of the wall probes:
+    the highest fluid particle within one spacing of the point along x and along y, + dz/2
+    (resolution: dz vertically, 2 dx horizontally).  nan where the column is dry."""
+    sel = (np.abs(pos[:, 0] - x) < case.dx_h) & (np.abs(pos[:, 1] - y) < case.dy_h)
+    if not np.any(sel):
+        return np.nan
+    return float(pos[sel, 2].max() + 0.5 * case.dz)
+
+
+PROBE_WET_MIN = 0.5  # Shepard sum sum W V below which a pressure probe is dry (nan)
+
+
+def probe_pressure(rows_pos, rows_p, rows_vol, h, point):
+    """Pressure at ``point`` [Pa]: the Shepard (normalised kernel) interpolation of the stage
+    rows, fluid and ghosts (a point on a wall gets the ghost extrapolation of docs/model.md §5.2);
+    nan where the kernel sum is below PROBE_WET_MIN (the point is out of the liquid)."""
+    d = rows_pos - np.asarray(point)
+    q = np.sqrt((d * d).sum(axis=1)) / h
+    near = q < 2.0
+    if not np.any(near):
+        return np.nan
+    qn = q[near]
+    w = 21.0 / (16.0 * np.pi * h ** 3) * (1.0 - 0.5 * qn) ** 4 * (2.0 * qn + 1.0)
+    wv = w * rows_vol[near]
+    total = wv.sum()
+    if total < PROBE_WET_MIN:
+        return np.nan
+    return float((wv * rows_p[near]).sum() / total)

@@ -45,10 +45,13 @@ class OutputFile:
         self.f.attrs["status"] = "running"
         self.ts = self.f["timeseries"]
         self.snaps = self.f["snapshots"]
-        for k in self.ts:
-            if self.ts[k].shape[0] < n_samples:
-                raise OSError(f"{path}: time series '{k}' holds fewer samples than the checkpoint")
-            self.ts[k].resize((n_samples,))
+        groups = [self.ts] + ([self.f["probes"]] if "probes" in self.f else [])
+        for grp in groups:
+            for k in grp:
+                if grp[k].shape[0] < n_samples:
+                    raise OSError(f"{path}: time series '{k}' holds fewer samples than the "
+                                  "checkpoint")
+                grp[k].resize((n_samples,))
         for key in list(self.snaps.keys()):
             if int(key) >= n_snapshots:
                 del self.snaps[key]
@@ -63,12 +66,17 @@ class OutputFile:
             self.buffer.setdefault(k, []).append(float(v))
 
     def flush(self):
+        """Buffered samples to the file: ``/timeseries/<k>``, and ``/probes/<name>`` for the keys
+        ``probes/<name>`` (output.probes)."""
         for k, vals in self.buffer.items():
             if not vals:
                 continue
-            if k not in self.ts:
-                self.ts.create_dataset(k, shape=(0,), maxshape=(None,), dtype="f8", chunks=(1024,))
-            d = self.ts[k]
+            grp, name = self.ts, k
+            if k.startswith(PROBE_PREFIX):
+                grp, name = self.f.require_group("probes"), k[len(PROBE_PREFIX):]
+            if name not in grp:
+                grp.create_dataset(name, shape=(0,), maxshape=(None,), dtype="f8", chunks=(1024,))
+            d = grp[name]
             n = d.shape[0]
             d.resize((n + len(vals),))
             d[n:] = np.asarray(vals)
@@ -134,6 +142,15 @@ def write_xdmf(h5_path):
     with open(xdmf_path, "w", encoding="utf-8") as fh:
         fh.write(text)
     return xdmf_path
+
+
+PROBE_PREFIX = "probes/"  # sample keys of the probes (Recorder), written to /probes/<name>
+
+
+def read_probes(path):
+    """{name: series} of a result's probes (output.probes; empty without)."""
+    with h5py.File(path, "r") as f:
+        return {k: f["probes"][k][()] for k in f["probes"]} if "probes" in f else {}
 
 
 def read_timeseries(path):

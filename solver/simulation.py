@@ -19,7 +19,7 @@ from .case import G, Case
 from .diagnostics import S
 from .initial import apply_initial_wave, hydrostatic_state
 from .integrate import DT_LIMITS, INTEGRATED, Solver, SolverError, State
-from .output import OutputFile, write_xdmf
+from .output import PROBE_PREFIX, OutputFile, write_xdmf
 
 log = logging.getLogger(__name__)
 
@@ -149,6 +149,15 @@ class Recorder:
         for k in INTEGRATED:
             if k not in row:
                 row[k] = w.get(k, 0.0)
+        probes = self.case.output["probes"]
+        if probes:
+            rows = solver.backend.rows() if any(p["type"] == "pressure" for p in probes) else None
+            for p in probes:
+                if p["type"] == "elevation":
+                    v = dg.gauge_elevation(state.pos, self.case, p["x"], p["y"])
+                else:
+                    v = dg.probe_pressure(*rows, solver.disc.h, p["position"])
+                row[PROBE_PREFIX + p["name"]] = v
         for k, v in row.items():
             self.series.setdefault(k, []).append(v)
         if self.out is not None:

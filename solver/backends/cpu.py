@@ -395,3 +395,8 @@ class CpuBackend:
 
     def reflect_inside(self, state):
         return _reflect_inside(state.pos, state.vel, self.bounds)
+
+    def rows(self):
+        """(positions, pressures, volumes) of every row (fluid and ghosts) of the latest stage,
+        host arrays (the probes)."""
+        return self.pos_all, self.p_all, self.vol_all

@@ -560,6 +560,12 @@ class CudaBackend:
         i = int(np.argmax(bad))
         return i, ypos[i], acc[i], drho[i]
 
+    def rows(self):
+        """(positions, pressures, volumes) of every row of the latest stage, copied to the host
+        (the pressure probes, at sample times only)."""
+        jd = self.jd.copy_to_host()
+        return jd[:, J_X:J_X + 3], jd[:, J_P], jd[:, J_VOL]
+
     def reflect_inside(self, state):
         """Particles reflected in the last step (done on the device by rk_finish)."""
         n, self._reflections = self._reflections, 0
