@@ -400,3 +400,110 @@ def quasi_periodic(p_diss, p_input, tolerance=0.1):
     if not (np.isfinite(p_diss) and np.isfinite(p_input)) or p_diss == 0:
         return False
     return abs(p_input - p_diss) <= tolerance * abs(p_diss)
+
+
+# -- the four stages of the transient (issue 17; the seed paper's Sec. III-B) ----------------------
+STAGE_DROP = 0.10  # a maximum of the period-mean E_M ends stage I if E_M then falls by this fraction
+STAGE_QUASI_TOL = 0.10  # stage IV is quasi-periodic once amp(F_y) stays within this of its end value
+
+
+def period_means(t, x, period, t0=0.0):
+    """(centre times, mean of x over each full forcing period [t0 + kT, t0 + (k+1)T))."""
+    t = np.asarray(t, dtype=float)
+    x = np.asarray(x, dtype=float)
+    n = int(math.floor((t[-1] - t0) / period + 1e-9))
+    tc, xm = [], []
+    for k in range(n):
+        m = (t >= t0 + k * period - 1e-12) & (t < t0 + (k + 1) * period - 1e-12)
+        if m.sum() >= 2:
+            tc.append(t0 + (k + 0.5) * period)
+            xm.append(x[m].mean())
+    return np.asarray(tc), np.asarray(xm)
+
+
+def transient_stages(t, e_m, w_nf, fx, fy, period, drop=STAGE_DROP, swirl_ratio=0.3,
+                     swirl_persist=3, quasi_tol=STAGE_QUASI_TOL):
+    """The ends of the four stages of a resonant sloshing transient, in forcing periods (nan:
+    not reached), and the energy exchanged in each (docs/campaign.md, "Transient stages").
+
+    On the per-period means of the mechanical energy E_M - E_M(0) (the energy of the motion; the
+    oscillation within a period averaged out):
+    * t_I: end of stage I (growth while the tank does positive work): the first maximum of the
+      mean E_M after which it falls by at least ``drop`` of that maximum;
+    * t_II: end of stage II (energy returned to the tank): the minimum of the mean E_M after t_I,
+      before it rises again above that minimum by ``drop`` of the stage-I maximum (or, for a flow
+      whose E_M then stays level, as glycerin's, the minimum before the end), taken where the mean
+      E_M first comes within drop/4 of the stage-I maximum above that minimum (the start of a level
+      floor); not a minimum in the last two periods (E_M still falling);
+    * t_III: end of stage III (transverse waves, breaking) = the swirl onset (``swirl_onset``: the
+      transverse force amplitude above ``swirl_ratio`` of the longitudinal one for
+      ``swirl_persist`` periods), after t_II;
+    * t_IV: start of the quasi-periodic swirl: the first period from which the per-period
+      amplitude of F_y stays within ``quasi_tol`` of its mean over the last five periods, for at
+      least five periods before the end.
+    Each "not reached" is nan, and every later boundary is then nan too.  Energies [J], per stage
+    (from the start of the run to t_I, t_I to t_II, t_II to t_III, t_III to the end; a stage whose
+    end is not reached runs to the end of the run, a stage whose start is not reached is nan): the
+    work of the tank W_NF and the change of E_M.
+    """
+    t = np.asarray(t, dtype=float)
+    nan = float("nan")
+    e_m = np.asarray(e_m, dtype=float) - float(np.asarray(e_m)[0])  # the energy of the motion
+    tc, em = period_means(t, e_m, period)
+    out = {"t_I": nan, "t_II": nan, "t_III": nan, "t_IV": nan}
+    e_max = 0.0
+    if len(tc) >= 3:
+        e_max, i_max = em[0], 0
+        for i in range(1, len(em)):
+            if em[i] > e_max:
+                e_max, i_max = em[i], i
+            elif e_max > 0 and em[i] < (1.0 - drop) * e_max:
+                out["t_I"] = float(tc[i_max] / period)
+                break
+        if out["t_I"] == out["t_I"]:
+            j_min = i_max
+            for j in range(i_max, len(em)):
+                if em[j] < em[j_min]:
+                    j_min = j
+                if em[j] > em[j_min] + drop * e_max:
+                    break
+            # a minimum at the very end is not the end of stage II (E_M still falling); on a
+            # level floor (glycerin) stage II ends where the floor is first reached
+            if j_min < len(em) - 2:
+                floor = em[j_min] + 0.25 * drop * e_max
+                j_end = next(j for j in range(i_max, j_min + 1) if em[j] <= floor)
+                out["t_II"] = float(tc[j_end] / period)
+    if out["t_II"] == out["t_II"]:
+        t2 = out["t_II"] * period
+        m = t >= t2
+        onset = swirl_onset(t[m] - t2, np.asarray(fx)[m], np.asarray(fy)[m], period, swirl_ratio,
+                            swirl_persist)
+        if onset is not None:
+            out["t_III"] = out["t_II"] + onset
+            k, ay = per_period_amplitude(t, fy, period)
+            ref = ay[-5:].mean() if len(ay) >= 5 else nan
+            for i in range(len(k) - 5):  # a quasi-periodic stretch of at least 5 periods
+                if k[i] >= out["t_III"] and np.all(np.abs(ay[i:] - ref) <= quasi_tol * ref):
+                    out["t_IV"] = float(k[i])
+                    break
+    # energies exchanged per stage
+    w = np.asarray(w_nf, dtype=float)
+    e = np.asarray(e_m, dtype=float)
+    bounds = [out[k] * period for k in ("t_I", "t_II", "t_III")]
+    # a stage runs to the next boundary, or to the end of the run if that is not reached
+    spans = []
+    starts = [0.0] + bounds
+    for s_i in range(4):
+        a = starts[s_i]
+        b = bounds[s_i] if s_i < 3 else t[-1]
+        if s_i < 3 and b != b and a == a:
+            b = t[-1]
+        spans.append((a, b))
+    names = ("I", "II", "III", "IV")
+    for s, (a, b) in enumerate(spans):
+        ok = a == a and b == b and b > a
+        ia, ib = (int(np.searchsorted(t, a)), min(int(np.searchsorted(t, b)), len(t) - 1)) if ok \
+            else (0, 0)
+        out[f"W_NF_{names[s]}_J"] = float(w[ib] - w[ia]) if ok else nan
+        out[f"dE_M_{names[s]}_J"] = float(e[ib] - e[ia]) if ok else nan
+    return out
