@@ -100,7 +100,6 @@ def correctness(out):
 
 def speed(out, Ns, sim_time, repeat=1):
     import bench
-    from solver.cost import estimate  # noqa: F401  (the cpu model, for reference)
     bench.BACKEND = "cuda"
     rows = []
     for N in Ns:

@@ -132,17 +132,24 @@ def closure_error(e_diss, e_diss_balance):
     return abs(e - b) / abs(e)
 
 
-def per_period_amplitude(t, x, period, t0=0.0):
-    """(period index k, half peak-to-peak of x over [t0 + k T, t0 + (k+1) T)) for full periods."""
+def _full_periods(t, period, t0=0.0):
+    """(k, mask of the samples in [t0 + k T, t0 + (k+1) T)) for every full forcing period with at
+    least two samples."""
     t = np.asarray(t, dtype=float)
-    x = np.asarray(x, dtype=float)
     n = int(math.floor((t[-1] - t0) / period + 1e-9))
-    ks, amps = [], []
     for k in range(n):
         m = (t >= t0 + k * period - 1e-12) & (t < t0 + (k + 1) * period - 1e-12)
         if m.sum() >= 2:
-            ks.append(k)
-            amps.append(0.5 * (x[m].max() - x[m].min()))
+            yield k, m
+
+
+def per_period_amplitude(t, x, period, t0=0.0):
+    """(period index k, half peak-to-peak of x over [t0 + k T, t0 + (k+1) T)) for full periods."""
+    x = np.asarray(x, dtype=float)
+    ks, amps = [], []
+    for k, m in _full_periods(t, period, t0):
+        ks.append(k)
+        amps.append(0.5 * (x[m].max() - x[m].min()))
     return np.asarray(ks), np.asarray(amps)
 
 
@@ -409,15 +416,11 @@ STAGE_QUASI_TOL = 0.10  # stage IV is quasi-periodic once amp(F_y) stays within 
 
 def period_means(t, x, period, t0=0.0):
     """(centre times, mean of x over each full forcing period [t0 + kT, t0 + (k+1)T))."""
-    t = np.asarray(t, dtype=float)
     x = np.asarray(x, dtype=float)
-    n = int(math.floor((t[-1] - t0) / period + 1e-9))
     tc, xm = [], []
-    for k in range(n):
-        m = (t >= t0 + k * period - 1e-12) & (t < t0 + (k + 1) * period - 1e-12)
-        if m.sum() >= 2:
-            tc.append(t0 + (k + 0.5) * period)
-            xm.append(x[m].mean())
+    for k, m in _full_periods(t, period, t0):
+        tc.append(t0 + (k + 0.5) * period)
+        xm.append(x[m].mean())
     return np.asarray(tc), np.asarray(xm)
 
 

@@ -104,6 +104,19 @@ class Discretisation:
         """Diffusion step limit dt_viscous_factor (2h)^2 / nu_delta (inf without diffusion)."""
         return self.dt_viscous_factor * self.two_h ** 2 / nu_delta if nu_delta > 0 else math.inf
 
+    def list_refresh(self, stale, d_outer2, d_inner2):
+        """(rebuild, inner): whether a stage rebuilds the ghosts and the Verlet list, and whether
+        it refreshes the inner list, from the largest squared displacements since each was built
+        (``stale``: no valid list).  The Verlet list (2h + skin) is rebuilt when a particle has
+        moved half the skin; the inner list (2h + inner skin) when one has moved half the inner
+        skin, and it is complete only if no particle has moved more than (skin - inner skin)/2
+        since the Verlet build, else the Verlet list is rebuilt too (issue 3)."""
+        rebuild = stale or d_outer2 > (0.5 * self.skin) ** 2
+        inner = rebuild or d_inner2 > (0.5 * self.inner_skin) ** 2
+        if inner and d_outer2 > (0.5 * (self.skin - self.inner_skin)) ** 2:
+            rebuild = True
+        return rebuild, inner
+
     def dt_force(self, max_acc):
         return self.dt_force_factor * math.sqrt(self.dx / max(max_acc, 1e-12))
 

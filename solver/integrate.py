@@ -102,6 +102,12 @@ class SolverError(RuntimeError):
     """The run went unstable (exit code 3)."""
 
 
+def _backend_attribute(name):
+    """A Solver attribute that is the backend's attribute ``name`` (read and set)."""
+    return property(lambda self: getattr(self.backend, name),
+                    lambda self, value: setattr(self.backend, name, value))
+
+
 class Solver:
     """RK4 stepping and the time-step control of one case; the stages are evaluated by a backend
     (solver/backends) with the coefficients of the case's Discretisation."""
@@ -119,26 +125,13 @@ class Solver:
         self.settling = False
         self.dt_limit_counts = dict.fromkeys(DT_LIMITS, 0)
 
-    # what the loop, the checkpoints and the settle cache read of the backend's lists
-    ref_pos = property(lambda self: self.backend.ref_pos)
-    inner_ref = property(lambda self: self.backend.inner_ref)
-    lam = property(lambda self: self.backend.lam)
-
-    @property
-    def n_rebuilds(self):
-        return self.backend.n_rebuilds
-
-    @n_rebuilds.setter
-    def n_rebuilds(self, n):
-        self.backend.n_rebuilds = n
-
-    @property
-    def n_inner_rebuilds(self):
-        return self.backend.n_inner_rebuilds
-
-    @n_inner_rebuilds.setter
-    def n_inner_rebuilds(self, n):
-        self.backend.n_inner_rebuilds = n
+    # what the loop, the checkpoints and the settle cache read (and a resume sets) of the
+    # backend's lists
+    ref_pos = _backend_attribute("ref_pos")
+    inner_ref = _backend_attribute("inner_ref")
+    lam = _backend_attribute("lam")
+    n_rebuilds = _backend_attribute("n_rebuilds")
+    n_inner_rebuilds = _backend_attribute("n_inner_rebuilds")
 
     def invalidate_lists(self):
         """Positions jumped (an initial wave): rebuild ghosts and neighbour lists next stage."""

@@ -113,6 +113,16 @@ def _cloud(n, jitter=0.0, seed=0):
     return pos, rho, mass
 
 
+def _disordered(n, seed, cloud_seed, drho, speed):
+    """A lattice jittered by +-0.2 dx with densities perturbed by +-drho rho0 (masses to match)
+    and random velocities of scale ``speed``: (pos, vel, rho, mass)."""
+    rng = np.random.default_rng(seed)
+    pos, rho, mass = _cloud(n, jitter=0.2, seed=cloud_seed)
+    rho = rho * (1.0 + drho * rng.uniform(-1, 1, len(rho)))
+    vel = rng.normal(scale=speed, size=pos.shape)
+    return pos, vel, rho, rho * DX ** 3
+
+
 def test_linear_velocity_field_gives_the_exact_gradient_on_a_disordered_cloud():
     n = 10
     pos, rho, mass = _cloud(n, jitter=0.25, seed=1)
@@ -218,12 +228,7 @@ def test_lattice_moment_of_the_viscous_term_tends_to_one_with_the_support():
 
 
 def test_viscous_power_is_the_exact_pair_sum_and_dissipative():
-    rng = np.random.default_rng(4)
-    n = 7
-    pos, rho, mass = _cloud(n, jitter=0.2, seed=5)
-    rho = rho * (1.0 + 1e-3 * rng.uniform(-1, 1, len(rho)))
-    mass = rho * DX ** 3
-    vel = rng.normal(scale=0.1, size=pos.shape)
+    pos, vel, rho, mass = _disordered(7, seed=4, cloud_seed=5, drho=1e-3, speed=0.1)
     mu = RHO0 * 1e-3
     out = pair_loops(pos, vel, rho, mass, H, mu=mu)
     # independent O(n^2) sum: P_V = 1/2 sum_ij K mu V_i V_j F(r) r^2 pi_ij^2 (<= 0, F < 0)
@@ -245,12 +250,7 @@ def test_viscous_power_is_the_exact_pair_sum_and_dissipative():
 
 @pytest.mark.parametrize("single", [False, True], ids=["float64", "float32"])
 def test_momentum_sum_is_the_external_force_with_every_term_on(single):
-    rng = np.random.default_rng(6)
-    n = 8
-    pos, rho, mass = _cloud(n, jitter=0.2, seed=7)
-    rho = rho * (1.0 + 2e-3 * rng.uniform(-1, 1, len(rho)))
-    mass = rho * DX ** 3
-    vel = rng.normal(scale=0.2, size=pos.shape)
+    pos, vel, rho, mass = _disordered(8, seed=6, cloud_seed=7, drho=2e-3, speed=0.2)
     body = np.array([0.7, -0.2, -9.81])
     out = pair_loops(pos, vel, rho, mass, H, mu=RHO0 * 1e-3, les_coef=RHO0 * (0.18 * 2 * H) ** 2,
                      delta_coef=(2.22 * 2 * H) ** 2, shift_coef=0.5 * 2 * H, shifting=True,
@@ -281,12 +281,7 @@ def test_two_particles_exchange_equal_and_opposite_central_forces():
 
 
 def test_angular_momentum_is_conserved_without_shifting():
-    rng = np.random.default_rng(9)
-    n = 7
-    pos, rho, mass = _cloud(n, jitter=0.2, seed=10)
-    rho = rho * (1.0 + 2e-3 * rng.uniform(-1, 1, len(rho)))
-    mass = rho * DX ** 3
-    vel = rng.normal(scale=0.2, size=pos.shape)
+    pos, vel, rho, mass = _disordered(7, seed=9, cloud_seed=10, drho=2e-3, speed=0.2)
     out = pair_loops(pos, vel, rho, mass, H, mu=RHO0 * 1e-3, les_coef=RHO0 * (0.18 * 2 * H) ** 2,
                      delta_coef=(2.22 * 2 * H) ** 2)
     internal = mass[:, None] * out["acc"]

@@ -315,18 +315,13 @@ class CpuBackend:
         force ``body`` = g - a_tank: fills self.acc, self.drho, self.shift[:nf]; returns the stage
         sums (with ``full=False`` only the powers and the finiteness flag: diagnostics.stage_sums)."""
         # Two lists (issue 3): the Verlet list (2h + skin, cell-list build, with the ghost set) and
-        # the inner list the pair loops use (2h + inner skin, compacted from the Verlet list).  The
-        # inner one is refreshed when a particle has moved half the inner skin; it is complete
-        # only if the Verlet list still holds every pair within 2h + inner skin, i.e. no particle
-        # has moved more than (skin - inner skin) / 2 since the Verlet build.
-        rebuild = (self.ref_pos is None or self.ref_pos.shape != pos.shape
-                   or self.inner_ref is None)
-        d_outer, d_inner = (0.0, 0.0) if rebuild else _max_displacements2(pos, self.ref_pos,
-                                                                          self.inner_ref)
-        rebuild = rebuild or d_outer > (0.5 * self.skin) ** 2
-        inner = rebuild or d_inner > (0.5 * self.inner_skin) ** 2
-        if inner and d_outer > (0.5 * (self.skin - self.inner_skin)) ** 2:
-            rebuild = True
+        # the inner list the pair loops use (2h + inner skin, compacted from the Verlet list);
+        # when each is due: Discretisation.list_refresh.
+        stale = (self.ref_pos is None or self.ref_pos.shape != pos.shape
+                 or self.inner_ref is None)
+        d_outer, d_inner = (0.0, 0.0) if stale else _max_displacements2(pos, self.ref_pos,
+                                                                        self.inner_ref)
+        rebuild, inner = self.disc.list_refresh(stale, d_outer, d_inner)
         if rebuild:
             self._rebuild(pos)
         nf = self.nf

@@ -479,17 +479,14 @@ class CudaBackend:
         K, cu = self.K, self.cuda
         pos, vel, rho, mass = self._device_state(pos, vel, rho, mass)
         nf = pos.shape[0]
-        rebuild = self.d_ref is None or self.d_ref.shape[0] != nf or self.d_inner is None
+        stale = self.d_ref is None or self.d_ref.shape[0] != nf or self.d_inner is None
         d_outer = d_inner = 0.0
-        if not rebuild:
+        if not stale:
             K["k_displacements"][_grid(self.nchunks)](self.nchunks, nf, pos, self.d_ref,
                                                       self.d_inner, self.disp)
             d = self.disp.copy_to_host()
             d_outer, d_inner = float(d[:, 0].max()), float(d[:, 1].max())
-        rebuild = rebuild or d_outer > (0.5 * self.skin) ** 2
-        inner = rebuild or d_inner > (0.5 * self.inner_skin) ** 2
-        if inner and d_outer > (0.5 * (self.skin - self.inner_skin)) ** 2:
-            rebuild = True
+        rebuild, inner = self.disc.list_refresh(stale, d_outer, d_inner)
         d_body = cu.to_device(np.ascontiguousarray(body, dtype=np.float64))
         if rebuild:
             self._rebuild(pos)
