@@ -106,6 +106,7 @@ rule all:
         f"{R}/tables/realizations.csv",
         f"{R}/tables/regimes.csv",
         expand(f"{R}/figures/surface/{{run}}_t{{inst}}.png", run=REP_RUNS, inst=INSTANTS),
+        f"{R}/figures/free_surface.png",
         [f"{R}/figures/regime_map.png"] if config.get("sweep") else [],
     default_target: True
 

@@ -259,6 +259,7 @@ def summarise_run(path, liquid, n, window_periods=20.0, swirl_ratio=0.3, swirl_p
                modulation=reg["modulation"], quasi_periodic=bool(qp),
                frequency_ratio_actual=float(case["T1"]) / period,
                amplitude_ratio_actual=float(case["amplitude"]) / float(case["length"]))
+    row.update(transient_columns(t, s, case, window_periods, swirl_ratio, swirl_persist))
     if not qp and status == "complete":
         row["note"] = (f"window not quasi-periodic: P_input {p_in:.3g} W vs P_diss {p_diss:.3g} W "
                        f"(tolerance {100 * quasi_periodic_tolerance:g} %)")
@@ -299,11 +300,40 @@ def summarise_run(path, liquid, n, window_periods=20.0, swirl_ratio=0.3, swirl_p
     return row
 
 
+STAGE_COLUMNS = ("t_I_T", "t_II_T", "t_III_T", "t_IV_T",
+                 "W_NF_I_J", "W_NF_II_J", "W_NF_III_J", "W_NF_IV_J",
+                 "dE_M_I_J", "dE_M_II_J", "dE_M_III_J", "dE_M_IV_J")
+ORBIT_COLUMNS = ("orbit_height", "orbit_width", "orbit_lean_deg", "orbit_lean_se_deg",
+                 "orbit_phase_deg", "orbit_sense_area", "orbit_sense_lean", "orbit_senses_agree",
+                 "swirl_growth_per_T")
+
+
+def transient_columns(t, s, case, window_periods=20.0, swirl_ratio=0.3, swirl_persist=3):
+    """The transient stages (analysis.transient_stages; times in periods, energies in J) and the
+    orbit measures over the window (analysis.orbit_geometry on F / mg; swirl_growth_rate) of one
+    run, as columns of the realizations table."""
+    period = float(case["period"])
+    st = an.transient_stages(t, s["E_M"], s["W_NF"], s["F_x"], s["F_y"], period,
+                             swirl_ratio=swirl_ratio, swirl_persist=swirl_persist)
+    row = {f"{k}_T" if k.startswith("t_") else k: v for k, v in st.items()}
+    mg = float(case["rho0"]) * float(case["length"]) * float(case["width"]) \
+        * float(case["depth"]) * G
+    g = an.orbit_geometry(t, s["F_x"] / mg, s["F_y"] / mg, period, window_periods)
+    row.update(orbit_height=g["height"], orbit_width=g["width"], orbit_lean_deg=g["lean_deg"],
+               orbit_lean_se_deg=g["lean_se_deg"], orbit_phase_deg=g["phase_deg"],
+               orbit_sense_area=g["sense_area"], orbit_sense_lean=g["sense_lean"],
+               orbit_senses_agree=("" if g["senses_agree"] is None else
+                                   "yes" if g["senses_agree"] else "no"),
+               swirl_growth_per_T=an.swirl_growth_rate(t, s["F_x"], s["F_y"], period,
+                                                       ratio=swirl_ratio))
+    return row
+
+
 REALIZATION_COLUMNS = ("case", "liquid", "N", "variant", "frequency_ratio", "amplitude_ratio", "realization",
                        "status", "P_diss_W", "P_input_W", "quasi_periodic", "closure_error",
                        "swirl_onset_T", "swirl_direction", "regime", "regime_sense",
-                       "transverse_ratio", "steady_fraction", "modulation", "t_end_T",
-                       "wall_seconds", "max_rss_MB", "steps", "note")
+                       "transverse_ratio", "steady_fraction", "modulation") + STAGE_COLUMNS \
+    + ORBIT_COLUMNS + ("t_end_T", "wall_seconds", "max_rss_MB", "steps", "note")
 
 
 def realizations_table(rows):
@@ -312,7 +342,8 @@ def realizations_table(rows):
     for c in REALIZATION_COLUMNS:
         if c not in df:
             df[c] = np.nan if c not in ("note", "status", "swirl_direction", "regime",
-                                        "variant") else ""
+                                        "variant", "orbit_sense_area", "orbit_sense_lean",
+                                        "orbit_senses_agree") else ""
     order = ["liquid", "N", "frequency_ratio", "amplitude_ratio", "realization"]
     return df[list(REALIZATION_COLUMNS)].sort_values(order, na_position="first") \
         .reset_index(drop=True)
@@ -357,6 +388,7 @@ def pool_case(rows):
     regimes = [r.get("regime", "") for r in done]
     out["regime"] = _majority(regimes)
     out["regime_counts"] = _counts(regimes, ("planar", "swirling", "irregular", "undetermined"))
+    out.update(pool_transient(done))
     not_qp = [str(r.get("realization", 0)) for r in done if not r.get("quasi_periodic", True)]
     out["quasi_periodic"] = not not_qp
     notes = [r["note"] for r in rows if r.get("note")]
@@ -367,6 +399,27 @@ def pool_case(rows):
     out["t_end_T"] = min((r.get("t_end_T", math.nan) for r in rows), default=math.nan)
     out["wall_seconds"] = float(np.nansum([r.get("wall_seconds", math.nan) for r in rows]))
     out["max_rss_MB"] = max((r.get("max_rss_MB", math.nan) for r in rows), default=math.nan)
+    return out
+
+
+def pool_transient(done):
+    """The stage ends (mean over the realizations that reach each; stages_reached counts them),
+    the mean orbit height and swirl growth rate, and how often the two senses agree."""
+    out = {}
+    reached = []
+    for name in ("I", "II", "III", "IV"):
+        vals = [r.get(f"t_{name}_T") for r in done]
+        vals = [v for v in vals if v is not None and np.isfinite(v)]
+        out[f"t_{name}_T"] = float(np.mean(vals)) if vals else math.nan
+        reached.append(f"{name} {len(vals)}")
+    out["stages_reached"] = ", ".join(reached) + f" of {len(done)}" if done else ""
+    for key in ("orbit_height", "swirl_growth_per_T"):
+        vals = [r.get(key) for r in done]
+        vals = [v for v in vals if v is not None and np.isfinite(v)]
+        out[key] = float(np.mean(vals)) if vals else math.nan
+    agree = [r.get("orbit_senses_agree", "") for r in done]
+    out["orbit_senses_agree"] = ", ".join(f"{w} {agree.count(k)}" for k, w in
+                                          (("yes", "agree"), ("no", "disagree")) if agree.count(k))
     return out
 
 
@@ -396,7 +449,9 @@ DISSIPATION_COLUMNS = ("liquid", "N", "case", "variant", "frequency_ratio", "amp
                        "P_diss_balance_W", "P_model_W", "P_numerical_W", "quasi_periodic", "closure_error", "P_diss_paper_W",
                        "rel_diff_paper", "swirl_fraction", "swirl_onset_T", "swirl_onset_min_T",
                        "swirl_onset_max_T", "swirl_onset_std_T", "swirl_direction", "regime",
-                       "regime_counts", "t_end_T", "window_T", "boundary", "turbulence",
+                       "regime_counts", "t_I_T", "t_II_T", "t_III_T", "t_IV_T", "stages_reached",
+                       "orbit_height", "swirl_growth_per_T", "orbit_senses_agree",
+                       "t_end_T", "window_T", "boundary", "turbulence",
                        "kernel_support", "period_error_expected", "sigma_ratio_numerical", "n_fluid",
                        "wall_seconds", "max_rss_MB", "statistics_note", "note")
 REGIME_COLUMNS = ("liquid", "N", "frequency_ratio", "amplitude_ratio", "regime", "swirl_fraction",
@@ -410,7 +465,7 @@ def dissipation_table(rows):
         rows = pool_realizations(rows)
     df = pd.DataFrame(rows)
     text = ("note", "status", "swirl_direction", "regime", "regime_counts", "statistics_note",
-            "case", "variant")
+            "case", "variant", "stages_reached", "orbit_senses_agree")
     for c in DISSIPATION_COLUMNS:
         if c not in df:
             df[c] = np.nan if c not in text else ""
@@ -441,7 +496,11 @@ def dissipation_markdown(df):
         "at the same N where it has one (N = 40, 60, 80, one run each); 2h/dx: the kernel support "
         "the run used; sigma/sigma1_num: the forcing frequency over the natural frequency the "
         "measured period-error law expects of the discretised tank (the forcing is at the "
-        "theory's sigma1; a coarse tank is detuned by its period error)." if len(window) else "")
+        "theory's sigma1; a coarse tank is detuned by its period error); stages: the ends of the "
+        "transient's stages I-IV in periods (docs/campaign.md, 'Transient stages'; mean over the "
+        "realizations that reach each, '-' where none does); orbit height: of the force orbit's "
+        "parallelogram over the window, in units of m g (mean; 'Orbit geometry')." if len(window)
+        else "")
     lines.append("")
 
     def pm(r):
@@ -459,6 +518,10 @@ def dissipation_markdown(df):
             return f"{r['swirl_onset_T']:.3g} ({r['swirl_onset_min_T']:g}-{r['swirl_onset_max_T']:g})"
         return f"{r['swirl_onset_T']:.3g}"
 
+    def stages(r):
+        vals = [r.get(f"t_{k}_T", math.nan) for k in ("I", "II", "III", "IV")]
+        return " / ".join(f"{v:.4g}" if v == v else "-" for v in vals)
+
     import pandas as pd
     show = pd.DataFrame({
         "case": df["case"], "K": df["n_realizations"], "status": df["status"], "Re": df["Re"],
@@ -468,6 +531,7 @@ def dissipation_markdown(df):
         "P_diss_paper_W": df["P_diss_paper_W"], "swirl_fraction": df["swirl_fraction"],
         "swirl_onset_T": [onset(r) for _, r in df.iterrows()],
         "swirl_direction": df["swirl_direction"], "regime": df["regime"],
+        "stages_T": [stages(r) for _, r in df.iterrows()], "orbit_height": df["orbit_height"],
         "wall_seconds": df["wall_seconds"]})
     out = "\n".join(lines) + "\n" + markdown_table(show)
     failed = df[df["status"] != "complete"]

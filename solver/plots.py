@@ -14,6 +14,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 import numpy as np  # noqa: E402
 
+from . import analysis as an  # noqa: E402
 from .case import G  # noqa: E402
 
 LABEL = {"water": "water", "sunflower_oil": "sunflower oil", "castor_oil": "castor oil",
@@ -88,14 +89,36 @@ def _finest_run(runs, liquid):
     return n, s, case, s["t"] / case["period"]
 
 
+STAGE_NAMES = ("I", "II", "III", "IV")
+
+
+def run_stages(s, case):
+    """analysis.transient_stages of one run's series (the criteria's defaults)."""
+    return an.transient_stages(s["t"], s["E_M"], s["W_NF"], s["F_x"], s["F_y"], case["period"])
+
+
 def energy_histories(runs, path):
-    """Fig. 2 analogue: E_M(t)/Delta E per liquid, one line per resolution."""
+    """Fig. 2 analogue: E_M(t)/Delta E per liquid, one line per resolution, and the ends of the
+    transient's stages I-IV (analysis.transient_stages) of the finest resolution as dotted lines."""
     def draw(fig, ax, liquid):
-        for n in sorted(n for (l_, n) in runs if l_ == liquid):
+        ns = sorted(n for (l_, n) in runs if l_ == liquid)
+        for n in ns:
             s, case = runs[(liquid, n)]
             _, de = _ref_energy(case)
             ax.plot(s["t"] / case["period"], (s["E_M"] - s["E_M"][0]) / de, lw=0.8,
                     label=f"N = {n}{_which(case)}")
+        s, case = runs[(liquid, ns[-1])]
+        st = run_stages(s, case)
+        drawn = False
+        for name in STAGE_NAMES:
+            tb = st[f"t_{name}"]
+            if tb == tb:
+                ax.axvline(tb, color="0.3", lw=0.7, ls=":",
+                           label=None if drawn else f"end of stage (N = {ns[-1]})")
+                ax.annotate(name, (tb, 1.0), xycoords=("data", "axes fraction"),
+                            xytext=(-2, -2), textcoords="offset points", ha="right", va="top",
+                            fontsize=7, color="0.3")
+                drawn = True
         ax.set_xlabel("t / T")
         ax.set_ylabel(r"$(E_M - E_M(0)) / \Delta E$")
         return f"{LABEL.get(liquid, liquid)}: mechanical energy"
@@ -115,8 +138,40 @@ def force_histories(runs, path):
     _per_liquid(runs, path, draw)
 
 
-def force_orbits(runs, path):
-    """Fig. 5 analogue: (F_x, F_y)/(m g) orbits coloured by t/T, finest resolution."""
+def parallelogram_corners(geom, fx, fy, window_mask, quantile=an.ORBIT_QUANTILE):
+    """The four corners (5 x 2, closed) of the orbit's parallelogram (analysis.orbit_geometry)
+    from the window's samples, or None for a planar orbit (no lean)."""
+    lean = geom["lean_deg"]
+    if lean != lean:
+        return None
+    c = math.tan(math.radians(lean))
+    x, y = fx[window_mask], fy[window_mask]
+    ylo, yhi = np.quantile(y, quantile), np.quantile(y, 1 - quantile)
+    u = x - c * y
+    ulo, uhi = np.quantile(u, quantile), np.quantile(u, 1 - quantile)
+    pts = [(ulo + c * ylo, ylo), (uhi + c * ylo, ylo), (uhi + c * yhi, yhi), (ulo + c * yhi, yhi)]
+    return np.asarray(pts + pts[:1])
+
+
+def sense_arrow(ax, fx, fy, window_mask):
+    """An arrow on the last loop of the orbit, at its highest F_y, along the direction of travel."""
+    idx = np.nonzero(window_mask)[0]
+    if len(idx) < 4:
+        return
+    tail = idx[-max(4, len(idx) // 20):]  # about the last period of a 20-period window
+    i = tail[int(np.argmax(fy[tail]))]
+    j = min(i + 1, len(fx) - 1)
+    if j == i:
+        return
+    ax.annotate("", xy=(fx[j], fy[j]), xytext=(fx[i], fy[i]),
+                arrowprops={"arrowstyle": "-|>", "color": "crimson", "lw": 1.2,
+                            "mutation_scale": 14})
+
+
+def force_orbits(runs, path, window_periods=20.0):
+    """Fig. 5 analogue: (F_x, F_y)/(m g) orbits coloured by t/T, finest resolution; the
+    parallelogram of the last ``window_periods`` (analysis.orbit_geometry, dashed), an arrow in
+    the sense of rotation (the signed-area measure) and the orbit measures in the title."""
     def draw(fig, ax, liquid):
         n, s, case, tt = _finest_run(runs, liquid)
         m, _ = _ref_energy(case)
@@ -126,11 +181,24 @@ def force_orbits(runs, path):
         ax.add_collection(lc)
         ax.autoscale()
         fig.colorbar(lc, ax=ax, label="t / T")
+        geom = an.orbit_geometry(s["t"], fx, fy, case["period"], window_periods)
+        win = tt >= tt[-1] - window_periods
+        corners = parallelogram_corners(geom, fx, fy, win)
+        if corners is not None:
+            ax.plot(corners[:, 0], corners[:, 1], "k--", lw=0.8,
+                    label=f"last {window_periods:g} T: height {geom['height']:.3f}, "
+                          f"lean {geom['lean_deg']:+.1f} deg")
+            sense_arrow(ax, fx, fy, win)
+            ax.plot([], [], color="crimson", lw=1.2,
+                    label=f"sense (area): {geom['sense_area']}; from lean: {geom['sense_lean']}")
+        else:
+            ax.plot([], [], " ", label=f"planar: height {geom['height']:.3f} (last "
+                                      f"{window_periods:g} T)")
         ax.set_xlabel("$F_x / mg$")
         ax.set_ylabel("$F_y / mg$")
         ax.set_aspect("equal", adjustable="datalim")
         return f"{_label(liquid, n, case)}: force orbit (seen from above)"
-    _per_liquid(runs, path, draw)
+    _per_liquid(runs, path, draw, legend_size=6)
 
 
 def energy_budget(runs, path):
@@ -209,19 +277,121 @@ def regime_map(table, path):
     save_figure(fig, path)
 
 
-def free_surface_view(pos, vel, t_over_T, case, path, title=""):
-    """Fig. 3 analogue: the particles in 3-D coloured by speed, tank frame."""
-    fig = plt.figure(figsize=(6.0, 5.0))
-    ax = fig.add_subplot(projection="3d")
-    speed = np.linalg.norm(vel, axis=1)
-    sc = ax.scatter(pos[:, 0], pos[:, 1], pos[:, 2], c=speed, s=3, cmap="plasma")
+SURFACE_STYLES = ("height", "particles")
+
+
+def snapshot_at(path, instant, tolerance=0.01):
+    """(position, velocity, t / T, case dict) of the snapshot of an output file nearest to
+    ``instant`` periods, or None when none lies within ``tolerance`` periods of it."""
+    import h5py
+    import yaml
+    with h5py.File(path, "r") as f:
+        case = yaml.safe_load(f.attrs["case_yaml"])
+        period = float(case["period"])
+        best = None
+        for g in (f["snapshots"].values() if "snapshots" in f else ()):
+            d = abs(float(g.attrs["t"]) / period - instant)
+            if best is None or d < best[0]:
+                best = (d, g)
+        if best is None or best[0] > tolerance:
+            return None
+        g = best[1]
+        return (np.asarray(g["position"]), np.asarray(g["velocity"]),
+                float(g.attrs["t"]) / period, case)
+
+
+def _tank_outline(ax, case):
+    L, W, Ht = case["length"], case["width"], case["height"]
+    for a, b in (((0, 0), (L, 0)), ((L, 0), (L, W)), ((L, W), (0, W)), ((0, W), (0, 0))):
+        for z in (0.0, Ht):
+            ax.plot([a[0], b[0]], [a[1], b[1]], [z, z], color="0.4", lw=0.6)
+        ax.plot([a[0], a[0]], [a[1], a[1]], [0.0, Ht], color="0.4", lw=0.6)
+
+
+def _frame(ax, case, labels=True):
     ax.set_xlim(0, case["length"])
     ax.set_ylim(0, case["width"])
     ax.set_zlim(0, case["height"])
     ax.set_box_aspect((case["length"], case["width"], case["height"]))
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.set_zlabel("z [m]")
-    fig.colorbar(sc, ax=ax, shrink=0.6, label="|u| [m/s]")
+    if labels:
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        ax.set_zlabel("z [m]")
+    else:
+        ax.set_xticklabels([])
+        ax.set_yticklabels([])
+        ax.set_zticklabels([])
+
+
+def draw_height_surface(ax, pos, case, vmax=None):
+    """The reconstructed free surface (solver.surface: the gauges' column rule on the lattice's
+    columns) as a shaded surface coloured by the elevation above the still level, inside the
+    tank outline. Dry columns are drawn at the floor. Returns (elevation limit used, field)."""
+    from matplotlib.colors import LightSource
+
+    from .surface import case_height_field
+    xs, ys, hf = case_height_field(pos, case)
+    z = np.where(np.isfinite(hf), hf, 0.0)
+    eta = z - case["depth"]
+    lim = vmax if vmax else max(float(np.max(np.abs(eta))), 1e-6)
+    X, Y = np.meshgrid(xs, ys, indexing="ij")
+    rgb = LightSource(azdeg=315, altdeg=40).shade(eta, cmap=plt.get_cmap("coolwarm"),
+                                                  blend_mode="soft", vmin=-lim, vmax=lim)
+    ax.plot_surface(X, Y, z, facecolors=rgb, rstride=1, cstride=1, linewidth=0,
+                    antialiased=False, shade=False)
+    _tank_outline(ax, case)
+    return lim, hf
+
+
+def free_surface_view(pos, vel, t_over_T, case, path, title="", style="height"):
+    """Fig. 3 analogue, tank frame: ``style`` 'height' (default) draws the reconstructed free
+    surface shaded and coloured by elevation (draw_height_surface); 'particles' every particle
+    coloured by speed."""
+    if style not in SURFACE_STYLES:
+        raise ValueError(f"style: {style!r}; allowed: {', '.join(SURFACE_STYLES)}")
+    fig = plt.figure(figsize=(6.0, 5.0))
+    ax = fig.add_subplot(projection="3d")
+    if style == "height":
+        lim, _ = draw_height_surface(ax, pos, case)
+        sm = plt.cm.ScalarMappable(cmap="coolwarm", norm=plt.Normalize(-lim, lim))
+        fig.colorbar(sm, ax=ax, shrink=0.6, label=r"$\eta$ = height - H [m]")
+    else:
+        speed = np.linalg.norm(vel, axis=1)
+        sc = ax.scatter(pos[:, 0], pos[:, 1], pos[:, 2], c=speed, s=3, cmap="plasma")
+        fig.colorbar(sc, ax=ax, shrink=0.6, label="|u| [m/s]")
+    _frame(ax, case)
     ax.set_title(title or f"t = {t_over_T:.2f} T")
     save_figure(fig, path, dpi=110)
+
+
+def free_surface_panels(panels, instants, liquids, path):
+    """Fig. 3 layout: one row per instant (in periods), one column per liquid, the reconstructed
+    free surface in each (``panels[(instant, liquid)]`` = (pos, case, title) or None: 'not
+    reached'); one colour scale for the whole figure (the largest elevation drawn)."""
+    from .surface import case_height_field
+    lim = 1e-6
+    for v in panels.values():
+        if v is not None:
+            _, _, hf = case_height_field(v[0], v[1])
+            lim = max(lim, float(np.nanmax(np.abs(hf - v[1]["depth"]))) if np.isfinite(hf).any()
+                      else 0.0)
+    fig = plt.figure(figsize=(3.1 * len(liquids), 2.6 * len(instants)))
+    for r, inst in enumerate(instants):
+        for c, liquid in enumerate(liquids):
+            ax = fig.add_subplot(len(instants), len(liquids), r * len(liquids) + c + 1,
+                                 projection="3d")
+            v = panels.get((inst, liquid))
+            if v is None:
+                ax.set_axis_off()
+                ax.text2D(0.5, 0.5, f"{LABEL.get(liquid, liquid)}\nt = {inst:g} T\nnot reached",
+                          transform=ax.transAxes, ha="center", va="center", fontsize=8)
+                continue
+            draw_height_surface(ax, v[0], v[1], vmax=lim)
+            _frame(ax, v[1], labels=False)
+            ax.set_title(v[2], fontsize=8)
+    sm = plt.cm.ScalarMappable(cmap="coolwarm", norm=plt.Normalize(-lim, lim))
+    fig.subplots_adjust(left=0.02, right=0.9, bottom=0.02, top=0.96, wspace=0.02, hspace=0.12)
+    cax = fig.add_axes([0.92, 0.3, 0.015, 0.4])
+    fig.colorbar(sm, cax=cax, label=r"$\eta$ = height - H [m]")
+    fig.savefig(path, dpi=100)
+    plt.close(fig)

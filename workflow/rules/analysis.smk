@@ -89,11 +89,31 @@ rule surface_views:
         f"{R}/logs/surface_views/{{run}}.log",
     params:
         instants=INSTANTS,
+        style=config["analysis"].get("surface_view", "height"),
     localrule: True
     conda:
         "../envs/sph-slosh.yaml"
     script:
         "../scripts/surfaces.py"
+
+
+rule surface_panels:
+    # the seed paper's Fig. 3 layout: one row per instant, one column per liquid (finest N)
+    input:
+        [f"{R}/runs/{REP[(liquid, max(NS))]}.h5" for liquid in LIQUIDS],
+    output:
+        report(f"{R}/figures/free_surface.png", caption="../report/free_surface.rst",
+               category="Free surface"),
+    log:
+        f"{R}/logs/surface_panels/surface_panels.log",
+    params:
+        instants=INSTANTS,
+        liquids=LIQUIDS,
+    localrule: True
+    conda:
+        "../envs/sph-slosh.yaml"
+    script:
+        "../scripts/surface_panels.py"
 
 
 rule settings_report:

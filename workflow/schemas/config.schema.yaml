@@ -133,10 +133,17 @@ properties:
         type: array
         items: {type: number, minimum: 0}
         default: [10.5, 20.5, 53.75, 58.0, 63.25]
+      surface_view:
+        description: >
+          how the free-surface figures draw the liquid: height (the surface reconstructed from the
+          particles, shaded; docs/campaign.md, "Free-surface pictures") or particles (every
+          particle, coloured by speed)
+        enum: [height, particles]
+        default: height
     # the whole mapping as default: nested defaults are not filled into an inserted {}
     default: {window_periods: 20, swirl_ratio: 0.3, swirl_persist: 3,
               surface_instants: [10.5, 20.5, 53.75, 58.0, 63.25], quasi_periodic_tolerance: 0.1,
-              regime: {}}
+              regime: {}, surface_view: height}
   threads_per_run: {type: integer, minimum: 1, default: 1}
   regimes:
     description: >
