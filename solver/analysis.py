@@ -538,9 +538,10 @@ def orbit_geometry(t, fx, fy, period, window_periods=20.0, quantile=ORBIT_QUANTI
     kinematic) and from the lean, read with the convention ``lean_clockwise`` (-1: a negative
     lean is clockwise). For an orbit F_y = b cos(w t + phi) against F_x = cos(w t) the lean has the
     sign of cos(phi) and the area the sign of -sin(phi), so the lean tells the sense only through
-    the physics: the convention -1 holds when the transverse force lags the quadrature with the
-    longitudinal one (phi = +-(90 deg + delta), delta > 0), as it does in the swirling runs
-    measured, and ``senses_agree`` says whether it did. A lean within ``significance`` standard
+    the physics: the convention -1 holds when the transverse force is ahead of the quadrature
+    with the longitudinal one (phi = +90 deg + delta clockwise, -90 deg + delta anticlockwise,
+    delta > 0; a mirror image y -> -y maps one onto the other), as in most swirling runs measured
+    (docs/campaign.md), and ``senses_agree`` says whether it did. A lean within ``significance`` standard
     errors of zero (from its spread over the periods of the window) gives no sense ('none'), nor
     does a planar orbit (height below ``min_height`` of the width: no lean either).
 

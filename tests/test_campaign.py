@@ -53,11 +53,22 @@ def test_tiny_campaign_produces_every_table_and_figure(tiny_campaign):
     views = sorted(p.name for p in (res / "figures" / "surface").iterdir())
     assert views == sorted(f"{l}_N{n}_t{t}.png" for l in ("water", "glycerin") for n in (4, 5)
                            for t in (1.5, 2.5))
+    # the Fig. 3 layout: one figure, every liquid at the finest N (not-reached panels marked)
+    assert (res / "figures" / "free_surface.png").stat().st_size > 10_000
+    # the stage and orbit columns (issue 17), pooled and per realization
+    for col in ("t_I_T", "t_II_T", "t_III_T", "t_IV_T", "stages_reached", "orbit_height",
+                "swirl_growth_per_T", "orbit_senses_agree"):
+        assert col in table, col
+    assert table["stages_reached"].str.endswith("of 1").all()
+    real = pd.read_csv(res / "tables" / "realizations.csv")
+    for col in ("W_NF_I_J", "dE_M_IV_J", "orbit_lean_deg", "orbit_sense_area", "orbit_phase_deg"):
+        assert col in real, col
+    assert real["orbit_height"].ge(0).all()
     for name, ext in (("benchmarks", "tsv"), ("logs", "log"), ("summaries", "json")):
         assert len(list((res / name).glob(f"*.{ext}"))) == 4
     # every other step logs too, in <results>/logs/<rule>/
     for rule, n in (("case_file", 4), ("summarise", 4), ("surface_views", 4), ("tables", 1),
-                    ("figures", 1)):
+                    ("figures", 1), ("surface_panels", 1)):
         assert len(list((res / "logs" / rule).glob("*.log"))) == n, rule
 
 
