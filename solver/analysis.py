@@ -411,6 +411,8 @@ def quasi_periodic(p_diss, p_input, tolerance=0.1):
 
 # -- the four stages of the transient (issue 17; the seed paper's Sec. III-B) ----------------------
 STAGE_DROP = 0.10  # a maximum of the period-mean E_M ends stage I if E_M then falls by this fraction
+STAGE_FLOOR = 0.5  # stage II ends where the mean E_M first comes within floor * drop * max (5 %)
+# of its minimum: above the 1-2 % (std) scatter of the period means on the floor of a planar run
 STAGE_QUASI_TOL = 0.10  # stage IV is quasi-periodic once amp(F_y) stays within this of its end value
 
 
@@ -425,7 +427,7 @@ def period_means(t, x, period, t0=0.0):
 
 
 def transient_stages(t, e_m, w_nf, fx, fy, period, drop=STAGE_DROP, swirl_ratio=0.3,
-                     swirl_persist=3, quasi_tol=STAGE_QUASI_TOL):
+                     swirl_persist=3, quasi_tol=STAGE_QUASI_TOL, floor=STAGE_FLOOR):
     """The ends of the four stages of a resonant sloshing transient, in forcing periods (nan:
     not reached), and the energy exchanged in each (docs/campaign.md, "Transient stages").
 
@@ -436,8 +438,8 @@ def transient_stages(t, e_m, w_nf, fx, fy, period, drop=STAGE_DROP, swirl_ratio=
     * t_II: end of stage II (energy returned to the tank): the minimum of the mean E_M after t_I,
       before it rises again above that minimum by ``drop`` of the stage-I maximum (or, for a flow
       whose E_M then stays level, as glycerin's, the minimum before the end), taken where the mean
-      E_M first comes within drop/4 of the stage-I maximum above that minimum (the start of a level
-      floor); not a minimum in the last two periods (E_M still falling);
+      E_M first comes within ``floor`` x ``drop`` of the stage-I maximum above that minimum (the
+      start of a level floor); not a minimum in the last two periods (E_M still falling);
     * t_III: end of stage III (transverse waves, breaking) = the swirl onset (``swirl_onset``: the
       transverse force amplitude above ``swirl_ratio`` of the longitudinal one for
       ``swirl_persist`` periods), after t_II;
@@ -473,8 +475,8 @@ def transient_stages(t, e_m, w_nf, fx, fy, period, drop=STAGE_DROP, swirl_ratio=
             # a minimum at the very end is not the end of stage II (E_M still falling); on a
             # level floor (glycerin) stage II ends where the floor is first reached
             if j_min < len(em) - 2:
-                floor = em[j_min] + 0.25 * drop * e_max
-                j_end = next(j for j in range(i_max, j_min + 1) if em[j] <= floor)
+                level = em[j_min] + floor * drop * e_max
+                j_end = next(j for j in range(i_max, j_min + 1) if em[j] <= level)
                 out["t_II"] = float(tc[j_end] / period)
     if out["t_II"] == out["t_II"]:
         t2 = out["t_II"] * period
