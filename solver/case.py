@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import copy
 import math
+import os
 import re
 from dataclasses import dataclass, field
 
@@ -78,7 +79,7 @@ OUTPUT_SCHEMA = {
 PROBE_KEYS = {"elevation": ("name", "type", "x", "y"), "pressure": ("name", "type", "position")}
 
 TOP_KEYS = ("tank", "fill_height", "liquid", "forcing", "resolution", "duration_periods",
-            "end_time", "initial_wave", "model", "output", "name")
+            "end_time", "initial_wave", "model", "output", "name", "motion")
 TANK_KEYS = ("length", "width", "height")
 FORCING_SCHEMA = {
     "amplitude": ("number", ">=0", 0.0),
@@ -224,6 +225,12 @@ def load_raw(path: str, overrides=()) -> dict:
         raise CaseError(f"case file '{path}': top level must be a mapping, got {type(raw).__name__}")
     for a in overrides:
         set_by_path(raw, a)
+    motion = raw.get("motion")
+    if isinstance(motion, dict) and isinstance(motion.get("file"), str) \
+            and not os.path.isabs(motion["file"]):
+        # a motion table's path is relative to the case file
+        motion["file"] = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(path)),
+                                                       motion["file"]))
     return raw
 
 
@@ -294,6 +301,9 @@ class Case:
     # harmonic forcing (issue 16): phase [rad] and direction [deg from x] of the tank motion
     forcing_phase: float = 0.0
     forcing_direction: float = 0.0
+    # a tabulated rigid motion (issue 16; solver/motion.py) instead of the harmonic forcing:
+    # {file, sha256, columns, interpolation, pivot, t_end}, or None
+    motion: dict | None = None
 
     @property
     def transverse_seed(self):
@@ -457,6 +467,16 @@ def resolve(raw: dict) -> Case:
     model = _apply_schema("model", raw.get("model") or {}, MODEL_SCHEMA)
     output = _apply_schema("output", raw.get("output") or {}, OUTPUT_SCHEMA)
     output["probes"] = validate_probes(output["probes"], L, W, D)
+    motion = None
+    if raw.get("motion") is not None:
+        from .motion import MotionError, resolve_motion
+        if forcing["amplitude"] > 0:
+            _fail("forcing.amplitude", forcing["amplitude"], "allowed: 0 (or absent) with a "
+                  "motion table: the table replaces the harmonic forcing")
+        try:
+            motion = resolve_motion(raw["motion"], None, (L, W, D), end_time)
+        except MotionError as exc:
+            raise CaseError(str(exc)) from None
 
     case = Case(
         name=str(raw.get("name", liquid_name)), length=L, width=W, height=D, depth=float(H),
@@ -468,7 +488,7 @@ def resolve(raw: dict) -> Case:
         realization=int(forcing["realization"]),
         forcing_phase=float(forcing["phase"]),
         forcing_direction={"x": 0.0, "y": 90.0}.get(forcing["direction"], forcing["direction"]),
-        resolution=int(N), end_time=float(end_time), initial_wave=wave, model=model, output=output,
+        motion=motion, resolution=int(N), end_time=float(end_time), initial_wave=wave, model=model, output=output,
     )
     _derive(case, sigma1, T1)
     return case
@@ -521,6 +541,8 @@ def _derive(case: Case, sigma1: float, T1: float) -> None:
         mm, nn = case.initial_wave["mode"]
         s_w, k_w = natural_frequency(L, W, H, mm, nn)
         u_lin = max(u_lin, 2 * case.initial_wave["amplitude"] * s_w / math.tanh(k_w * H))
+    if case.motion is not None:  # a tabulated motion: no single-harmonic linear estimate
+        u_lin = math.inf
     u_cap = math.sqrt(2 * G * H)
     if m["sound_speed"] == "auto":
         case.c0 = 10.0 * max(u_cap, min(u_lin, u_cap))
@@ -539,6 +561,11 @@ def _derive(case: Case, sigma1: float, T1: float) -> None:
             case.u_max = u_lin
             dec["shifting_u_max"] = (f"U_max = {u_lin:.4g} m/s from linear theory "
                                      "(twice the linear surface speed, docs/model.md §3.1)")
+        elif case.motion is not None:
+            case.u_max = case.c0 / 10
+            dec["shifting_u_max"] = (f"U_max = c0/10 = {case.u_max:.4g} m/s (a tabulated motion: "
+                                     "the linear theory of one harmonic does not bound its "
+                                     "response, docs/model.md §3.1)")
         else:
             case.u_max = case.c0 / 10
             dec["shifting_u_max"] = (f"U_max = c0/10 = {case.u_max:.4g} m/s (resonant or strongly "
@@ -593,7 +620,8 @@ def _derive(case: Case, sigma1: float, T1: float) -> None:
         dec["turbulence"] = f"{case.turbulence} set by the user (Re = {re_num:.4g})"
     # Roof (issue 6): ghosts are made only for particles within 2h + skin of a wall, so the roof
     # costs nothing until the liquid gets there; the run-up estimate says whether it will.
-    runup = H + case.u_max ** 2 / (2 * G) if case.amplitude > 0 or case.initial_wave else H
+    runup = (H + case.u_max ** 2 / (2 * G) if case.amplitude > 0 or case.initial_wave
+             or case.motion is not None else H)
     reach = neighbour_reach(2 * case.h, m["neighbour_skin"])
     dec["roof"] = (f"roof ghosts only for particles within 2h + skin = "
                    f"{reach * 1e3:.3g} mm of the roof (none until the "
@@ -618,7 +646,8 @@ def _derive(case: Case, sigma1: float, T1: float) -> None:
         case.nu_delta_cap = float(m["delta_max"]) * case.h * case.c0
         dec["delta_max"] = f"nu_delta <= delta_max h c0 = {case.nu_delta_cap:.4g} m^2/s (user)"
     if m["shifting"] == "auto":
-        moving = case.amplitude > 0 or bool(case.initial_wave and case.initial_wave["amplitude"] > 0)
+        moving = (case.amplitude > 0 or case.motion is not None
+                  or bool(case.initial_wave and case.initial_wave["amplitude"] > 0))
         case.shifting = moving
         dec["shifting"] = ("on: forced or initially disturbed liquid, the flow disorders the particles"
                            if moving else

@@ -49,6 +49,8 @@ def case_hash(case):
     for k, default in (("forcing_phase", 0.0), ("forcing_direction", 0.0)):
         if d.get(k) == default:
             d.pop(k)
+    if d.get("motion") is None:
+        d.pop("motion", None)
     if d["output"].get("probes") == []:
         d["output"].pop("probes")
     return hashlib.sha256(yaml.safe_dump(d, sort_keys=True).encode()).hexdigest()

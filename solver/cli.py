@@ -177,8 +177,11 @@ def info_text(case, threads=1, jobs=1):
         f"settling       {settling_time(case):.4g} s before t = 0, ~{est['settle_steps']} steps "
         "(cached: runs that share its inputs settle once)",
         f"duration       {case.end_time:.4g} s = {case.end_time / case.period:.4g} forcing periods",
-        f"forcing        A = {case.amplitude} m, T = {case.period:.5g} s (T/T1 = "
-        f"{case.period / case.T1:.4g}), ramp {case.ramp_periods} T",
+        (f"forcing        A = {case.amplitude} m, T = {case.period:.5g} s (T/T1 = "
+         f"{case.period / case.T1:.4g}), ramp {case.ramp_periods} T") if case.motion is None else
+        (f"motion         {case.motion['file']}: {', '.join(case.motion['columns'])}, "
+         f"{case.motion['interpolation']} interpolation, up to t = {case.motion['t_end']:.6g} s "
+         f"(the time unit T = {case.period:.5g} s)"),
         numerical_mode_line(case),
         f"Reynolds       Re = sqrt(gH) H / nu = {case.reynolds:.4g}",
         f"boundary layer Stokes sqrt(2 nu/sigma1) = {case.stokes_layer * 1e3:.3f} mm "

@@ -118,9 +118,13 @@ class Solver:
         self.disc = Discretisation.of(case)
         self.backend = make_backend(backend, self.disc)
         self.two_h = self.disc.two_h
-        self.forcing = Forcing(case.amplitude, case.period, case.ramp_periods,
-                               case.transverse_seed, case.perturbation_periods,
-                               case.forcing_phase, case.forcing_direction)
+        if case.motion is not None:  # a tabulated motion (solver/motion.py) replaces the forcing
+            from .motion import motion_of
+            self.forcing = motion_of(case)
+        else:
+            self.forcing = Forcing(case.amplitude, case.period, case.ramp_periods,
+                                   case.transverse_seed, case.perturbation_periods,
+                                   case.forcing_phase, case.forcing_direction)
         self.g_vec = np.array([0.0, 0.0, -G])
         self.settling = False
         self.dt_limit_counts = dict.fromkeys(DT_LIMITS, 0)
@@ -150,6 +154,25 @@ class Solver:
         return self.backend.rates(t, pos, vel, rho, mass, body, a_tank, stage, full)
 
     # -- time step ---------------------------------------------------------------------------
+    def next_kick(self, t, eps):
+        """The next time after t where the tank's velocity jumps (a linear motion table's rows;
+        inf for a smooth motion): the loop lands a step there and calls ``kick``."""
+        f = getattr(self.forcing, "next_node", None)
+        return f(t, eps) if f is not None else math.inf
+
+    def kick(self, state: State):
+        """At a jump dV of the tank's velocity the liquid's velocity relative to the tank changes
+        by -dV (the liquid cannot follow an instantaneous change); the impulse's work
+        -dV . sum m (u- + u+)/2 (the change of the kinetic energy it causes) goes into W_NF."""
+        dv = self.forcing.velocity_jump(state.t)
+        if not np.any(dv):
+            return
+        mom_before = (state.mass[:, None] * state.vel).sum(axis=0)
+        state.vel -= dv
+        mom_after = mom_before - state.mass.sum() * dv
+        state.works["W_NF"] = state.works.get("W_NF", 0.0) - float(
+            dv @ (0.5 * (mom_before + mom_after)))
+
     def time_step(self, sums):
         """Delta t from the four limits of docs/model.md §6.2 and §2.3; returns (dt, limit)."""
         d = self.disc

@@ -32,6 +32,14 @@ class OutputFile:
             self.f.attrs[k] = v
         self.ts = self.f.create_group("timeseries")
         self.snaps = self.f.create_group("snapshots")
+        if getattr(case, "motion", None) is not None:  # the table the run followed, as read
+            from .motion import read_table
+            g = self.f.create_group("motion")
+            for k, v in read_table(case.motion["file"]).items():
+                g.create_dataset(k, data=v)
+            g.attrs["file"] = case.motion["file"]
+            g.attrs["sha256"] = case.motion["sha256"]
+            g.attrs["interpolation"] = case.motion["interpolation"]
         self.buffer = {}
         self.n_snap = 0
 

@@ -542,10 +542,15 @@ def run_case(case: Case, out_path=None, progress=False, snapshot_extra=False, re
             # land on the next sample time or the end; a snapshot in between shortens the step,
             # one within eps of them is taken there (so snapshots never change the sampled steps)
             target = snaps.target(min(loop.next_sample, case.end_time))
+            kick_at = solver.next_kick(state.t, eps)  # a linear motion table's next row
+            if kick_at < target - eps:
+                target = kick_at
             n = max(1, math.ceil((target - state.t) / dt_lim - 1e-9))
             dt = (target - state.t) / n
             solver.dt_limit_counts[limit] += 1
             solver.step(state, dt, sums)
+            if n == 1 and abs(state.t - kick_at) < eps:
+                solver.kick(state)
             sums = solver.rates(state.t, state.pos, state.vel, state.rho, state.mass)
             after_step(state)
         status, reason = "complete", ""

@@ -1,0 +1,276 @@
+"""Tabulated rigid tank motion (issue 16 item 2; case-file section ``motion``).
+
+A CSV table with a header row: ``t`` [s] and any of ``x``, ``y``, ``z`` [m] (the displacement of
+the tank's origin) and ``roll``, ``pitch``, ``yaw`` [deg]. The table is interpolated
+
+* ``cubic``: the not-a-knot cubic spline through the rows of each column (C2: the velocity and
+  the acceleration the tank frame needs are its first and second derivatives; the acceleration
+  is continuous and piecewise linear; the ends follow the data, as a polynomial of degree three
+  over the first and the last two intervals);
+* ``linear``: straight lines between the rows. The velocity then jumps at every row and the
+  acceleration is a train of impulses: the solver lands a step on every row and changes the
+  liquid's velocity relative to the tank by minus the jump of the tank's velocity there (the
+  liquid cannot follow an instantaneous change of the tank's velocity), with the work of that
+  impulse, -dV . sum m (u- + u+)/2, added to W_NF (it is exactly the change of the kinetic
+  energy it causes).
+
+Rotations (``roll``, ``pitch``, ``yaw`` not all zero) are not implemented in this version: such a
+table is refused with a clear error (docs/case-file.md, "motion").
+"""
+from __future__ import annotations
+
+import csv
+import hashlib
+import math
+import os
+
+import numpy as np
+
+COLUMNS = ("t", "x", "y", "z", "roll", "pitch", "yaw")
+TRANSLATIONS = ("x", "y", "z")
+ROTATIONS = ("roll", "pitch", "yaw")
+INTERPOLATIONS = ("cubic", "linear")
+
+
+class MotionError(ValueError):
+    """An invalid motion table (the message names the key and what is allowed)."""
+
+
+def read_table(path, key="motion.file"):
+    """{column: float64 array} of a motion CSV; raises MotionError naming ``key`` and the fault
+    (missing file, no header, unknown or missing column, a value that is not a number, fewer
+    than two rows, t not starting at 0 or not increasing)."""
+    if not os.path.isfile(path):
+        raise MotionError(f"case key '{key}': '{path}' not found")
+    with open(path, newline="", encoding="utf-8") as fh:
+        rows = [r for r in csv.reader(fh) if r and any(c.strip() for c in r)
+                and not r[0].lstrip().startswith("#")]
+    if not rows:
+        raise MotionError(f"case key '{key}': '{path}' is empty (allowed: a header row t, x, y, "
+                          "z, roll, pitch, yaw (any of them but t) and rows of numbers)")
+    header = [c.strip() for c in rows[0]]
+    for c in header:
+        if c not in COLUMNS:
+            raise MotionError(f"case key '{key}': unknown column '{c}' in '{path}' (allowed: "
+                              + ", ".join(COLUMNS) + ")")
+    if len(set(header)) != len(header):
+        raise MotionError(f"case key '{key}': a column appears twice in '{path}'")
+    if "t" not in header:
+        raise MotionError(f"case key '{key}': column 't' missing in '{path}' (required: the time "
+                          "in seconds)")
+    if len(header) < 2:
+        raise MotionError(f"case key '{key}': '{path}' has no motion column (allowed: any of x, "
+                          "y, z, roll, pitch, yaw beside t)")
+    data = []
+    for n, r in enumerate(rows[1:], start=2):
+        if len(r) != len(header):
+            raise MotionError(f"case key '{key}': line {n} of '{path}' has {len(r)} values, the "
+                              f"header {len(header)}")
+        try:
+            vals = [float(v) for v in r]
+        except ValueError:
+            raise MotionError(f"case key '{key}': line {n} of '{path}': not a number "
+                              f"({', '.join(r)})") from None
+        if not all(math.isfinite(v) for v in vals):
+            raise MotionError(f"case key '{key}': line {n} of '{path}': a value is not finite")
+        data.append(vals)
+    if len(data) < 2:
+        raise MotionError(f"case key '{key}': '{path}' needs at least two rows of numbers")
+    arr = np.asarray(data, dtype=float)
+    table = {c: arr[:, i].copy() for i, c in enumerate(header)}
+    t = table["t"]
+    if t[0] != 0.0:
+        raise MotionError(f"case key '{key}': the table must start at t = 0 (it starts at "
+                          f"t = {t[0]:g} s)")
+    bad = np.nonzero(np.diff(t) <= 0.0)[0]
+    if len(bad):
+        i = int(bad[0])
+        raise MotionError(f"case key '{key}': t must increase from row to row (t = {t[i]:g} s is "
+                          f"followed by t = {t[i + 1]:g} s, data row {i + 2})")
+    return table
+
+
+def file_sha256(path):
+    with open(path, "rb") as fh:
+        return hashlib.sha256(fh.read()).hexdigest()
+
+
+def spline_moments(t, y):
+    """Second derivatives M_i at the knots of the not-a-knot cubic spline through (t_i, y_i):
+    the third derivative is continuous at the second and the last-but-one knot (the first two
+    and the last two intervals are one cubic each), so the ends follow the data (a natural
+    spline would force zero acceleration there). Rows i = 1 .. n-2 of
+    h_{i-1} M_{i-1} + 2 (h_{i-1} + h_i) M_i + h_i M_{i+1} = 6 (s_i - s_{i-1}) (s_i the slopes),
+    with M_0 and M_{n-1} eliminated by the end conditions, stay tridiagonal (Thomas algorithm).
+    Two rows: a straight line (M = 0); three: the parabola through them."""
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    n = len(t)
+    if n < 3:
+        return np.zeros(n)
+    h = np.diff(t)
+    s = np.diff(y) / h
+    if n == 3:
+        return np.full(3, 2.0 * (s[1] - s[0]) / (h[0] + h[1]))
+    a = h[:-1].copy()  # sub-diagonal of rows 1 .. n-2 (a[0] unused)
+    b = 2.0 * (h[:-1] + h[1:])
+    c = h[1:].copy()  # super-diagonal (c[-1] unused)
+    d = 6.0 * (s[1:] - s[:-1])
+    # not-a-knot at t_1: M_0 = ((h0 + h1) M_1 - h0 M_2) / h1
+    h0, h1 = h[0], h[1]
+    b[0] += h0 * (h0 + h1) / h1
+    c[0] -= h0 * h0 / h1
+    # at t_{n-2}: M_{n-1} = ((hl + hp) M_{n-2} - hl M_{n-3}) / hp, hp = h[-2], hl = h[-1]
+    hp, hl = h[-2], h[-1]
+    b[-1] += hl * (hl + hp) / hp
+    a[-1] -= hl * hl / hp
+    m_in = len(b)
+    for i in range(1, m_in):  # forward elimination
+        w = a[i] / b[i - 1]
+        b[i] -= w * c[i - 1]
+        d[i] -= w * d[i - 1]
+    x = np.zeros(m_in)
+    x[-1] = d[-1] / b[-1]
+    for i in range(m_in - 2, -1, -1):
+        x[i] = (d[i] - c[i] * x[i + 1]) / b[i]
+    m = np.empty(n)
+    m[1:-1] = x
+    m[0] = ((h0 + h1) * x[0] - h0 * x[1]) / h1 if m_in > 1 else x[0]
+    m[-1] = ((hl + hp) * x[-1] - hl * x[-2]) / hp if m_in > 1 else x[-1]
+    return m
+
+
+class TabulatedMotion:
+    """The tank's translation from a motion table: ``position``, ``velocity`` and
+    ``acceleration`` (3-vectors, the tank frame's axes) at any t inside the table, with the
+    interface of integrate.Forcing. ``nodes``: the rows' times (where a linear table's velocity
+    jumps)."""
+
+    def __init__(self, table, interpolation="cubic"):
+        if interpolation not in INTERPOLATIONS:
+            raise MotionError(f"case key 'motion.interpolation': {interpolation!r} (allowed: "
+                              + ", ".join(INTERPOLATIONS) + ")")
+        self.t = np.asarray(table["t"], dtype=float)
+        self.interpolation = interpolation
+        self.cols = [np.asarray(table[c], dtype=float) if c in table else None
+                     for c in TRANSLATIONS]
+        self.moments = [spline_moments(self.t, y) if y is not None and interpolation ==
+                        "cubic" else None for y in self.cols]
+        self.t_end = float(self.t[-1])
+        self.nodes = self.t[1:-1] if interpolation == "linear" else np.zeros(0)
+
+    def _interval(self, t):
+        i = int(np.searchsorted(self.t, t, side="right")) - 1
+        return min(max(i, 0), len(self.t) - 2)
+
+    def _eval(self, t, order, side="right"):
+        """Derivative ``order`` (0, 1, 2) of every translation column at t; for a linear table
+        the velocity at a row is that of the interval after it (``side='right'``) or before it."""
+        out = np.zeros(3)
+        t = min(max(t, 0.0), self.t_end)
+        i = self._interval(t)
+        if side == "left" and i > 0 and t == self.t[i]:
+            i -= 1
+        t0, t1 = self.t[i], self.t[i + 1]
+        h = t1 - t0
+        for k, y in enumerate(self.cols):
+            if y is None:
+                continue
+            y0, y1 = y[i], y[i + 1]
+            if self.interpolation == "linear":
+                out[k] = (y0 + (y1 - y0) * (t - t0) / h if order == 0 else
+                          (y1 - y0) / h if order == 1 else 0.0)
+                continue
+            m0, m1 = self.moments[k][i], self.moments[k][i + 1]
+            a, b = (t1 - t) / h, (t - t0) / h
+            if order == 0:
+                out[k] = (a * y0 + b * y1 + ((a ** 3 - a) * m0 + (b ** 3 - b) * m1) * h * h / 6.0)
+            elif order == 1:
+                out[k] = ((y1 - y0) / h + (-(3 * a * a - 1) * m0 + (3 * b * b - 1) * m1) * h / 6.0)
+            else:
+                out[k] = a * m0 + b * m1
+        return out
+
+    def position(self, t):
+        return self._eval(t, 0)
+
+    def velocity(self, t, side="right"):
+        return self._eval(t, 1, side)
+
+    def acceleration(self, t):
+        """The tank's acceleration [m/s^2] (zero for a linear table between its rows: its
+        velocity jumps are the impulses of ``velocity_jump``)."""
+        return self._eval(t, 2)
+
+    def velocity_jump(self, t):
+        """V(t+) - V(t-) of a linear table at the interior row nearest to t (the loop lands on
+        it to round-off); zero for a cubic table."""
+        out = np.zeros(3)
+        if self.interpolation != "linear" or len(self.t) < 3:
+            return out
+        k = int(np.clip(np.rint(np.interp(t, self.t, np.arange(len(self.t)))), 1, len(self.t) - 2))
+        for c, y in enumerate(self.cols):
+            if y is not None:
+                out[c] = ((y[k + 1] - y[k]) / (self.t[k + 1] - self.t[k])
+                          - (y[k] - y[k - 1]) / (self.t[k] - self.t[k - 1]))
+        return out
+
+    def next_node(self, t, eps):
+        """The first row time after t + eps where the velocity jumps (inf: none)."""
+        if not len(self.nodes):
+            return math.inf
+        i = int(np.searchsorted(self.nodes, t + eps, side="right"))
+        return float(self.nodes[i]) if i < len(self.nodes) else math.inf
+
+
+def resolve_motion(section, base_dir, tank, end_time):
+    """The case's ``motion`` section validated: {file (absolute), sha256, columns, interpolation,
+    pivot, t_end}; raises MotionError naming the key."""
+    from .case import _check_mapping  # noqa: PLC0415 (case imports this module lazily)
+    if not isinstance(section, dict):
+        raise MotionError(f"case key 'motion': {section!r} (allowed: a mapping with file, and "
+                          "optional pivot and interpolation)")
+    _check_mapping("motion", section, ("file", "pivot", "interpolation"))
+    if "file" not in section:
+        raise MotionError("case key 'motion.file': missing (required: the motion table, a CSV)")
+    f = section["file"]
+    if not isinstance(f, str) or not f:
+        raise MotionError(f"case key 'motion.file': {f!r} (allowed: a path to a CSV file)")
+    path = f if os.path.isabs(f) else os.path.normpath(os.path.join(base_dir or ".", f))
+    interp = section.get("interpolation", "cubic")
+    if interp not in INTERPOLATIONS:
+        raise MotionError(f"case key 'motion.interpolation': {interp!r} (allowed: "
+                          + ", ".join(INTERPOLATIONS) + ")")
+    L, W, D = tank
+    pivot = section.get("pivot", [0.5 * L, 0.5 * W, 0.0])
+    if (not isinstance(pivot, list) or len(pivot) != 3
+            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in pivot)):
+        raise MotionError(f"case key 'motion.pivot': {pivot!r} (allowed: [x, y, z] in metres, "
+                          "tank coordinates)")
+    for v, lim, c in zip(pivot, (L, W, D), "xyz"):
+        if not 0.0 <= v <= lim:
+            raise MotionError(f"case key 'motion.pivot': {c} = {v} (allowed: inside the tank, "
+                              f"0 <= {c} <= {lim} m)")
+    table = read_table(path)
+    for c in ROTATIONS:
+        if c in table and np.any(table[c] != 0.0):
+            raise MotionError(f"case key 'motion.file': column '{c}' of '{path}' rotates the tank; "
+                              "rotations are not implemented in this version (allowed: x, y, z, "
+                              "and roll, pitch, yaw only if zero)")
+    t_end = float(table["t"][-1])
+    if end_time > t_end * (1.0 + 1e-12):
+        raise MotionError(f"case key 'motion.file': the table ends at t = {t_end:g} s, before the "
+                          f"end of the run ({end_time:g} s): extend the table or shorten the run")
+    return {"file": path, "sha256": file_sha256(path),
+            "columns": [c for c in COLUMNS if c in table and c != "t"],
+            "interpolation": interp, "pivot": [float(v) for v in pivot], "t_end": t_end}
+
+
+def motion_of(case):
+    """The TabulatedMotion of a resolved case with a ``motion`` section (the file is read again
+    and must still have the content it had when the case was resolved)."""
+    m = case.motion
+    if file_sha256(m["file"]) != m["sha256"]:
+        raise MotionError(f"case key 'motion.file': '{m['file']}' changed since the case was "
+                          "resolved")
+    return TabulatedMotion(read_table(m["file"]), m["interpolation"])
