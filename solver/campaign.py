@@ -260,6 +260,7 @@ def summarise_run(path, liquid, n, window_periods=20.0, swirl_ratio=0.3, swirl_p
                frequency_ratio_actual=float(case["T1"]) / period,
                amplitude_ratio_actual=float(case["amplitude"]) / float(case["length"]))
     row.update(transient_columns(t, s, case, window_periods, swirl_ratio, swirl_persist))
+    row.update(probe_columns(path, t, window_periods * period))
     if not qp and status == "complete":
         row["note"] = (f"window not quasi-periodic: P_input {p_in:.3g} W vs P_diss {p_diss:.3g} W "
                        f"(tolerance {100 * quasi_periodic_tolerance:g} %)")
@@ -308,6 +309,22 @@ ORBIT_COLUMNS = ("orbit_height", "orbit_width", "orbit_lean_deg", "orbit_lean_se
                  "swirl_growth_per_T")
 
 
+def probe_columns(path, t, window):
+    """Per probe of the run (output.probes): probe_<name>_max (the largest value over the run:
+    the highest surface or the peak pressure) and probe_<name>_amp (half the peak-to-peak value
+    over the analysis window), nan-aware (a dry gauge or a probe out of the liquid is nan)."""
+    from .output import read_probes
+    row = {}
+    m = np.asarray(t) >= t[-1] - window - 1e-12
+    for name, v in read_probes(path).items():
+        v = np.asarray(v, dtype=float)
+        finite = np.isfinite(v)
+        row[f"probe_{name}_max"] = float(np.max(v[finite])) if finite.any() else math.nan
+        w = v[m & finite]
+        row[f"probe_{name}_amp"] = float(0.5 * (w.max() - w.min())) if len(w) else math.nan
+    return row
+
+
 def transient_columns(t, s, case, window_periods=20.0, swirl_ratio=0.3, swirl_persist=3):
     """The transient stages (analysis.transient_stages; times in periods, energies in J) and the
     orbit measures over the window (analysis.orbit_geometry on F / mg; swirl_growth_rate) of one
@@ -345,7 +362,8 @@ def realizations_table(rows):
                                         "variant", "orbit_sense_area", "orbit_sense_lean",
                                         "orbit_senses_agree") else ""
     order = ["liquid", "N", "frequency_ratio", "amplitude_ratio", "realization"]
-    return df[list(REALIZATION_COLUMNS)].sort_values(order, na_position="first") \
+    probes = sorted(c for c in df.columns if c.startswith("probe_"))
+    return df[list(REALIZATION_COLUMNS) + probes].sort_values(order, na_position="first") \
         .reset_index(drop=True)
 
 
@@ -389,6 +407,10 @@ def pool_case(rows):
     out["regime"] = _majority(regimes)
     out["regime_counts"] = _counts(regimes, ("planar", "swirling", "irregular", "undetermined"))
     out.update(pool_transient(done))
+    for key in sorted({k for r in done for k in r if k.startswith("probe_")}):
+        vals = [r.get(key) for r in done]
+        vals = [v for v in vals if v is not None and np.isfinite(v)]
+        out[key] = float(np.mean(vals)) if vals else math.nan
     not_qp = [str(r.get("realization", 0)) for r in done if not r.get("quasi_periodic", True)]
     out["quasi_periodic"] = not not_qp
     notes = [r["note"] for r in rows if r.get("note")]
@@ -470,7 +492,9 @@ def dissipation_table(rows):
         if c not in df:
             df[c] = np.nan if c not in text else ""
     order = ["liquid", "N", "frequency_ratio", "amplitude_ratio", "case"]
-    df = df[list(DISSIPATION_COLUMNS)].sort_values(order, na_position="first").reset_index(drop=True)
+    probes = sorted(c for c in df.columns if c.startswith("probe_"))
+    df = df[list(DISSIPATION_COLUMNS) + probes].sort_values(order, na_position="first") \
+        .reset_index(drop=True)
     return df
 
 

@@ -64,6 +64,14 @@ def test_tiny_campaign_produces_every_table_and_figure(tiny_campaign):
     for col in ("W_NF_I_J", "dE_M_IV_J", "orbit_lean_deg", "orbit_sense_area", "orbit_phase_deg"):
         assert col in real, col
     assert real["orbit_height"].ge(0).all()
+    # a probe of the config is a column: the gauge at (0, W/2) is the wall elevation eta_x0 + H
+    assert table["probe_gauge_x0_max"].gt(0.15).all() and table["probe_gauge_x0_amp"].gt(0).all()
+    from solver.output import read_probes, read_timeseries
+    run = res / "runs" / "water_N5.h5"
+    gauge, ts = read_probes(run)["gauge_x0"], read_timeseries(run)
+    row = real[real["case"] == "water_N5"].iloc[0]
+    assert row["probe_gauge_x0_max"] == pytest.approx(ts["eta_x0"].max() + 0.15, abs=1e-12)
+    assert row["probe_gauge_x0_max"] == pytest.approx(gauge.max())
     for name, ext in (("benchmarks", "tsv"), ("logs", "log"), ("summaries", "json")):
         assert len(list((res / name).glob(f"*.{ext}"))) == 4
     # every other step logs too, in <results>/logs/<rule>/
@@ -178,8 +186,9 @@ def test_interrupted_campaign_resumes_its_cases(tmp_path):
     text = cfg.read_text().replace("liquids: [water, glycerin]", "liquids: [water]")
     text = text.replace("resolutions: [4, 5]", "resolutions: [5]")
     text = text.replace("duration_periods: 3", "duration_periods: 8")
-    text = text.replace("output: {sample_every_periods: 0.05}",
-                        "output: {sample_every_periods: 0.05, checkpoint_every_seconds: 0.5}")
+    assert "  sample_every_periods: 0.05\n" in text
+    text = text.replace("  sample_every_periods: 0.05\n",
+                        "  sample_every_periods: 0.05\n  checkpoint_every_seconds: 0.5\n")
     cfg.write_text(text)
     env = dict(os.environ, OMP_WAIT_POLICY="passive")
     cmd = [sys.executable, "-m", "snakemake", "--snakefile", SNAKEFILE, "--directory",

@@ -6,7 +6,10 @@ fill_height: 0.15
 forcing: {amplitude: 0.004, period: auto, ramp_periods: 0.5}
 duration_periods: 3
 model: {settling_time: 0}
-output: {sample_every_periods: 0.05}
+output:
+  sample_every_periods: 0.05
+  # a wave gauge at the wall mid-point x = 0 (its columns probe_gauge_x0_max / _amp in the tables)
+  probes: [{name: gauge_x0, type: elevation, x: 0.0, y: 0.15}]
 analysis: {window_periods: 1.5, swirl_ratio: 0.3, swirl_persist: 2, surface_instants: [1.5, 2.5, 10.5]}
 threads_per_run: 1
 results: results
