@@ -238,3 +238,26 @@ def test_the_cli_reports_a_motion_table_and_refuses_a_bad_one_writing_nothing(tm
     assert "motion.file" in r.stderr and "t must increase" in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
     assert not any(p.name.startswith("out.h5") for p in tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("name", ["sway_surge", "earthquake"])
+def test_the_motion_examples_resolve_and_their_tables_are_what_make_tables_writes(name, tmp_path):
+    import importlib.util
+    import shutil
+    here = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "examples",
+                        "motion")
+    case = resolve(load_raw(os.path.join(here, f"{name}.yaml")))
+    assert case.motion is not None and case.output["probes"]
+    assert case.motion["t_end"] >= case.end_time
+    # the committed table is the generator's output (deterministic, seeded)
+    shutil.copy(os.path.join(here, "make_tables.py"), tmp_path / "make_tables.py")
+    spec = importlib.util.spec_from_file_location("make_tables", tmp_path / "make_tables.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    (mod.sway_surge if name == "sway_surge" else mod.earthquake)()
+    assert (tmp_path / f"{name}.csv").read_text() == open(os.path.join(here, f"{name}.csv")).read()
+    if name == "earthquake":  # the ground ends at rest, the peak acceleration is 1 m/s^2
+        m = TabulatedMotion(read_table(os.path.join(here, "earthquake.csv")))
+        assert abs(m.velocity(case.end_time)[0]) < 1e-3
+        acc = np.array([m.acceleration(tk)[0] for tk in np.arange(0, 12, 0.005)])
+        assert np.abs(acc).max() == pytest.approx(1.0, rel=0.05)
