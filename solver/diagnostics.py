@@ -169,6 +169,19 @@ def derived_powers(s):
     return p_n, p_n72, resid72
 
 
+def moments(pos, mass, acc, wall_acc, body, pivot):
+    """(M, M_global) [N m]: the moment about ``pivot`` of the force of the liquid on the tank,
+    from the wall terms, M = -sum m (r - p) x a_wall (each particle's wall force taken at the
+    particle), and from the global balance, -sum m (r - p) x (a - body). They differ by the
+    moment of the internal pair forces, which is not zero in SPH: the viscous term acts along
+    the relative velocity, not along the line between the particles (docs/output.md)."""
+    r = np.asarray(pos, dtype=float) - np.asarray(pivot, dtype=float)
+    m = np.asarray(mass, dtype=float)[:, None]
+    w = np.asarray(wall_acc, dtype=float)
+    g = np.asarray(acc, dtype=float) - np.asarray(body, dtype=float)
+    return -(m * np.cross(r, w)).sum(axis=0), -(m * np.cross(r, g)).sum(axis=0)
+
+
 def wall_probe_elevations(pos, case):
     """Free-surface elevation eta at the four wall mid-points (docs/model.md §9.3).
 

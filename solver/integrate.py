@@ -126,6 +126,9 @@ class Solver:
                                    case.transverse_seed, case.perturbation_periods,
                                    case.forcing_phase, case.forcing_direction)
         self.g_vec = np.array([0.0, 0.0, -G])
+        # the point the moments M_* are taken about: motion.pivot, else the bottom centre
+        self.pivot = (np.array(case.motion["pivot"]) if case.motion is not None else
+                      np.array([0.5 * case.length, 0.5 * case.width, 0.0]))
         self.settling = False
         self.dt_limit_counts = dict.fromkeys(DT_LIMITS, 0)
 

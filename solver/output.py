@@ -69,6 +69,14 @@ class OutputFile:
         self.n_snap = n_snapshots
         return self
 
+    def pad_series(self, key, n):
+        """Start series ``key`` with n nan samples (a series absent from the resumed file)."""
+        grp, name = self.ts, key
+        if key.startswith(PROBE_PREFIX):
+            grp, name = self.f.require_group("probes"), key[len(PROBE_PREFIX):]
+        if name not in grp:
+            grp.create_dataset(name, data=np.full(n, np.nan), maxshape=(None,), chunks=(1024,))
+
     def add_sample(self, sample: dict):
         for k, v in sample.items():
             self.buffer.setdefault(k, []).append(float(v))

@@ -125,6 +125,9 @@ class Recorder:
         x_tank = solver.forcing.position(state.t)
         a_tank = solver.forcing.acceleration(state.t)
         eta = dg.wall_probe_elevations(state.pos, self.case)
+        acc, wall_acc = solver.backend.fluid_accelerations()
+        mom, mom_g = dg.moments(state.pos, state.mass, acc, wall_acc,
+                                solver.g_vec - a_tank, solver.pivot)
         row = {
             "t": state.t, "E_K": s[S["E_K"]], "E_P": s[S["E_P"]], "E_M": E_M, "E_C": s[S["E_C"]],
             "W_NF": W_NF, "P_NF": s[S["P_NF"]], "P_V": s[S["P_V"]], "P_V_turb": s[S["P_V_turb"]],
@@ -133,6 +136,8 @@ class Recorder:
             "E_diss_balance": W_NF - (E_M - self.E_M0),
             "F_x": s[S["F_x"]], "F_y": s[S["F_y"]], "F_z": s[S["F_z"]],
             "F_global_x": s[S["Fg_x"]], "F_global_y": s[S["Fg_y"]], "F_global_z": s[S["Fg_z"]],
+            "M_x": mom[0], "M_y": mom[1], "M_z": mom[2],
+            "M_global_x": mom_g[0], "M_global_y": mom_g[1], "M_global_z": mom_g[2],
             "x_tank": x_tank[0], "y_tank": x_tank[1], "a_tank": a_tank[0], "a_tank_y": a_tank[1],
             "dt": dt_next, "dt_limit": float(DT_LIMITS.index(limit)),
             "P_D": s[S["P_D"]], "P_shift_C": s[S["P_shift_C"]], "P_shift_M": s[S["P_shift_M"]],
@@ -158,7 +163,14 @@ class Recorder:
                 else:
                     v = dg.probe_pressure(*rows, solver.disc.h, p["position"])
                 row[PROBE_PREFIX + p["name"]] = v
+        n = len(self.series.get("t", ()))
         for k, v in row.items():
+            if k not in self.series and n:
+                # a series this version adds, in a run resumed from an older checkpoint: nan
+                # before the resume, so that every series stays as long as t
+                self.series[k] = [math.nan] * n
+                if self.out is not None:
+                    self.out.pad_series(k, n)
             self.series.setdefault(k, []).append(v)
         if self.out is not None:
             self.out.add_sample(row)

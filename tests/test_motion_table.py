@@ -261,3 +261,30 @@ def test_the_motion_examples_resolve_and_their_tables_are_what_make_tables_write
         assert abs(m.velocity(case.end_time)[0]) < 1e-3
         acc = np.array([m.acceleration(tk)[0] for tk in np.arange(0, 12, 0.005)])
         assert np.abs(acc).max() == pytest.approx(1.0, rel=0.05)
+
+
+def test_the_moments_about_the_pivot_of_a_liquid_at_rest_and_of_a_forced_one(tmp_path):
+    from conftest import SMALL_TANK
+    length, width = SMALL_TANK["length"], SMALL_TANK["width"]
+    still = _write(tmp_path / "still.csv", ["t", "x"], [[0, 0], [10.0, 0]])
+    # at rest, about the bottom of the wall x = 0: the weight m g at the centre of mass, at
+    # L/2 from it: M = (L/2, 0, H/2) x (0, 0, -m g) = (0, m g L/2, 0)
+    raw = _make_raw(duration_periods=3, model={"shifting": False},
+                    motion={"file": still, "pivot": [0.0, width / 2, 0.0]},
+                    output={"sample_every_periods": 0.25})
+    out = run_case(resolve(raw))
+    s, mass = out["series"], out["state"].mass.sum()
+    ref = mass * 9.81 * length / 2
+    assert np.abs(s["M_y"][-4:] / ref - 1).max() < 5e-3
+    assert np.abs(s["M_x"]).max() < 1e-3 * ref and np.abs(s["M_z"]).max() < 1e-3 * ref
+    assert np.allclose(s["M_global_y"], s["M_y"], rtol=1e-6)
+    # forced castor oil about the bottom centre: the wall moment and the global balance agree
+    # (to the moment of the non-central viscous pair forces: 7e-4 of the pitching moment here)
+    raw = _make_raw(duration_periods=3, liquid="castor_oil",
+                    forcing={"amplitude": 0.004, "ramp_periods": 0.5},
+                    output={"sample_every_periods": 0.1})
+    s = run_case(resolve(raw))["series"]
+    scale = np.abs(s["M_y"]).max()
+    assert scale > 0.1 * np.abs(s["F_x"]).max() * 0.15  # a pitching moment of the sloshing
+    assert np.abs(s["M_y"] - s["M_global_y"]).max() < 2e-3 * scale
+    assert np.abs(s["M_x"]).max() < 0.02 * scale and np.abs(s["M_z"]).max() < 0.02 * scale

@@ -391,6 +391,11 @@ class CpuBackend:
     def reflect_inside(self, state):
         return _reflect_inside(state.pos, state.vel, self.bounds)
 
+    def fluid_accelerations(self):
+        """(acc, wall_acc) of the fluid particles at the latest stage, host arrays (the moments
+        of the samples)."""
+        return self.acc[:self.nf], self.wall_acc[:self.nf]
+
     def rows(self):
         """(positions, pressures, volumes) of every row (fluid and ghosts) of the latest stage,
         host arrays (the probes)."""

@@ -557,6 +557,11 @@ class CudaBackend:
         i = int(np.argmax(bad))
         return i, ypos[i], acc[i], drho[i]
 
+    def fluid_accelerations(self):
+        """(acc, wall_acc) of the fluid particles at the latest stage, copied to the host (the
+        moments, at sample times only)."""
+        return self.acc.copy_to_host(), self.wall_acc.copy_to_host()
+
     def rows(self):
         """(positions, pressures, volumes) of every row of the latest stage, copied to the host
         (the pressure probes, at sample times only)."""
