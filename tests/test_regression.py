@@ -31,6 +31,9 @@ RTOL = 1e-9
 RTOL_STATE = 1e-7
 # round-off monitors (differences of equal sums, ~1e-15 of their terms): not comparable
 ROUNDOFF = {"series/P_N_residual_error"}
+# series added after the reference was computed (the moments of issue 16): not in it
+NEW_SERIES = {f"series/{k}" for k in ("M_x", "M_y", "M_z", "M_global_x", "M_global_y",
+                                      "M_global_z")}
 
 
 @pytest.mark.parametrize("name", sorted(CASES))
@@ -42,8 +45,10 @@ def test_same_results_as_before_optimisation(name):
     finally:
         numba.set_num_threads(saved)
     bad = []
+    stored = {k.split("/", 1)[1] for k in REF.files if k.startswith(f"{name}/")}
+    assert stored - set(new) == set(), "the run lacks series of the reference"
     for key, value in new.items():
-        if key in ROUNDOFF:
+        if key in ROUNDOFF or (key in NEW_SERIES and key not in stored):
             continue
         ref = REF[f"{name}/{key}"]
         assert value.shape == ref.shape, key
