@@ -2,7 +2,8 @@
 # ground acceleration along x, peak 1 m/s^2, 12 s, integrated to the displacement with a
 # baseline correction (make_tables.py writes earthquake.csv), under a 0.6 x 0.3 m tank filled to
 # 0.2 m (first natural period 0.97 s: inside the band). Wave gauges at both end walls and the
-# middle, pressure sensors on the end wall. About 6 minutes here on 2 cores:
+# middle, pressure sensors on the end wall. Not timed end to end: its first 3 s took 278 s on
+# one thread while two other runs shared the 2 cores (2304 particles, 1210 steps).
 #   sph-slosh run examples/motion/earthquake.yaml -o earthquake.h5
 #   python examples/motion/plot_probes.py earthquake.h5 earthquake.png
 name: earthquake

@@ -1,7 +1,8 @@
 # Sway and surge together (a tabulated motion, issue 16): the 0.4 x 0.4 m tank's origin follows
 # an ellipse, x = A sin(2 pi t/T), y = A/2 sin(2 pi t/T - pi/2), A = 4 mm, T = 1.1 T1, after a
 # two-period smooth start (make_tables.py writes sway_surge.csv). Wave gauges at two corners and
-# a wall mid-point, a wall pressure sensor. About 4 minutes here on 2 cores:
+# a wall mid-point, a wall pressure sensor (3528 particles; not timed end to end: `sph-slosh info`
+# estimates it):
 #   sph-slosh run examples/motion/sway_surge.yaml -o sway_surge.h5
 #   python examples/motion/plot_probes.py sway_surge.h5 sway_surge.png
 name: sway_surge
