@@ -23,6 +23,10 @@ from . import analysis as an
 from .campaign import PAPER_P_DISS, markdown_table
 
 REFERENCE_N = 80  # the paper's finest resolution: the reference of every comparison here
+# the regime of the paper's runs in their quasi-periodic window (its Sec. III-B: the swirl of
+# stage IV for water and the oils, a planar wave for glycerin up to 150 periods)
+PAPER_REGIME = {"water": "swirling", "sunflower_oil": "swirling", "castor_oil": "swirling",
+                "glycerin": "planar"}
 
 
 def paper_reference(liquid):
@@ -204,6 +208,15 @@ def convergence_markdown(table, wall_note=""):
                   f"({100 * f['rel_diff_paper_N80']:+.0f} % from the paper's N = {REFERENCE_N})")
         if 10 not in set(done["N"]):
             words += "; N = 10 not complete yet"
+        elif int(f["N"]) != 10:
+            n10 = done[done["N"] == 10].iloc[0]
+            words += (f"; N = 10: {n10['P_diss_W']:.3g} W "
+                      f"({100 * n10['rel_diff_paper_N80']:+.0f} %)")
+        ours, theirs = str(f.get("regime", "")), PAPER_REGIME.get(liquid)
+        if theirs and ours and ours != "mixed":
+            words += (f"; {ours} at N = {int(f['N'])} as the paper's runs" if ours == theirs else
+                      f"; {ours} at N = {int(f['N'])} where the paper's runs are {theirs}: the "
+                      "regime, not the resolution of the flow we have, separates the numbers")
         p = g["observed_order"].iloc[0]
         if g["mixed_supports"].iloc[0]:
             words += ("; no observed order: the three finest N ran with different kernel supports "

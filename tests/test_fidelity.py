@@ -212,3 +212,11 @@ def test_convergence_table_order_richardson_and_paper_distance():
     assert n10["rel_diff_paper_N80"] == pytest.approx((7.6 - 7.62) / 7.62)
     md = convergence_markdown(t)
     assert "finest complete N = 10" in md and "observed order 2" in md
+    # a finer N than 10: the N = 10 distance is given too; the regime against the paper's
+    rows.append({"liquid": "water", "N": 12, "variant": np.nan, "n_realizations": 1,
+                 "P_diss_W": 8 - 40 / 144})
+    d = _dissipation(rows)
+    d["regime"] = "planar"
+    md = convergence_markdown(convergence_table(d))
+    assert "finest complete N = 12" in md and "N = 10: 7.6 W (-0 %)" in md
+    assert "planar at N = 12 where the paper's runs are swirling" in md
