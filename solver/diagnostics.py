@@ -169,6 +169,15 @@ def derived_powers(s):
     return p_n, p_n72, resid72
 
 
+def rotation_accelerations(pos, vel, omega, alpha, pivot):
+    """The rotating frame's per-particle terms -alpha x r' - omega x (omega x r') - 2 omega x u
+    (r' = r - pivot), as backends/cpu.frame_rotation_terms adds them (numpy, float64)."""
+    r = np.asarray(pos, dtype=float) - np.asarray(pivot, dtype=float)
+    w = np.broadcast_to(np.asarray(omega, dtype=float), r.shape)
+    a = np.broadcast_to(np.asarray(alpha, dtype=float), r.shape)
+    return -np.cross(a, r) - np.cross(w, np.cross(w, r)) - 2.0 * np.cross(w, vel)
+
+
 def moments(pos, mass, acc, wall_acc, body, pivot):
     """(M, M_global) [N m]: the moment about ``pivot`` of the force of the liquid on the tank,
     from the wall terms, M = -sum m (r - p) x a_wall (each particle's wall force taken at the

@@ -129,6 +129,12 @@ class Solver:
         # the point the moments M_* are taken about: motion.pivot, else the bottom centre
         self.pivot = (np.array(case.motion["pivot"]) if case.motion is not None else
                       np.array([0.5 * case.length, 0.5 * case.width, 0.0]))
+        self.rotating = bool(getattr(self.forcing, "rotating", False))
+        if self.rotating and self.backend.name != "cpu":
+            from .backends import BackendUnavailable
+            raise BackendUnavailable(f"backend: '{self.backend.name}' cannot run a rotating tank "
+                                     "yet (motion.file with roll, pitch or yaw): use the cpu "
+                                     "backend")
         self.settling = False
         self.dt_limit_counts = dict.fromkeys(DT_LIMITS, 0)
 
@@ -148,13 +154,33 @@ class Solver:
         """The ghost set and both lists exactly as built at ``ref_pos`` / ``inner_ref``."""
         self.backend.restore_neighbour_list(ref_pos, inner_ref, rho, mass, self.g_vec)
 
+    def frame_terms(self, t, forcing=True):
+        """(body, a_eff, rotation) of the tank frame at t: the uniform body force per unit mass,
+        minus its part beyond the reference gravity g0 = (0, 0, -G) of the tank's axes (whose
+        power -a_eff . sum m u enters P_NF), and (omega, alpha, pivot) of a rotating tank or None.
+        A translating tank: body = g0 - a_tank, a_eff = a_tank. A rotating one (docs/model.md,
+        "Tank motion"): body = g_b - a_b (the gravity and the pivot's acceleration in the tank's
+        axes), a_eff = -(g_b - g0 - a_b)."""
+        if not forcing:
+            return self.g_vec.copy(), np.zeros(3), None
+        if self.rotating:
+            fr = self.forcing.frame(t, G)
+            f_u = (fr["g_b"] - self.g_vec) - fr["a_b"]
+            return self.g_vec + f_u, -f_u, (fr["omega"], fr["alpha"], self.pivot)
+        a_tank = self.forcing.acceleration(t)
+        return self.g_vec - a_tank, a_tank, None
+
     def rates(self, t, pos, vel, rho, mass, full=True):
         """One RK stage at time t (the settling model while ``self.settling``); returns the stage
         sums (with ``full=False`` only the powers and the finiteness flag)."""
         stage = self.disc.stage(self.settling)
-        a_tank = self.forcing.acceleration(t) if stage.forcing else np.zeros(3)
-        body = self.g_vec - a_tank
-        return self.backend.rates(t, pos, vel, rho, mass, body, a_tank, stage, full)
+        if not self.rotating:  # (the translating tank exactly as before rotations existed)
+            a_tank = self.forcing.acceleration(t) if stage.forcing else np.zeros(3)
+            body = self.g_vec - a_tank
+            return self.backend.rates(t, pos, vel, rho, mass, body, a_tank, stage, full)
+        body, a_eff, rot = self.frame_terms(t, stage.forcing)
+        return self.backend.rates(t, pos, vel, rho, mass, body, a_eff, stage, full,
+                                  rotation=rot)
 
     # -- time step ---------------------------------------------------------------------------
     def next_kick(self, t, eps):

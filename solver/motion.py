@@ -14,8 +14,9 @@ the tank's origin) and ``roll``, ``pitch``, ``yaw`` [deg]. The table is interpol
   impulse, -dV . sum m (u- + u+)/2, added to W_NF (it is exactly the change of the kinetic
   energy it causes).
 
-Rotations (``roll``, ``pitch``, ``yaw`` not all zero) are not implemented in this version: such a
-table is refused with a clear error (docs/case-file.md, "motion").
+Rotations (``roll``, ``pitch``, ``yaw``, applied in that order about the pivot) are solved in the
+tank frame with the Euler, centrifugal and Coriolis terms and the gravity turned into the tank's
+axes (docs/model.md, "Tank motion"); they need ``cubic`` and zero angles at t = 0.
 """
 from __future__ import annotations
 
@@ -140,22 +141,65 @@ def spline_moments(t, y):
     return m
 
 
-class TabulatedMotion:
-    """The tank's translation from a motion table: ``position``, ``velocity`` and
-    ``acceleration`` (3-vectors, the tank frame's axes) at any t inside the table, with the
-    interface of integrate.Forcing. ``nodes``: the rows' times (where a linear table's velocity
-    jumps)."""
+def rotation_matrix(roll, pitch, yaw):
+    """R = Rz(yaw) Ry(pitch) Rx(roll) [rad]: tank axes -> lab axes (roll applied first)."""
+    cr, sr = math.cos(roll), math.sin(roll)
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
+    ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
+    rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
+    return rz @ ry @ rx
 
-    def __init__(self, table, interpolation="cubic"):
+
+def body_rates(ang, rate, acc):
+    """(omega, alpha): the tank's angular velocity and acceleration in its own axes from the
+    angles (roll phi, pitch theta, yaw psi) [rad], their rates and second derivatives, for
+    R = Rz(psi) Ry(theta) Rx(phi): omega = (phi' - psi' sin th, th' cos phi + psi' cos th sin phi,
+    -th' sin phi + psi' cos th cos phi), alpha = d omega / dt."""
+    ph, th, _ = ang
+    dph, dth, dps = rate
+    aph, ath, aps = acc
+    sph, cph, sth, cth = math.sin(ph), math.cos(ph), math.sin(th), math.cos(th)
+    omega = np.array([dph - dps * sth,
+                      dth * cph + dps * cth * sph,
+                      -dth * sph + dps * cth * cph])
+    alpha = np.array([aph - aps * sth - dps * dth * cth,
+                      ath * cph - dth * dph * sph + aps * cth * sph + dps * dph * cth * cph
+                      - dps * dth * sth * sph,
+                      -ath * sph - dth * dph * cph + aps * cth * cph - dps * dph * cth * sph
+                      - dps * dth * sth * cph])
+    return omega, alpha
+
+
+class TabulatedMotion:
+    """The tank's motion from a motion table: ``position``, ``velocity`` and ``acceleration`` of
+    its translation (3-vectors, lab axes) at any t inside the table, with the interface of
+    integrate.Forcing, and, for a table with rotations, ``frame(t)``: the rotation and the
+    non-inertial terms in the tank's axes. ``nodes``: the rows' times (where a linear table's
+    velocity jumps)."""
+
+    def __init__(self, table, interpolation="cubic", pivot=(0.0, 0.0, 0.0)):
         if interpolation not in INTERPOLATIONS:
             raise MotionError(f"case key 'motion.interpolation': {interpolation!r} (allowed: "
                               + ", ".join(INTERPOLATIONS) + ")")
         self.t = np.asarray(table["t"], dtype=float)
         self.interpolation = interpolation
+        self.pivot = np.asarray(pivot, dtype=float)
         self.cols = [np.asarray(table[c], dtype=float) if c in table else None
                      for c in TRANSLATIONS]
-        self.moments = [spline_moments(self.t, y) if y is not None and interpolation ==
-                        "cubic" else None for y in self.cols]
+        self.angles = [np.radians(np.asarray(table[c], dtype=float)) if c in table else None
+                       for c in ROTATIONS]
+        self.rotating = any(a is not None and np.any(a != 0.0) for a in self.angles)
+        if self.rotating and interpolation != "cubic":
+            raise MotionError("case key 'motion.interpolation': 'linear' with rotations (allowed: "
+                              "cubic: a linear table's jumps of the angular velocity are not "
+                              "implemented)")
+        cubic = interpolation == "cubic"
+        self.moments = [spline_moments(self.t, y) if y is not None and cubic else None
+                        for y in self.cols]
+        self.angle_moments = [spline_moments(self.t, y) if y is not None and cubic else None
+                              for y in self.angles]
         self.t_end = float(self.t[-1])
         self.nodes = self.t[1:-1] if interpolation == "linear" else np.zeros(0)
 
@@ -163,9 +207,12 @@ class TabulatedMotion:
         i = int(np.searchsorted(self.t, t, side="right")) - 1
         return min(max(i, 0), len(self.t) - 2)
 
-    def _eval(self, t, order, side="right"):
-        """Derivative ``order`` (0, 1, 2) of every translation column at t; for a linear table
-        the velocity at a row is that of the interval after it (``side='right'``) or before it."""
+    def _eval(self, t, order, side="right", cols=None, moments=None):
+        """Derivative ``order`` (0, 1, 2) of every column of ``cols`` (the translations by
+        default) at t; for a linear table the velocity at a row is that of the interval after it
+        (``side='right'``) or before it."""
+        cols = self.cols if cols is None else cols
+        moments = self.moments if moments is None else moments
         out = np.zeros(3)
         t = min(max(t, 0.0), self.t_end)
         i = self._interval(t)
@@ -173,7 +220,7 @@ class TabulatedMotion:
             i -= 1
         t0, t1 = self.t[i], self.t[i + 1]
         h = t1 - t0
-        for k, y in enumerate(self.cols):
+        for k, y in enumerate(cols):
             if y is None:
                 continue
             y0, y1 = y[i], y[i + 1]
@@ -181,7 +228,7 @@ class TabulatedMotion:
                 out[k] = (y0 + (y1 - y0) * (t - t0) / h if order == 0 else
                           (y1 - y0) / h if order == 1 else 0.0)
                 continue
-            m0, m1 = self.moments[k][i], self.moments[k][i + 1]
+            m0, m1 = moments[k][i], moments[k][i + 1]
             a, b = (t1 - t) / h, (t - t0) / h
             if order == 0:
                 out[k] = (a * y0 + b * y1 + ((a ** 3 - a) * m0 + (b ** 3 - b) * m1) * h * h / 6.0)
@@ -198,9 +245,22 @@ class TabulatedMotion:
         return self._eval(t, 1, side)
 
     def acceleration(self, t):
-        """The tank's acceleration [m/s^2] (zero for a linear table between its rows: its
-        velocity jumps are the impulses of ``velocity_jump``)."""
+        """The translation's acceleration [m/s^2], lab axes (zero for a linear table between its
+        rows: its velocity jumps are the impulses of ``velocity_jump``)."""
         return self._eval(t, 2)
+
+    def angles_at(self, t, order=0):
+        """(roll, pitch, yaw) [rad] at t, or their derivative of ``order``."""
+        return self._eval(t, order, cols=self.angles, moments=self.angle_moments)
+
+    def frame(self, t, g=9.81):
+        """The tank frame at t: R (tank -> lab axes), omega and alpha (tank axes), the gravity
+        g_b = R^T (0, 0, -g) and the pivot's acceleration a_b = R^T X'' in tank axes."""
+        ang = self.angles_at(t)
+        R = rotation_matrix(*ang)
+        omega, alpha = body_rates(ang, self.angles_at(t, 1), self.angles_at(t, 2))
+        return {"R": R, "omega": omega, "alpha": alpha,
+                "g_b": R.T @ np.array([0.0, 0.0, -g]), "a_b": R.T @ self.acceleration(t)}
 
     def velocity_jump(self, t):
         """V(t+) - V(t-) of a linear table at the interior row nearest to t (the loop lands on
@@ -253,10 +313,11 @@ def resolve_motion(section, base_dir, tank, end_time):
                               f"0 <= {c} <= {lim} m)")
     table = read_table(path)
     for c in ROTATIONS:
-        if c in table and np.any(table[c] != 0.0):
-            raise MotionError(f"case key 'motion.file': column '{c}' of '{path}' rotates the tank; "
-                              "rotations are not implemented in this version (allowed: x, y, z, "
-                              "and roll, pitch, yaw only if zero)")
+        if c in table and table[c][0] != 0.0:
+            raise MotionError(f"case key 'motion.file': column '{c}' of '{path}' starts at "
+                              f"{table[c][0]:g} deg (allowed: 0 at t = 0: the liquid settles in "
+                              "the upright tank)")
+    TabulatedMotion(table, interp)  # the combination is valid (rotations need cubic)
     t_end = float(table["t"][-1])
     if end_time > t_end * (1.0 + 1e-12):
         raise MotionError(f"case key 'motion.file': the table ends at t = {t_end:g} s, before the "
@@ -273,4 +334,4 @@ def motion_of(case):
     if file_sha256(m["file"]) != m["sha256"]:
         raise MotionError(f"case key 'motion.file': '{m['file']}' changed since the case was "
                           "resolved")
-    return TabulatedMotion(read_table(m["file"]), m["interpolation"])
+    return TabulatedMotion(read_table(m["file"]), m["interpolation"], m["pivot"])

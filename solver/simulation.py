@@ -126,8 +126,10 @@ class Recorder:
         a_tank = solver.forcing.acceleration(state.t)
         eta = dg.wall_probe_elevations(state.pos, self.case)
         acc, wall_acc = solver.backend.fluid_accelerations()
-        mom, mom_g = dg.moments(state.pos, state.mass, acc, wall_acc,
-                                solver.g_vec - a_tank, solver.pivot)
+        body, _, rot = solver.frame_terms(state.t)
+        if rot is not None:  # the global balance without the rotating frame's terms
+            acc = acc - dg.rotation_accelerations(state.pos, state.vel, *rot)
+        mom, mom_g = dg.moments(state.pos, state.mass, acc, wall_acc, body, solver.pivot)
         row = {
             "t": state.t, "E_K": s[S["E_K"]], "E_P": s[S["E_P"]], "E_M": E_M, "E_C": s[S["E_C"]],
             "W_NF": W_NF, "P_NF": s[S["P_NF"]], "P_V": s[S["P_V"]], "P_V_turb": s[S["P_V_turb"]],
@@ -154,6 +156,9 @@ class Recorder:
         for k in INTEGRATED:
             if k not in row:
                 row[k] = w.get(k, 0.0)
+        if solver.rotating:  # the tank's attitude [deg]
+            ang = np.degrees(solver.forcing.angles_at(state.t))
+            row.update(roll=ang[0], pitch=ang[1], yaw=ang[2])
         probes = self.case.output["probes"]
         if probes:
             rows = solver.backend.rows() if any(p["type"] == "pressure" for p in probes) else None

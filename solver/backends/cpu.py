@@ -310,7 +310,7 @@ class CpuBackend:
         self.cend = np.empty(self.nf, np.int64)
 
     # -- one stage ---------------------------------------------------------------------------
-    def rates(self, t, pos, vel, rho, mass, body, a_tank, stage, full=True):
+    def rates(self, t, pos, vel, rho, mass, body, a_tank, stage, full=True, rotation=None):
         """One RK stage of the ``stage`` model (Discretisation.run or .settling) with the body
         force ``body`` = g - a_tank: fills self.acc, self.drho, self.shift[:nf]; returns the stage
         sums (with ``full=False`` only the powers and the finiteness flag: diagnostics.stage_sums)."""
@@ -352,10 +352,23 @@ class CpuBackend:
         loop_b_rates(nf, self.start, self.cgstart, self.cend, self.cidx, jflat, self.kc,
                      stage.mu_loops, self.rho_off, body, self.drho, self.acc, self.wall_acc, pv,
                      pt, pd, psc, psm, pw)
-        return dg.stage_sums(pos, vel, rho, mass, self.shift, self.acc, self.wall_acc, self.drho,
+        if rotation is not None:  # a rotating tank: the per-particle frame terms
+            omega, alpha, pivot = rotation
+            part = np.zeros((dg.N_BLOCKS, 4))
+            frame_rotation_terms(nf, pos, vel, mass, omega, alpha, pivot, self.acc, part)
+        sums = dg.stage_sums(pos, vel, rho, mass, self.shift, self.acc, self.wall_acc, self.drho,
                              self.mu_t, self.nu_delta, pv, pt, pd, psc, psm, pw, body, a_tank, G,
                              self.c0, self.rho0, stage.mu, self.two_h, self.bounds, self.two_h,
                              full)
+        if rotation is not None:
+            tot = np.zeros(4)
+            for blk in range(dg.N_BLOCKS):  # block order: reproducible
+                tot += part[blk]
+            sums[dg.S["P_NF"]] += tot[3]
+            # the global balance's force on the tank: the frame terms are not wall forces
+            for k, name in enumerate(("Fg_x", "Fg_y", "Fg_z")):
+                sums[dg.S[name]] += tot[k]
+        return sums
 
     # -- RK4 combination ---------------------------------------------------------------------
     def rk_stage_input(self, state, w_prev, first, c_dt):
@@ -400,3 +413,36 @@ class CpuBackend:
         """(positions, pressures, volumes) of every row (fluid and ghosts) of the latest stage,
         host arrays (the probes)."""
         return self.pos_all, self.p_all, self.vol_all
+
+
+@nb.njit(cache=True, parallel=True)
+def frame_rotation_terms(nf, pos, vel, mass, omega, alpha, pivot, acc, part):
+    """The rotating tank frame's per-particle terms, added to acc: Euler -alpha x r',
+    centrifugal -omega x (omega x r') and Coriolis -2 omega x u (r' = r - pivot; tank axes);
+    per block of particles into part: sum m f (the global force balance) and the power
+    sum m u . f of the Euler and centrifugal terms (the Coriolis term does no work)."""
+    wx, wy, wz = omega[0], omega[1], omega[2]
+    ax, ay, az = alpha[0], alpha[1], alpha[2]
+    for blk in nb.prange(dg.N_BLOCKS):
+        lo, hi = blk * nf // dg.N_BLOCKS, (blk + 1) * nf // dg.N_BLOCKS
+        sx = sy = sz = pw = 0.0
+        for i in range(lo, hi):
+            rx, ry, rz = pos[i, 0] - pivot[0], pos[i, 1] - pivot[1], pos[i, 2] - pivot[2]
+            ux, uy, uz = vel[i, 0], vel[i, 1], vel[i, 2]
+            # omega x r'
+            cx, cy, cz = wy * rz - wz * ry, wz * rx - wx * rz, wx * ry - wy * rx
+            fx = -(ay * rz - az * ry) - (wy * cz - wz * cy)
+            fy = -(az * rx - ax * rz) - (wz * cx - wx * cz)
+            fz = -(ax * ry - ay * rx) - (wx * cy - wy * cx)
+            m = mass[i]
+            pw += m * (ux * fx + uy * fy + uz * fz)
+            fx -= 2.0 * (wy * uz - wz * uy)
+            fy -= 2.0 * (wz * ux - wx * uz)
+            fz -= 2.0 * (wx * uy - wy * ux)
+            acc[i, 0] += fx
+            acc[i, 1] += fy
+            acc[i, 2] += fz
+            sx += m * fx
+            sy += m * fy
+            sz += m * fz
+        part[blk, 0], part[blk, 1], part[blk, 2], part[blk, 3] = sx, sy, sz, pw
