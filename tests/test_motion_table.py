@@ -164,7 +164,7 @@ def test_the_motion_path_is_relative_to_the_case_file_and_the_hash_covers_its_co
     (["t"], [[0], [1.0]], "no motion column"),
     (["t", "x"], [[0, 0]], "at least two rows"),
     (["t", "x"], [[0, 0], [1.0, "a"]], "not a number"),
-    (["t", "x", "roll"], [[0, 0, 0], [1.0, 0.001, 2.0]], "rotations are not implemented"),
+    (["t", "x", "roll"], [[0, 0, 1.0], [1.0, 0.001, 2.0]], "starts at 1 deg"),
     (["t", "x"], [[0, 0], [0.5, 0.001]], "table ends at t = 0.5 s"),
 ])
 def test_bad_motion_tables_are_clear_errors(tmp_path, header, rows, match):
@@ -240,7 +240,7 @@ def test_the_cli_reports_a_motion_table_and_refuses_a_bad_one_writing_nothing(tm
     assert not any(p.name.startswith("out.h5") for p in tmp_path.iterdir())
 
 
-@pytest.mark.parametrize("name", ["sway_surge", "earthquake"])
+@pytest.mark.parametrize("name", ["sway_surge", "earthquake", "roll"])
 def test_the_motion_examples_resolve_and_their_tables_are_what_make_tables_writes(name, tmp_path):
     import importlib.util
     import shutil
@@ -254,7 +254,7 @@ def test_the_motion_examples_resolve_and_their_tables_are_what_make_tables_write
     spec = importlib.util.spec_from_file_location("make_tables", tmp_path / "make_tables.py")
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
-    (mod.sway_surge if name == "sway_surge" else mod.earthquake)()
+    getattr(mod, name)()
     assert (tmp_path / f"{name}.csv").read_text() == open(os.path.join(here, f"{name}.csv")).read()
     if name == "earthquake":  # the ground ends at rest, the peak acceleration is 1 m/s^2
         m = TabulatedMotion(read_table(os.path.join(here, "earthquake.csv")))

@@ -109,3 +109,33 @@ def test_rotation_limits_are_clear_errors(tmp_path):
     with pytest.raises(CaseError, match="motion.interpolation"):
         resolve(make_raw(duration_periods=0.5, forcing={"period": 1.0},
                          motion={"file": ok, "interpolation": "linear"}))
+
+
+@pytest.mark.slow
+def test_a_tank_spun_up_about_z_reaches_the_paraboloid_of_rigid_rotation(tmp_path):
+    # yaw rate 0 -> 4 rad/s over 1.5 s (smooth), held to 8 s; glycerin: spin-up time
+    # E^-1/2 / Omega ~ 2 s; the surface z = z0 + Omega^2 r^2 / (2 g) about the axis through the
+    # pivot (the bottom centre), and the liquid at rest relative to the tank
+    omega, t_up, t_end = 4.0, 1.5, 8.0
+    t = np.arange(0.0, t_end + 0.02, 0.01)
+    # yaw = integral of omega * smooth(t / t_up): its exact integral, in degrees
+    x = np.clip(t / t_up, 0, 1)
+    ramp_int = np.where(t < t_up, t_up * (2.5 * x ** 4 - 3 * x ** 5 + x ** 6), t - 0.5 * t_up)
+    table = _table(tmp_path / "spin.csv", t, yaw=np.degrees(omega * ramp_int))
+    raw = make_raw(liquid="glycerin", resolution=8, end_time=t_end, forcing={"period": 1.0},
+                   motion={"file": table}, output={"sample_every_periods": 0.1})
+    raw.pop("duration_periods")
+    case = resolve(raw)
+    out = run_case(case)
+    s, st = out["series"], out["state"]
+    xs, ys, hf = case_height_field(st.pos, case)
+    X, Y = np.meshgrid(xs - L / 2, ys - W / 2, indexing="ij")
+    r2 = (X ** 2 + Y ** 2).ravel()
+    a, z0 = np.polyfit(r2, hf.ravel(), 1)
+    assert a == pytest.approx(omega ** 2 / (2 * 9.81), rel=0.1)
+    # wall-to-centre height difference: corner r^2 = (L/2)^2 + (W/2)^2
+    dh = a * r2.max()
+    assert dh == pytest.approx(omega ** 2 * r2.max() / (2 * 9.81), rel=0.1)
+    # rigid rotation: the velocity relative to the tank has died out (against Omega r at the wall)
+    u_wall = omega * math.sqrt(r2.max())
+    assert np.sqrt(np.mean(np.sum(st.vel ** 2, axis=1))) < 0.05 * u_wall

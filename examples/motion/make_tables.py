@@ -4,6 +4,9 @@ to itself). Deterministic: the earthquake-like record comes from a seeded genera
 * sway_surge.csv: the tank moves along x and y at once, x = A sin(2 pi t / T), y = A/2 sin(2 pi t
   / T - pi / 2), T = 1.1 T1 of the 0.4 x 0.4 m tank (its centre follows an ellipse), after a
   two-period smooth start;
+* roll.csv: the 0.4 x 0.3 m tank rolls about x through its bottom centre, 3 degrees at the
+  first natural period of its y-mode (0,1), after a two-period smooth start (a ship tank in beam
+  seas);
 * earthquake.csv: a synthetic band-limited ground acceleration along x (white noise filtered to
   0.5-3 Hz by an FFT band-pass, shaped by a build-up / strong-motion / decay envelope, peak
   1 m/s^2), integrated twice to the displacement, with a linear baseline correction of the
@@ -18,7 +21,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 G = 9.81
 
 
-def first_period(length, depth):
+def first_period(length, depth):  # mode (1,0) of a tank of this length
     k = math.pi / length
     return 2 * math.pi / math.sqrt(G * k * math.tanh(k * depth))
 
@@ -42,6 +45,14 @@ def sway_surge(length=0.4, depth=0.15, amplitude=0.004, periods=12, rows_per_per
     return write("sway_surge.csv", ["t", "x", "y"], [t, x, y]), T
 
 
+def roll(width=0.3, depth=0.15, degrees=3.0, periods=12, rows_per_period=80):
+    T = first_period(width, depth)
+    t = np.arange(0.0, periods * T + 1e-12, T / rows_per_period)
+    x = np.clip(t / (2 * T), 0.0, 1.0)
+    ramp = x ** 3 * (10 - 15 * x + 6 * x * x)
+    return write("roll.csv", ["t", "roll"], [t, degrees * ramp * np.sin(2 * np.pi * t / T)]), T
+
+
 def earthquake(duration=12.0, dt=0.005, band=(0.5, 3.0), peak=1.0, seed=16):
     rng = np.random.default_rng(seed)
     t = np.arange(0.0, duration + 1e-12, dt)
@@ -62,4 +73,6 @@ def earthquake(duration=12.0, dt=0.005, band=(0.5, 3.0), peak=1.0, seed=16):
 if __name__ == "__main__":
     p, T = sway_surge()
     print(f"{p}: forcing period {T:.5f} s")
+    p, T = roll()
+    print(f"{p}: roll period {T:.5f} s")
     print(earthquake())

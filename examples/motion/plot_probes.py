@@ -2,8 +2,9 @@
 
     python examples/motion/plot_probes.py RUN.h5 FIGURE.png
 
-Panels: the tank's displacement (x, y) and acceleration; every elevation probe (the height above
-the still level); every pressure probe; the horizontal force of the liquid on the tank over m g.
+Panels: the tank's displacement (x, y) and acceleration (or its roll, pitch and yaw); every
+elevation probe (the height above the still level); every pressure probe; the horizontal force of
+the liquid on the tank over m g.
 """
 import sys
 
@@ -30,8 +31,15 @@ def main(run, figure):
     ax.plot(t, 1e3 * ts["y_tank"], label="y")
     ax.set_ylabel("tank displacement [mm]")
     ax2 = ax.twinx()
-    ax2.plot(t, ts["a_tank"], color="0.6", lw=0.6, label="a_x")
-    ax2.set_ylabel("a_x [m/s²]", color="0.4")
+    angles = [k for k in ("roll", "pitch", "yaw") if k in ts]
+    if angles:  # a rotating tank: its attitude
+        for k in angles:
+            ax2.plot(t, ts[k], lw=0.8, ls="--", label=k)
+        ax2.set_ylabel("angle [deg]")
+        ax2.legend(loc="upper right", fontsize=8)
+    else:
+        ax2.plot(t, ts["a_tank"], color="0.6", lw=0.6, label="a_x")
+        ax2.set_ylabel("a_x [m/s²]", color="0.4")
     ax.legend(loc="upper left", fontsize=8)
     for name, v in probes.items():
         if kinds.get(name) == "elevation":
