@@ -113,29 +113,49 @@ def test_rotation_limits_are_clear_errors(tmp_path):
 
 @pytest.mark.slow
 def test_a_tank_spun_up_about_z_reaches_the_paraboloid_of_rigid_rotation(tmp_path):
-    # yaw rate 0 -> 4 rad/s over 1.5 s (smooth), held to 8 s; glycerin: spin-up time
-    # E^-1/2 / Omega ~ 2 s; the surface z = z0 + Omega^2 r^2 / (2 g) about the axis through the
-    # pivot (the bottom centre), and the liquid at rest relative to the tank
-    omega, t_up, t_end = 4.0, 1.5, 8.0
+    # yaw rate 0 -> 4 rad/s over 1.5 s (smooth), held to 6 s; glycerin: spin-up time
+    # H / sqrt(nu Omega) ~ 2 s. Rigid rotation about the axis through the pivot (the bottom
+    # centre): the surface z = z0 + Omega^2 r^2 / (2 g), the liquid at rest relative to the tank.
+    import h5py
+    omega, t_up, t_end = 4.0, 1.5, 6.0
     t = np.arange(0.0, t_end + 0.02, 0.01)
-    # yaw = integral of omega * smooth(t / t_up): its exact integral, in degrees
+    # yaw = the integral of omega * smooth(t / t_up), exact, in degrees
     x = np.clip(t / t_up, 0, 1)
     ramp_int = np.where(t < t_up, t_up * (2.5 * x ** 4 - 3 * x ** 5 + x ** 6), t - 0.5 * t_up)
     table = _table(tmp_path / "spin.csv", t, yaw=np.degrees(omega * ramp_int))
-    raw = make_raw(liquid="glycerin", resolution=8, end_time=t_end, forcing={"period": 1.0},
-                   motion={"file": table}, output={"sample_every_periods": 0.1})
+    raw = make_raw(liquid="glycerin", resolution=6, end_time=t_end, forcing={"period": 1.0},
+                   motion={"file": table},
+                   output={"sample_every_periods": 0.25,
+                           "snapshot_times": [float(v) for v in np.arange(4.0, 6.01, 0.25)]})
     raw.pop("duration_periods")
     case = resolve(raw)
-    out = run_case(case)
-    s, st = out["series"], out["state"]
-    xs, ys, hf = case_height_field(st.pos, case)
-    X, Y = np.meshgrid(xs - L / 2, ys - W / 2, indexing="ij")
-    r2 = (X ** 2 + Y ** 2).ravel()
-    a, z0 = np.polyfit(r2, hf.ravel(), 1)
-    assert a == pytest.approx(omega ** 2 / (2 * 9.81), rel=0.1)
-    # wall-to-centre height difference: corner r^2 = (L/2)^2 + (W/2)^2
-    dh = a * r2.max()
-    assert dh == pytest.approx(omega ** 2 * r2.max() / (2 * 9.81), rel=0.1)
-    # rigid rotation: the velocity relative to the tank has died out (against Omega r at the wall)
-    u_wall = omega * math.sqrt(r2.max())
-    assert np.sqrt(np.mean(np.sum(st.vel ** 2, axis=1))) < 0.05 * u_wall
+    out = tmp_path / "spin.h5"
+    res = run_case(case, out_path=str(out))
+    # the curvature from the highest particle of each lattice column against its own r^2 (the
+    # gauges' window would bias a slope upwards by up to |slope| dx: +25 % here), averaged over the
+    # 9 snapshots of the last 2 s (the spin-up leaves inertial waves of ~4 % of Omega r)
+    curv = []
+    with h5py.File(out, "r") as f:
+        for g in f["snapshots"].values():
+            if float(g.attrs["t"]) < 4.0 - 1e-9:
+                continue
+            pos = np.asarray(g["position"])
+            ix = np.clip((pos[:, 0] / case.dx_h).astype(int), 0, case.nx - 1)
+            iy = np.clip((pos[:, 1] / case.dy_h).astype(int), 0, case.ny - 1)
+            key = ix * case.ny + iy
+            order = np.lexsort((pos[:, 2], key))
+            last = np.r_[key[order][1:] != key[order][:-1], True]
+            top = order[last]
+            r2 = (pos[top, 0] - L / 2) ** 2 + (pos[top, 1] - W / 2) ** 2
+            curv.append(np.polyfit(r2, pos[top, 2], 1)[0])
+    assert len(curv) == 9
+    expected = omega ** 2 / (2 * 9.81)
+    print(f"curvature {np.mean(curv):.4f} (+- {np.std(curv):.4f}) vs {expected:.4f}; "
+          f"rms relative speed {np.sqrt(np.mean(np.sum(res['state'].vel ** 2, axis=1))):.4f} m/s")
+    # (measured +2.5 % +- 2.4 %; +12 % before the ghosts' pressure extrapolation took the
+    # centrifugal term)
+    assert np.mean(curv) == pytest.approx(expected, rel=0.05), curv
+    # the liquid turns with the tank: relative speed small against Omega r at the corner
+    u_corner = omega * math.hypot(L / 2, W / 2)
+    vel = res["state"].vel
+    assert np.sqrt(np.mean(np.sum(vel ** 2, axis=1))) < 0.03 * u_corner  # measured 1.2 %

@@ -326,7 +326,9 @@ class CpuBackend:
             self._rebuild(pos)
         nf = self.nf
         clone = False
-        self._load(pos, vel, rho, mass, body, stage)
+        # a rotating tank: the ghosts' pressure extrapolation gets the frame's terms too
+        self._load(pos, vel, rho, mass, body if rotation is None else
+                   np.concatenate([body, rotation[0], rotation[1], rotation[2]]), stage)
         if rebuild:
             self._build_list()
         if inner:
