@@ -130,3 +130,32 @@ def test_a_cuda_campaign_job_asks_for_one_gpu_and_says_its_throughput_is_assumed
     # at the assumed 2e7 fluid-particle steps/s the N = 40 case is well under the CPU estimate
     assert gpu["estimate_s"] < 0.2 * cpu["estimate_s"]
     assert gpu["mem_mb"] == cpu["mem_mb"]  # the host keeps the state and builds the lists
+
+
+def test_a_rotating_tank_on_the_cuda_backend_is_a_clear_error(tmp_path):
+    """Rotations run on the cpu backend only: the cuda backend (here in the simulator) refuses a
+    rotating motion table with BackendUnavailable (exit 2 in the CLI), naming the limit."""
+    code = f"""
+import sys
+sys.path.insert(0, {HERE!r})
+import numpy as np
+from conftest import make_raw
+from solver.backends import BackendUnavailable
+from solver.case import resolve
+from solver.integrate import Solver
+t = np.linspace(0.0, 1.0, 11)
+np.savetxt({str(tmp_path / 'roll.csv')!r}, np.column_stack([t, 2 * np.sin(6 * t)]), delimiter=',',
+           header='t,roll', comments='')
+case = resolve(make_raw(duration_periods=0.5, forcing={{'period': 1.0}},
+                        motion={{'file': {str(tmp_path / 'roll.csv')!r}}}))
+try:
+    Solver(case, 'cuda')
+except BackendUnavailable as exc:
+    print('refused:', exc)
+"""
+    env = dict(os.environ, NUMBA_ENABLE_CUDASIM="1", NUMBA_DISABLE_JIT="1",
+               PYTHONPATH=os.path.dirname(HERE))
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300,
+                       env=env)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert "refused:" in r.stdout and "rotating tank" in r.stdout and "cpu" in r.stdout
