@@ -15,6 +15,8 @@ import math
 import numba as nb
 import numpy as np
 
+from .walls import frame_acceleration
+
 SUMS = ("E_K", "E_P", "E_C", "P_NF", "P_V", "P_V_turb", "P_D", "P_shift_C", "P_shift_M",
         "P_shift_g", "P_wall", "dE_K", "dE_P", "dE_C", "F_x", "F_y", "F_z", "Fg_x", "Fg_y", "Fg_z",
         "mom_x", "mom_y", "mom_z", "max_speed", "max_acc", "rho_min", "rho_max", "nu_t_max",
@@ -169,13 +171,22 @@ def derived_powers(s):
     return p_n, p_n72, resid72
 
 
+@nb.njit(cache=True)
 def rotation_accelerations(pos, vel, omega, alpha, pivot):
     """The rotating frame's per-particle terms -alpha x r' - omega x (omega x r') - 2 omega x u
-    (r' = r - pivot), as backends/cpu.frame_rotation_terms adds them (numpy, float64)."""
-    r = np.asarray(pos, dtype=float) - np.asarray(pivot, dtype=float)
-    w = np.broadcast_to(np.asarray(omega, dtype=float), r.shape)
-    a = np.broadcast_to(np.asarray(alpha, dtype=float), r.shape)
-    return -np.cross(a, r) - np.cross(w, np.cross(w, r)) - 2.0 * np.cross(w, vel)
+    (r' = r - pivot), as backends/cpu.frame_rotation_terms adds them (walls.frame_acceleration
+    and the Coriolis term)."""
+    out = np.empty_like(pos)
+    wx, wy, wz = omega[0], omega[1], omega[2]
+    for i in range(pos.shape[0]):
+        fx, fy, fz = frame_acceleration(pos[i, 0] - pivot[0], pos[i, 1] - pivot[1],
+                                        pos[i, 2] - pivot[2], wx, wy, wz, alpha[0], alpha[1],
+                                        alpha[2])
+        ux, uy, uz = vel[i, 0], vel[i, 1], vel[i, 2]
+        out[i, 0] = fx - 2.0 * (wy * uz - wz * uy)
+        out[i, 1] = fy - 2.0 * (wz * ux - wx * uz)
+        out[i, 2] = fz - 2.0 * (wx * uy - wy * ux)
+    return out
 
 
 def moments(pos, mass, acc, wall_acc, body, pivot):
@@ -217,11 +228,11 @@ def wall_probe_elevations(pos, case):
 def gauge_elevation(pos, case, x, y):
     """Free-surface height above the floor at (x, y) [m], the column rule of the wall probes:
     the highest fluid particle within one spacing of the point along x and along y, + dz/2
-    (resolution: dz vertically, 2 dx horizontally).  nan where the column is dry."""
-    sel = (np.abs(pos[:, 0] - x) < case.dx_h) & (np.abs(pos[:, 1] - y) < case.dy_h)
-    if not np.any(sel):
-        return np.nan
-    return float(pos[sel, 2].max() + 0.5 * case.dz)
+    (resolution: dz vertically, 2 dx horizontally).  nan where the column is dry.  The rule is
+    solver.surface.height_field's, at one node."""
+    from .surface import height_field
+    return float(height_field(pos, case.length, case.width, case.dx_h, case.dy_h, case.dz,
+                              [x], [y])[0, 0])
 
 
 PROBE_WET_MIN = 0.5  # Shepard sum sum W V below which a pressure probe is dry (nan)

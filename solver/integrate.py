@@ -158,8 +158,8 @@ class Solver:
         """(body, a_eff, rotation) of the tank frame at t: the uniform body force per unit mass,
         minus its part beyond the reference gravity g0 = (0, 0, -G) of the tank's axes (whose
         power -a_eff . sum m u enters P_NF), and (omega, alpha, pivot) of a rotating tank or None.
-        A translating tank: body = g0 - a_tank, a_eff = a_tank. A rotating one (docs/model.md,
-        "Tank motion"): body = g_b - a_b (the gravity and the pivot's acceleration in the tank's
+        A translating tank: body = g0 - a_tank, a_eff = a_tank. A rotating one (docs/model.md
+        §0.1a): body = g_b - a_b (the gravity and the pivot's acceleration in the tank's
         axes), a_eff = -(g_b - g0 - a_b)."""
         if not forcing:
             return self.g_vec.copy(), np.zeros(3), None
@@ -174,10 +174,6 @@ class Solver:
         """One RK stage at time t (the settling model while ``self.settling``); returns the stage
         sums (with ``full=False`` only the powers and the finiteness flag)."""
         stage = self.disc.stage(self.settling)
-        if not self.rotating:  # (the translating tank exactly as before rotations existed)
-            a_tank = self.forcing.acceleration(t) if stage.forcing else np.zeros(3)
-            body = self.g_vec - a_tank
-            return self.backend.rates(t, pos, vel, rho, mass, body, a_tank, stage, full)
         body, a_eff, rot = self.frame_terms(t, stage.forcing)
         return self.backend.rates(t, pos, vel, rho, mass, body, a_eff, stage, full,
                                   rotation=rot)

@@ -88,6 +88,17 @@ def _mirror(x, c, bound):
 
 
 @nb.njit(cache=True, inline="always")
+def frame_acceleration(rx, ry, rz, wx, wy, wz, ax, ay, az):
+    """The rotating tank frame's position terms per unit mass at r' = (rx, ry, rz) from the
+    pivot: Euler -alpha x r' and centrifugal -omega x (omega x r') (tank axes; docs/model.md
+    §0.1a). Shared by the frame pass after loop B, the ghosts' extrapolation and the samples."""
+    cx, cy, cz = wy * rz - wz * ry, wz * rx - wx * rz, wx * ry - wy * rx  # omega x r'
+    return (-(ay * rz - az * ry) - (wy * cz - wz * cy),
+            -(az * rx - ax * rz) - (wz * cx - wx * cz),
+            -(ax * ry - ay * rx) - (wx * cy - wy * cx))
+
+
+@nb.njit(cache=True, inline="always")
 def ghost_state_row(g, j, i, code, bounds, g_eff, inv_c2, rho0, no_slip, clone,
                     ppos, pvel, pp, prho, pvol, pos, u_fs, u_vis, rho, p, vol):
     """Row j of ghost g from its parent i: position ppos[i], velocity pvel[i], pressure pp,
@@ -108,16 +119,12 @@ def ghost_state_row(g, j, i, code, bounds, g_eff, inv_c2, rho0, no_slip, clone,
         # a rotating tank (g_eff = body, omega, alpha, pivot): the hydrostatic extrapolation
         # with the local body force b - alpha x r' - omega x (omega x r') at the midpoint of
         # parent and ghost (exact for its linear variation; docs/model.md §0.1a)
-        rx = 0.5 * (pos[j, 0] + ppos[i, 0]) - g_eff[9]
-        ry = 0.5 * (pos[j, 1] + ppos[i, 1]) - g_eff[10]
-        rz = 0.5 * (pos[j, 2] + ppos[i, 2]) - g_eff[11]
-        wx, wy, wz, ax, ay, az = g_eff[3], g_eff[4], g_eff[5], g_eff[6], g_eff[7], g_eff[8]
-        cx, cy, cz = wy * rz - wz * ry, wz * rx - wx * rz, wx * ry - wy * rx
-        fx = g_eff[0] - (ay * rz - az * ry) - (wy * cz - wz * cy)
-        fy = g_eff[1] - (az * rx - ax * rz) - (wz * cx - wx * cz)
-        fz = g_eff[2] - (ax * ry - ay * rx) - (wx * cy - wy * cx)
-        dp = (fx * (pos[j, 0] - ppos[i, 0]) + fy * (pos[j, 1] - ppos[i, 1])
-              + fz * (pos[j, 2] - ppos[i, 2]))
+        fx, fy, fz = frame_acceleration(0.5 * (pos[j, 0] + ppos[i, 0]) - g_eff[9],
+                                        0.5 * (pos[j, 1] + ppos[i, 1]) - g_eff[10],
+                                        0.5 * (pos[j, 2] + ppos[i, 2]) - g_eff[11],
+                                        g_eff[3], g_eff[4], g_eff[5], g_eff[6], g_eff[7], g_eff[8])
+        dp = ((g_eff[0] + fx) * (pos[j, 0] - ppos[i, 0]) + (g_eff[1] + fy) * (pos[j, 1] - ppos[i, 1])
+              + (g_eff[2] + fz) * (pos[j, 2] - ppos[i, 2]))
     sign = -1.0 if nref % 2 == 1 else 1.0
     for a in range(3):
         u_vis[j, a] = sign * pvel[i, a] if no_slip else u_fs[j, a]

@@ -22,7 +22,8 @@ from ..kernels import wendland_w
 from ..neighbors import build_neighbour_list_split, compact_neighbour_list
 from ..rates import (J_GR, J_MT, J_ND, J_P, J_RHO, J_S, J_U, J_UV, J_VOL, J_X, NJ, loop_a2_shifting,
                      loop_a_gradients, loop_b_rates, loop_constants, mark_surface_vicinity)
-from ..walls import copy_ghost_lambda, generate_ghosts, ghost_fields_row, ghost_state_row
+from ..walls import (copy_ghost_lambda, frame_acceleration, generate_ghosts, ghost_fields_row,
+                     ghost_state_row)
 
 
 @nb.njit(cache=True, inline="always")
@@ -429,13 +430,9 @@ def frame_rotation_terms(nf, pos, vel, mass, omega, alpha, pivot, acc, part):
         lo, hi = blk * nf // dg.N_BLOCKS, (blk + 1) * nf // dg.N_BLOCKS
         sx = sy = sz = pw = 0.0
         for i in range(lo, hi):
-            rx, ry, rz = pos[i, 0] - pivot[0], pos[i, 1] - pivot[1], pos[i, 2] - pivot[2]
+            fx, fy, fz = frame_acceleration(pos[i, 0] - pivot[0], pos[i, 1] - pivot[1],
+                                            pos[i, 2] - pivot[2], wx, wy, wz, ax, ay, az)
             ux, uy, uz = vel[i, 0], vel[i, 1], vel[i, 2]
-            # omega x r'
-            cx, cy, cz = wy * rz - wz * ry, wz * rx - wx * rz, wx * ry - wy * rx
-            fx = -(ay * rz - az * ry) - (wy * cz - wz * cy)
-            fy = -(az * rx - ax * rz) - (wz * cx - wx * cz)
-            fz = -(ax * ry - ay * rx) - (wx * cy - wy * cx)
             m = mass[i]
             pw += m * (ux * fx + uy * fy + uz * fz)
             fx -= 2.0 * (wy * uz - wz * uy)

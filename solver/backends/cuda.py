@@ -474,8 +474,10 @@ class CudaBackend:
         return pos, vel, rho, mass
 
     # -- one stage ---------------------------------------------------------------------------
-    def rates(self, t, pos, vel, rho, mass, body, a_tank, stage, full=True):
-        """One RK stage (see CpuBackend.rates); returns the stage sums (host array)."""
+    def rates(self, t, pos, vel, rho, mass, body, a_tank, stage, full=True, rotation=None):
+        """One RK stage (see CpuBackend.rates); returns the stage sums (host array). A rotating
+        tank (``rotation``) is not implemented here: Solver refuses it before the first stage."""
+        assert rotation is None, "the cuda backend has no rotating-frame terms"
         K, cu = self.K, self.cuda
         pos, vel, rho, mass = self._device_state(pos, vel, rho, mass)
         nf = pos.shape[0]
