@@ -408,9 +408,7 @@ def pool_case(rows):
     out["regime_counts"] = _counts(regimes, ("planar", "swirling", "irregular", "undetermined"))
     out.update(pool_transient(done))
     for key in sorted({k for r in done for k in r if k.startswith("probe_")}):
-        vals = [r.get(key) for r in done]
-        vals = [v for v in vals if v is not None and np.isfinite(v)]
-        out[key] = float(np.mean(vals)) if vals else math.nan
+        out[key] = an.ensemble_stats([r.get(key) for r in done])["mean"]
     not_qp = [str(r.get("realization", 0)) for r in done if not r.get("quasi_periodic", True)]
     out["quasi_periodic"] = not not_qp
     notes = [r["note"] for r in rows if r.get("note")]
@@ -430,15 +428,12 @@ def pool_transient(done):
     out = {}
     reached = []
     for name in ("I", "II", "III", "IV"):
-        vals = [r.get(f"t_{name}_T") for r in done]
-        vals = [v for v in vals if v is not None and np.isfinite(v)]
-        out[f"t_{name}_T"] = float(np.mean(vals)) if vals else math.nan
-        reached.append(f"{name} {len(vals)}")
+        st = an.ensemble_stats([r.get(f"t_{name}_T") for r in done])
+        out[f"t_{name}_T"] = st["mean"]
+        reached.append(f"{name} {st['n']}")
     out["stages_reached"] = ", ".join(reached) + f" of {len(done)}" if done else ""
     for key in ("orbit_height", "swirl_growth_per_T"):
-        vals = [r.get(key) for r in done]
-        vals = [v for v in vals if v is not None and np.isfinite(v)]
-        out[key] = float(np.mean(vals)) if vals else math.nan
+        out[key] = an.ensemble_stats([r.get(key) for r in done])["mean"]
     agree = [r.get("orbit_senses_agree", "") for r in done]
     out["orbit_senses_agree"] = ", ".join(f"{w} {agree.count(k)}" for k, w in
                                           (("yes", "agree"), ("no", "disagree")) if agree.count(k))

@@ -306,6 +306,12 @@ class Case:
     motion: dict | None = None
 
     @property
+    def moving(self):
+        """Whether the tank moves or the liquid starts disturbed (harmonic forcing, a motion
+        table, an initial wave): the run-up estimate and the cost model's slosh factor."""
+        return self.amplitude > 0 or bool(self.initial_wave) or self.motion is not None
+
+    @property
     def transverse_seed(self):
         """The transverse perturbation of this realization: eps (1 + REALIZATION_STEP k)."""
         return self.transverse_perturbation * (1.0 + REALIZATION_STEP * self.realization)
@@ -474,7 +480,7 @@ def resolve(raw: dict) -> Case:
             _fail("forcing.amplitude", forcing["amplitude"], "allowed: 0 (or absent) with a "
                   "motion table: the table replaces the harmonic forcing")
         try:
-            motion = resolve_motion(raw["motion"], None, (L, W, D), end_time)
+            motion = resolve_motion(raw["motion"], (L, W, D), end_time)
         except MotionError as exc:
             raise CaseError(str(exc)) from None
 
@@ -620,8 +626,7 @@ def _derive(case: Case, sigma1: float, T1: float) -> None:
         dec["turbulence"] = f"{case.turbulence} set by the user (Re = {re_num:.4g})"
     # Roof (issue 6): ghosts are made only for particles within 2h + skin of a wall, so the roof
     # costs nothing until the liquid gets there; the run-up estimate says whether it will.
-    runup = (H + case.u_max ** 2 / (2 * G) if case.amplitude > 0 or case.initial_wave
-             or case.motion is not None else H)
+    runup = H + case.u_max ** 2 / (2 * G) if case.moving else H
     reach = neighbour_reach(2 * case.h, m["neighbour_skin"])
     dec["roof"] = (f"roof ghosts only for particles within 2h + skin = "
                    f"{reach * 1e3:.3g} mm of the roof (none until the "

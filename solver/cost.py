@@ -142,8 +142,7 @@ def estimate(case, threads=1, jobs=1, cached=None, speed=None):
     cached = kernels_cached() if cached is None else cached
     compile_s = LOAD_SECONDS if cached else COMPILE_SECONDS
     settle_s = settle * per_step
-    moving = case.amplitude > 0 or bool(case.initial_wave) or case.motion is not None
-    run_s = steps * per_step * (slosh_factor(case.resolution) if moving else 1.0)
+    run_s = steps * per_step * (slosh_factor(case.resolution) if case.moving else 1.0)
     return {"wall_s": compile_s + settle_s + run_s, "compile_s": compile_s, "settle_s": settle_s,
             "run_s": run_s, "settle_steps": settle, "steps": steps,
             "memory_mb": MEMORY_BASE_MB + MEMORY_PER_PARTICLE_MB * n * support_factor(
@@ -167,8 +166,7 @@ def gpu_estimate(case, fps=None):
     [MB] (the host keeps the state and builds the neighbour lists: as a cpu run)."""
     fps = fps or GPU_FLUID_PARTICLE_STEPS_PER_S
     settle, steps = step_counts(case)
-    moving = case.amplitude > 0 or bool(case.initial_wave) or case.motion is not None
-    run_s = steps * case.n_fluid / fps * (slosh_factor(case.resolution) if moving else 1.0)
+    run_s = steps * case.n_fluid / fps * (slosh_factor(case.resolution) if case.moving else 1.0)
     est = estimate(case, 1, jobs=1, cached=False, speed=1.0)
     return {"wall_s": GPU_COMPILE_SECONDS + settle * case.n_fluid / fps + run_s,
             "memory_mb": est["memory_mb"], "fps": fps}

@@ -283,7 +283,7 @@ class TabulatedMotion:
         return float(self.nodes[i]) if i < len(self.nodes) else math.inf
 
 
-def resolve_motion(section, base_dir, tank, end_time):
+def resolve_motion(section, tank, end_time):
     """The case's ``motion`` section validated: {file (absolute), sha256, columns, interpolation,
     pivot, t_end}; raises MotionError naming the key."""
     from .case import _check_mapping  # noqa: PLC0415 (case imports this module lazily)
@@ -296,7 +296,7 @@ def resolve_motion(section, base_dir, tank, end_time):
     f = section["file"]
     if not isinstance(f, str) or not f:
         raise MotionError(f"case key 'motion.file': {f!r} (allowed: a path to a CSV file)")
-    path = f if os.path.isabs(f) else os.path.normpath(os.path.join(base_dir or ".", f))
+    path = os.path.normpath(f)  # case.load_raw made it relative to the case file; else the cwd
     interp = section.get("interpolation", "cubic")
     if interp not in INTERPOLATIONS:
         raise MotionError(f"case key 'motion.interpolation': {interp!r} (allowed: "

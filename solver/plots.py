@@ -323,14 +323,15 @@ def _frame(ax, case, labels=True):
         ax.set_zticklabels([])
 
 
-def draw_height_surface(ax, pos, case, vmax=None):
+def draw_height_surface(ax, pos, case, vmax=None, field=None):
     """The reconstructed free surface (solver.surface: the gauges' column rule on the lattice's
-    columns) as a shaded surface coloured by the elevation above the still level, inside the
-    tank outline. Dry columns are drawn at the floor. Returns (elevation limit used, field)."""
+    columns; ``field`` = its (xs, ys, heights) where already computed) as a shaded surface
+    coloured by the elevation above the still level, inside the tank outline. Dry columns are
+    drawn at the floor. Returns (elevation limit used, heights)."""
     from matplotlib.colors import LightSource
 
     from .surface import case_height_field
-    xs, ys, hf = case_height_field(pos, case)
+    xs, ys, hf = field if field is not None else case_height_field(pos, case)
     z = np.where(np.isfinite(hf), hf, 0.0)
     eta = z - case["depth"]
     lim = vmax if vmax else max(float(np.max(np.abs(eta))), 1e-6)
@@ -369,12 +370,11 @@ def free_surface_panels(panels, instants, liquids, path):
     free surface in each (``panels[(instant, liquid)]`` = (pos, case, title) or None: 'not
     reached'); one colour scale for the whole figure (the largest elevation drawn)."""
     from .surface import case_height_field
+    fields = {k: case_height_field(v[0], v[1]) for k, v in panels.items() if v is not None}
     lim = 1e-6
-    for v in panels.values():
-        if v is not None:
-            _, _, hf = case_height_field(v[0], v[1])
-            lim = max(lim, float(np.nanmax(np.abs(hf - v[1]["depth"]))) if np.isfinite(hf).any()
-                      else 0.0)
+    for k, (_, _, hf) in fields.items():
+        if np.isfinite(hf).any():
+            lim = max(lim, float(np.nanmax(np.abs(hf - panels[k][1]["depth"]))))
     fig = plt.figure(figsize=(3.1 * len(liquids), 2.6 * len(instants)))
     for r, inst in enumerate(instants):
         for c, liquid in enumerate(liquids):
@@ -386,7 +386,7 @@ def free_surface_panels(panels, instants, liquids, path):
                 ax.text2D(0.5, 0.5, f"{LABEL.get(liquid, liquid)}\nt = {inst:g} T\nnot reached",
                           transform=ax.transAxes, ha="center", va="center", fontsize=8)
                 continue
-            draw_height_surface(ax, v[0], v[1], vmax=lim)
+            draw_height_surface(ax, v[0], v[1], vmax=lim, field=fields[(inst, liquid)])
             _frame(ax, v[1], labels=False)
             ax.set_title(v[2], fontsize=8)
     sm = plt.cm.ScalarMappable(cmap="coolwarm", norm=plt.Normalize(-lim, lim))

@@ -2,10 +2,10 @@
 the tank floor, for pictures like the seed paper's Fig. 3 (docs/campaign.md, "Free-surface
 pictures").
 
-The rule is the column rule of the wave gauges (``diagnostics.gauge_elevation``), applied on a
-grid: the height at a node (x, y) is the z of the highest fluid particle within one lattice
-spacing of the node along x and along y, plus dz/2 (the top layer of a lattice sits half a
-spacing below the surface it represents). A gauge at a node reads the same number.
+The rule is the column rule of the wave gauges, on a grid (``diagnostics.gauge_elevation`` is
+this function at one node): the height at a node (x, y) is the z of the highest fluid particle
+within one lattice spacing of the node along x and along y, plus dz/2 (the top layer of a lattice
+sits half a spacing below the surface it represents).
 
 Resolution and limits: one lattice spacing horizontally (the window is 2 dx wide), dz/2
 vertically on a flat surface; on a slope s the window's highest particle is up to s dx above the
