@@ -209,13 +209,68 @@ def set_by_path(raw: dict, assignment: str) -> None:
     node[parts[-1]] = value
 
 
-def load_raw(path: str, overrides=()) -> dict:
-    """Read a case file (safe YAML) and apply ``--set`` overrides."""
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """Safe YAML that refuses a key given twice in one mapping (PyYAML keeps the last silently)."""
+
+
+def _unique_mapping(loader, node, deep=False):
+    loader.flatten_mapping(node)
+    seen = {}
+    for key_node, _ in node.value:
+        key = loader.construct_object(key_node, deep=deep)
+        try:
+            hash(key)
+        except TypeError:
+            continue  # (the default constructor reports it)
+        if key in seen:
+            raise CaseError(f"key '{key}' appears twice in one mapping (lines {seen[key] + 1} and "
+                            f"{key_node.start_mark.line + 1}); allowed: each key once")
+        seen[key] = key_node.start_mark.line
+    return loader.construct_mapping(node, deep=deep)
+
+
+_UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _unique_mapping)
+
+
+NAME_PATTERN = re.compile(r"[A-Za-z0-9_.-]+")
+
+
+def _case_name(name):
+    """A case name is a plain file-name stem: it names files and must not steer where they go."""
+    if (not isinstance(name, str) or not NAME_PATTERN.fullmatch(name) or set(name) == {"."}
+            or len(name) > 200):
+        _fail("name", name, "allowed: a plain file-name stem of letters, digits, _ . - (at most "
+                            "200 characters, not only dots)")
+    return name
+
+
+def read_text_file(path, what):
+    """The UTF-8 text of ``path``; CaseError (one line) for a folder, a missing, unreadable,
+    binary or non-UTF-8 file."""
+    if os.path.isdir(path):
+        raise CaseError(f"{what} '{path}': is a folder, expected a file")
     try:
-        with open(path, encoding="utf-8") as fh:
-            raw = yaml.safe_load(fh)
+        with open(path, "rb") as fh:
+            data = fh.read()
     except FileNotFoundError:
-        raise CaseError(f"case file '{path}': not found") from None
+        raise CaseError(f"{what} '{path}': not found") from None
+    except OSError as exc:
+        raise CaseError(f"{what} '{path}': cannot be read ({exc.strerror})") from None
+    if b"\x00" in data:
+        raise CaseError(f"{what} '{path}': binary content (NUL bytes), expected a UTF-8 text file")
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise CaseError(f"{what} '{path}': not UTF-8 text (byte {exc.start}); save it as UTF-8")
+
+
+def load_raw(path: str, overrides=()) -> dict:
+    """Read a case file (safe YAML, each key once) and apply ``--set`` overrides."""
+    text = read_text_file(path, "case file")
+    try:
+        raw = yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 (a SafeLoader subclass)
+    except CaseError as exc:
+        raise CaseError(f"case file '{path}': {exc}") from None
     except yaml.YAMLError as exc:
         line = str(exc).replace("\n", " ")
         raise CaseError(f"case file '{path}': not valid YAML ({line})") from None
@@ -485,7 +540,7 @@ def resolve(raw: dict) -> Case:
             raise CaseError(str(exc)) from None
 
     case = Case(
-        name=str(raw.get("name", liquid_name)), length=L, width=W, height=D, depth=float(H),
+        name=_case_name(raw.get("name", liquid_name)), length=L, width=W, height=D, depth=float(H),
         liquid_name=liquid_name, rho0=float(rho0), nu=float(nu),
         amplitude=float(forcing["amplitude"]), period=float(period),
         ramp_periods=float(forcing["ramp_periods"]),

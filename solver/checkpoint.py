@@ -1,8 +1,13 @@
-"""Checkpoints (issue 5): the complete integrator and time-loop state, written atomically.
+"""Checkpoints: the complete integrator and time-loop state, written atomically and verified.
 
-A checkpoint ``OUT.h5.ckpt`` is a small HDF5 file written to ``OUT.h5.ckpt.tmp`` and renamed
-over the previous one (``os.replace`` is atomic on POSIX), so a kill at any moment leaves either
-the old or the new checkpoint, never a torn one.  It holds everything the next step depends on:
+A checkpoint ``OUT.h5.ckpt`` is a small HDF5 file written to ``OUT.h5.ckpt.tmp``; the previous
+checkpoint is renamed to ``OUT.h5.ckpt.prev`` and the new one into place (``os.replace`` is atomic
+on POSIX), so a kill at any moment leaves at least one whole checkpoint.  Each carries a SHA-256
+of its attributes and datasets (attribute ``checksum``): ``read_checkpoint`` recomputes it and
+checks that every dataset is there, and a checkpoint that fails (truncated, overwritten, a
+dataset missing) raises ``CheckpointDamaged``; the time loop then moves it aside to
+``OUT.h5.ckpt.damaged`` and falls back to the previous one.  It holds everything the next step
+depends on:
 
 * the particle state (positions, velocities, densities, masses), time, step, accumulated works,
   reflection count;
@@ -25,6 +30,7 @@ import h5py
 import numpy as np
 
 from . import __version__
+from .storage import OutputError, arrays_bytes, ensure_room
 
 FORMAT = 2  # 2: the inner neighbour list (inner_ref, n_inner_rebuilds)
 
@@ -56,10 +62,58 @@ def case_hash(case):
     return hashlib.sha256(yaml.safe_dump(d, sort_keys=True).encode()).hexdigest()
 
 
+REQUIRED_DATASETS = ("pos", "vel", "rho", "mass", "ref_pos", "inner_ref")
+REQUIRED_ATTRS = ("format", "solver_version", "case_hash", "t", "step", "n_reflections", "works",
+                  "threads", "n_rebuilds", "dt_limit_counts", "loop", "n_inner_rebuilds")
+
+
+def _digest(f):
+    """SHA-256 of a checkpoint's attributes (but ``checksum``) and datasets, in a fixed order."""
+    h = hashlib.sha256()
+    for k in sorted(f.attrs):
+        if k == "checksum":
+            continue
+        v = f.attrs[k]
+        h.update(k.encode())
+        h.update(v.encode() if isinstance(v, str) else np.asarray(v).tobytes())
+    names = []
+    f.visititems(lambda name, obj: names.append(name) if isinstance(obj, h5py.Dataset) else None)
+    for name in sorted(names):
+        d = f[name][()]
+        h.update(name.encode())
+        h.update(f"{d.dtype.str}{d.shape}".encode())
+        h.update(np.ascontiguousarray(d).tobytes())
+    return h.hexdigest()
+
+
+def previous_path(path):
+    return path + ".prev"
+
+
 def write_checkpoint(path, case, state, solver, loop, series, threads):
-    """Write the checkpoint atomically.  loop: dict(next_sample, n_samples, n_snapshots, E_M0,
-    wall_seconds)."""
+    """Write the checkpoint atomically (the previous one becomes ``path.prev``).  loop:
+    dict(next_sample, n_samples, n_snapshots, E_M0, wall_seconds).  Raises OutputError (the
+    previous checkpoints untouched) when it cannot be written."""
     tmp = path + ".tmp"
+    n_series = sum(len(v) for v in series.values())
+    ensure_room(tmp, arrays_bytes([state.pos, state.vel, state.rho, state.mass, solver.ref_pos,
+                                   solver.inner_ref]) + 8 * n_series + 1024 * len(series))
+    try:
+        _write(tmp, case, state, solver, loop, series, threads)
+        with h5py.File(tmp, "r+") as f:
+            f.attrs["checksum"] = _digest(f)
+    except (RuntimeError, OSError) as exc:
+        try:
+            os.remove(tmp)
+        except OSError:
+            pass
+        raise OutputError(tmp, f"write failed: {exc}") from None
+    if os.path.exists(path):
+        os.replace(path, previous_path(path))
+    os.replace(tmp, path)
+
+
+def _write(tmp, case, state, solver, loop, series, threads):
     with h5py.File(tmp, "w") as f:
         a = f.attrs
         a["format"] = FORMAT
@@ -81,20 +135,43 @@ def write_checkpoint(path, case, state, solver, loop, series, threads):
         g = f.create_group("series")
         for k, v in series.items():  # ("probes/<name>" keys: "/" would make a group)
             g.create_dataset(k.replace("/", SLASH), data=np.asarray(v, dtype=np.float64))
-    os.replace(tmp, path)
 
 
 class CheckpointFormatError(OSError):
     """A checkpoint written by a solver with another checkpoint format."""
 
 
+class CheckpointDamaged(OSError):
+    """A checkpoint that cannot be trusted: unreadable, incomplete, or its checksum differs."""
+
+
 def read_checkpoint(path):
-    """The checkpoint as a dict (raises OSError if it cannot be read)."""
+    """The checkpoint as a dict, verified.  Raises CheckpointFormatError for another format and
+    CheckpointDamaged for a file that cannot be read or fails its checks."""
+    try:
+        return _read(path)
+    except (CheckpointFormatError, CheckpointDamaged):
+        raise
+    except Exception as exc:  # noqa: BLE001 (h5py raises OSError, KeyError, ValueError, ...)
+        raise CheckpointDamaged(f"checkpoint '{path}' cannot be read ({type(exc).__name__}: "
+                                f"{exc})") from None
+
+
+def _read(path):
     with h5py.File(path, "r") as f:
         a = f.attrs
+        if "format" not in a:
+            raise CheckpointDamaged(f"checkpoint '{path}' has no format attribute")
         if int(a["format"]) != FORMAT:
             raise CheckpointFormatError(f"checkpoint '{path}' has format {a['format']} (this solver "
                                         f"reads {FORMAT})")
+        lacks = ([k for k in REQUIRED_ATTRS if k not in a]
+                 + [k for k in (*REQUIRED_DATASETS, "series") if k not in f])
+        if lacks:
+            raise CheckpointDamaged(f"checkpoint '{path}' lacks {', '.join(lacks)}")
+        if "checksum" in a and str(a["checksum"]) != _digest(f):  # (older writers had none)
+            raise CheckpointDamaged(f"checkpoint '{path}': checksum mismatch (the file was "
+                                    "changed or damaged after it was written)")
         out = {
             "case_hash": str(a["case_hash"]), "t": float(a["t"]), "step": int(a["step"]),
             "n_reflections": int(a["n_reflections"]), "works": json.loads(a["works"]),

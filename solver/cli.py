@@ -45,6 +45,9 @@ def _parser():
                    help="ignore (delete) a checkpoint of an earlier attempt and start from t = 0")
     r.add_argument("--overwrite", action="store_true",
                    help="replace an existing output file (otherwise the run refuses to start)")
+    r.add_argument("--max-memory", metavar="SIZE", default=None,
+                   help="memory the run may use, e.g. 2000M or 64G (default: what the machine has "
+                        "available now); a case whose estimated peak is larger is refused")
     g = r.add_mutually_exclusive_group()
     g.add_argument("--settle-cache", metavar="DIR", default=None,
                    help="folder of cached settled states (default: $SPH_SLOSH_SETTLE_CACHE or "
@@ -123,13 +126,32 @@ def _check_output_path(path, case=None, overwrite=False):
 
 
 def estimated_output_bytes(case):
-    """Rough size of the output file plus one checkpoint [bytes]."""
-    from .simulation import snapshot_times
+    """Rough size of the output file plus two checkpoints [bytes] (counted, nothing listed)."""
+    from .simulation import sample_count, snapshot_count
     n = case.n_fluid
-    samples = case.end_time / (case.output["sample_every_periods"] * case.period) + 2
-    n_snap = len(snapshot_times(case)[0])
-    series = 70 * 8 * samples
-    return int(2 * series + n_snap * n * 9 * 8 + n * 11 * 8 + 1e6)
+    series = 80 * 8 * sample_count(case)
+    return int(3 * series + snapshot_count(case) * n * 9 * 8 + 2 * n * 11 * 8 + 1e6)
+
+
+def _check_memory(case, threads, max_memory):
+    """Refuse (CaseError -> exit 2) a run whose estimated peak memory exceeds what it may use."""
+    from .cost import available_memory_mb, memory_mb, parse_memory
+    need = memory_mb(case)
+    if max_memory is not None:
+        try:
+            limit, what = parse_memory(max_memory), "--max-memory"
+        except ValueError as exc:
+            raise CaseError(str(exc)) from None
+    else:
+        limit, what = available_memory_mb(), "available on this machine"
+        if limit is None:
+            return need
+    if need > limit:
+        raise CaseError(f"memory: the run needs about {need:,.0f} MB at its peak (N = "
+                        f"{case.resolution}, {case.n_fluid:,} fluid particles), {limit:,.0f} MB "
+                        f"{'allowed by' if max_memory is not None else 'are'} {what}; lower "
+                        "the resolution, or pass --max-memory SIZE if the estimate is wrong here")
+    return need
 
 
 def _set_threads(threads):
@@ -147,27 +169,33 @@ def _set_threads(threads):
 def info_text(case, threads=1, jobs=1):
     from .cost import estimate, format_seconds
     from .initial import lattice
-    from .simulation import case_warnings, settling_time, snapshot_cadence, snapshot_times
+    from .simulation import case_warnings, settling_time, snapshot_cadence
     from .walls import generate_ghosts
     import numpy as np
 
     from .discretisation import Discretisation
+    from .simulation import sample_count, snapshot_count
     disc = Discretisation.of(case)
-    pos, _ = lattice(case)
     two_h = disc.two_h
-    parent, _ = generate_ghosts(pos, np.array(disc.bounds), disc.reach)
+    if case.n_fluid <= INFO_LATTICE_MAX:  # the ghost count of the lattice itself
+        pos, _ = lattice(case)
+        ghosts = f"~{generate_ghosts(pos, np.array(disc.bounds), disc.reach)[0].shape[0]}"
+    else:  # too large to build here: the layers' volume
+        lay = math.ceil(disc.reach / case.dx)
+        ghosts = (f"~{case.n_fluid * ((case.nx + 2 * lay) * (case.ny + 2 * lay) * (case.nz + lay) / max(case.n_fluid, 1) - 1):.3g}"
+                  " (estimated)")
     m = case.model
     dt_ac = disc.dt_acoustic
     dt_visc = disc.dt_viscous(case.nu)
     dt = min(dt_ac, dt_visc)
     est = estimate(case, threads, jobs)
-    snaps = snapshot_times(case)[0]
+    n_snaps = snapshot_count(case)
     cadence = snapshot_cadence(case)
     lines = [
         f"case           {case.name}: {case.liquid_name} (rho0 = {case.rho0} kg/m^3, nu = {case.nu:.4g} m^2/s)",
         f"tank           L x W x D = {case.length} x {case.width} x {case.height} m, fill H = {case.depth} m",
         f"resolution     N = H/dz = {case.resolution}: lattice {case.nx} x {case.ny} x {case.nz} = "
-        f"{case.n_fluid} fluid particles, ~{parent.shape[0]} ghosts at t = 0",
+        f"{case.n_fluid} fluid particles, {ghosts} ghosts at t = 0",
         f"spacing        dx = V0^(1/3) = {case.dx * 1e3:.3f} mm (dx_h = {case.dx_h * 1e3:.3f}, "
         f"dy_h = {case.dy_h * 1e3:.3f}, dz = {case.dz * 1e3:.3f} mm)",
         f"kernel         Wendland C2, 2h = {m['kernel_support']:g} dx = {two_h * 1e3:.3f} mm",
@@ -186,9 +214,10 @@ def info_text(case, threads=1, jobs=1):
         f"Reynolds       Re = sqrt(gH) H / nu = {case.reynolds:.4g}",
         f"boundary layer Stokes sqrt(2 nu/sigma1) = {case.stokes_layer * 1e3:.3f} mm "
         f"= {case.stokes_layer / case.dx:.3f} dx",
-        f"snapshots      {len(snaps)} ("
+        f"snapshots      {'<= ' if n_snaps > 1 else ''}{n_snaps} ("
         + (f"every {cadence / case.period:.4g} T, " if cadence else "")
-        + f"the final state included), {len(snaps) * case.n_fluid * 72 / 1e6:.3g} MB",
+        + f"the final state included), {n_snaps * case.n_fluid * 72 / 1e6:.3g} MB; "
+        f"{sample_count(case)} samples; output + checkpoints ~{estimated_output_bytes(case) / 1e6:.3g} MB",
     ]
     for pr in case.output["probes"]:
         where = (f"x = {pr['x']:.4g}, y = {pr['y']:.4g} m (height of the free surface, column "
@@ -223,10 +252,17 @@ def info_text(case, threads=1, jobs=1):
         lines.append(f"cuda estimate       ~{format_seconds(g['wall_s'])} on one GPU at an assumed "
                      f"{g['fps']:.3g} fluid-particle steps/s (not measured yet: "
                      "benchmarks/gpu_check.sh measures it; docs/backends.md)")
-    lines.append(f"memory estimate     ~{est['memory_mb']:.0f} MB peak")
+    from .cost import available_memory_mb
+    avail = available_memory_mb()
+    lines.append(f"memory estimate     ~{est['memory_mb']:,.0f} MB peak"
+                 + (f" ({avail:,.0f} MB available here" + (": 'run' would refuse it, see "
+                    "--max-memory)" if est["memory_mb"] > avail else ")") if avail else ""))
     for w in case_warnings(case):
         lines.append(f"warning: {w}")
     return "\n".join(lines)
+
+
+INFO_LATTICE_MAX = 2_000_000  # info builds the lattice (for the exact ghost count) up to this
 
 
 def numerical_mode_line(case):
@@ -263,6 +299,7 @@ def main(argv=None):
                 raise CaseError(f"--jobs: got {args.jobs}; allowed: an integer >= 1")
             print(info_text(case, threads, args.jobs))
             return 0
+        _check_memory(case, threads, args.max_memory)
         _check_output_path(args.output, case, overwrite=args.overwrite)
         from .backends import backend_status
         ok, why = backend_status(case.model["backend"])
@@ -270,6 +307,25 @@ def main(argv=None):
             raise CaseError(f"model.backend = {case.model['backend']}: {why}")
     except CaseError as exc:
         return _error(str(exc))
+    from .runlock import LockHeld, OutputLock
+    lock = OutputLock(args.output)
+    try:
+        lock.acquire()
+    except LockHeld as exc:
+        return _error(str(exc))
+    except OSError as exc:
+        return _error(f"output '{args.output}': cannot create its lock file {lock.path} "
+                      f"({exc.strerror})")
+    try:
+        if os.path.exists(args.output) and not args.overwrite:  # finished while we checked
+            return _error(f"output '{args.output}': exists already; pass --overwrite to replace "
+                          "it, or choose another name")
+        return _run(args, case, threads, lock)
+    finally:
+        lock.release()
+
+
+def _run(args, case, threads, lock):
     from .settle_cache import default_dir
     from .simulation import case_warnings
     for w in case_warnings(case):
@@ -280,8 +336,8 @@ def main(argv=None):
     from .integrate import SolverError
     from .simulation import Interrupted, ResumeError, StopRequest, run_case
 
-    stop = StopRequest()
-    for sig in (signal.SIGINT, signal.SIGTERM):
+    stop = StopRequest(stream=sys.stderr)
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
         signal.signal(sig, stop)
     sys.stderr.write(f"[sph-slosh] {case.name}: {case.n_fluid} fluid particles, "
                      f"{case.end_time:.4g} s simulated, "
@@ -299,8 +355,20 @@ def main(argv=None):
     except Interrupted as exc:
         return _error(f"{exc}", 128 + exc.signum)
     except OSError as exc:
-        return _error(f"I/O error while writing {args.output}: {exc}; the last checkpoint "
-                      f"({args.output}.ckpt) is kept, rerun the same command to resume", 4)
+        from .checkpoint import previous_path
+        ckpt = args.output + ".ckpt"
+        kept = [p for p in (ckpt, previous_path(ckpt)) if os.path.exists(p)]
+        then = (f"the last checkpoint ({kept[0]}) is kept: rerun the same command to resume once "
+                "there is room" if kept else "there is no checkpoint yet: rerun the same command "
+                "to start again once there is room")
+        what = str(exc) if args.output in str(exc) else f"{args.output}: {exc}"
+        _error(f"I/O error while writing {what}; {then}", 4)
+        # HDF5 cannot release a file whose writes failed without writing to it (and crashing):
+        # leave at once, the files on disk are those of the last good write
+        sys.stderr.flush()
+        sys.stdout.flush()
+        lock.release()
+        os._exit(4)
     st = result["stats"]
     sys.stderr.write(f"[sph-slosh] done: {st['steps']} steps in {st['wall_seconds']:.1f} s, "
                      f"wrote {args.output}\n")

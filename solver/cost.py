@@ -82,6 +82,75 @@ PAIR_LOOP_SHARE = 0.85
 MEMORY_NEIGHBOUR_SHARE = 0.66
 
 
+# What a run holds besides the particles: the cell grid of the neighbour search (one int64 start
+# per cell of side `reach`, twice for the ghost search) and the time series, kept as Python lists
+# of floats (~32 B a value) and once more as arrays in every checkpoint (8 B), ~80 series.
+CELL_BYTES = 16.0
+SERIES_COUNT = 80
+SERIES_VALUE_BYTES = 40.0
+
+
+def memory_mb(case):
+    """Peak memory [MB] of a run, from the case alone (nothing allocated)."""
+    from .discretisation import Discretisation
+    from .simulation import sample_count
+    d = Discretisation.of(case)
+    particles = MEMORY_PER_PARTICLE_MB * case.n_fluid * support_factor(
+        case.model["kernel_support"], MEMORY_NEIGHBOUR_SHARE)
+    r = d.reach
+    cells = ((case.length + 2 * r) / r + 1) * ((case.width + 2 * r) / r + 1) * (
+        (case.height + 2 * r) / r + 1)
+    series = sample_count(case) * SERIES_COUNT * SERIES_VALUE_BYTES
+    return MEMORY_BASE_MB + particles + (cells * CELL_BYTES + series) / 1e6
+
+
+def available_memory_mb():
+    """Memory this process may still take [MB]: MemAvailable, capped by a cgroup limit; None
+    where neither can be read."""
+    avail = None
+    try:
+        with open("/proc/meminfo", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    avail = int(line.split()[1]) / 1024.0
+                    break
+    except (OSError, ValueError, IndexError):
+        pass
+    for limit_f, used_f in (("/sys/fs/cgroup/memory.max", "/sys/fs/cgroup/memory.current"),
+                            ("/sys/fs/cgroup/memory/memory.limit_in_bytes",
+                             "/sys/fs/cgroup/memory/memory.usage_in_bytes")):
+        try:
+            with open(limit_f, encoding="ascii") as fh:
+                text = fh.read().strip()
+            if text == "max":
+                continue
+            with open(used_f, encoding="ascii") as fh:
+                used = int(fh.read().strip())
+            left = (int(text) - used) / 1e6
+            if left < 1e9:  # (a huge number means no limit)
+                avail = left if avail is None else min(avail, left)
+        except (OSError, ValueError):
+            continue
+    return avail
+
+
+def parse_memory(text):
+    """'64G', '2000M', '512MB', '1.5GB' or a number of MB -> MB."""
+    t = str(text).strip().upper().rstrip("B")
+    scale = {"K": 1e-3, "M": 1.0, "G": 1e3, "T": 1e6}
+    try:
+        if t and t[-1] in scale:
+            v = float(t[:-1]) * scale[t[-1]]
+        else:
+            v = float(t)
+    except ValueError:
+        v = -1.0
+    if not (v > 0 and math.isfinite(v)):
+        raise ValueError(f"--max-memory: got '{text}'; allowed: a size such as 2000M, 64G or a "
+                         "number of MB")
+    return v
+
+
 def support_factor(support, share=PAIR_LOOP_SHARE):
     return 1.0 + share * ((float(support) / SUPPORT_REFERENCE) ** 3 - 1.0)
 
@@ -145,8 +214,7 @@ def estimate(case, threads=1, jobs=1, cached=None, speed=None):
     run_s = steps * per_step * (slosh_factor(case.resolution) if case.moving else 1.0)
     return {"wall_s": compile_s + settle_s + run_s, "compile_s": compile_s, "settle_s": settle_s,
             "run_s": run_s, "settle_steps": settle, "steps": steps,
-            "memory_mb": MEMORY_BASE_MB + MEMORY_PER_PARTICLE_MB * n * support_factor(
-                case.model["kernel_support"], MEMORY_NEIGHBOUR_SHARE), "cached": cached,
+            "memory_mb": memory_mb(case), "cached": cached,
             "uncertainty": UNCERTAINTY, "speed_factor": factor, "speed_source": factor_source}
 
 

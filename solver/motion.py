@@ -21,6 +21,7 @@ axes (docs/model.md, "Tank motion"); they need ``cubic`` and zero angles at t = 
 from __future__ import annotations
 
 import csv
+import io
 import hashlib
 import math
 import os
@@ -43,9 +44,20 @@ def read_table(path, key="motion.file"):
     than two rows, t not starting at 0 or not increasing)."""
     if not os.path.isfile(path):
         raise MotionError(f"case key '{key}': '{path}' not found")
-    with open(path, newline="", encoding="utf-8") as fh:
-        rows = [r for r in csv.reader(fh) if r and any(c.strip() for c in r)
-                and not r[0].lstrip().startswith("#")]
+    try:
+        with open(path, "rb") as fh:
+            data = fh.read()
+        if b"\x00" in data:
+            raise UnicodeDecodeError("utf-8", data, data.index(b"\x00"), data.index(b"\x00") + 1,
+                                     "NUL byte")
+        text = data.decode("utf-8")
+    except UnicodeDecodeError:
+        raise MotionError(f"case key '{key}': '{path}' is not a UTF-8 text file (binary content "
+                          "or another encoding); allowed: a CSV table in UTF-8") from None
+    except OSError as exc:
+        raise MotionError(f"case key '{key}': '{path}' cannot be read ({exc.strerror})") from None
+    rows = [r for r in csv.reader(io.StringIO(text, newline="")) if r and any(c.strip() for c in r)
+            and not r[0].lstrip().startswith("#")]
     if not rows:
         raise MotionError(f"case key '{key}': '{path}' is empty (allowed: a header row t, x, y, "
                           "z, roll, pitch, yaw (any of them but t) and rows of numbers)")

@@ -20,6 +20,7 @@ from .diagnostics import S
 from .initial import apply_initial_wave, hydrostatic_state
 from .integrate import DT_LIMITS, INTEGRATED, Solver, SolverError, State
 from .output import PROBE_PREFIX, OutputFile, write_xdmf
+from .storage import OutputError
 
 log = logging.getLogger(__name__)
 
@@ -234,8 +235,31 @@ def snapshot_cadence(case: Case):
     return every * case.period
 
 
+MAX_SNAPSHOTS = 100_000  # more snapshots than this is an input error, whatever the disk
+
+
+def snapshot_count(case: Case):
+    """An upper bound of the number of snapshots a run writes, without listing them."""
+    o = case.output
+    step = snapshot_cadence(case)
+    cadence = int(case.end_time / step + 1e-9) + 1 if step else 0
+    return cadence + len(o["snapshot_times"]) + len(o["snapshot_periods"]) + 1
+
+
+def sample_count(case: Case):
+    """The number of time-series samples of a run."""
+    return int(case.end_time / (case.output["sample_every_periods"] * case.period) + 1e-9) + 2
+
+
 def snapshot_times(case: Case):
-    """(times within [0, end], requested times beyond the end).  The final state is always one."""
+    """(times within [0, end], requested times beyond the end).  The final state is always one.
+    Raises CaseError for more than MAX_SNAPSHOTS (an interval far too short)."""
+    from .case import CaseError
+    n = snapshot_count(case)
+    if n > MAX_SNAPSHOTS:
+        raise CaseError(f"output.snapshot_every_periods = {case.output['snapshot_every_periods']}: "
+                        f"gives {n:.3g} snapshots in {case.end_time / case.period:.4g} periods; "
+                        f"allowed: at most {MAX_SNAPSHOTS} (a larger interval, or null for none)")
     o = case.output
     times = set(o["snapshot_times"]) | {p * case.period for p in o["snapshot_periods"]}
     step = snapshot_cadence(case)
@@ -326,21 +350,44 @@ def _check(case: Case, solver: Solver, sums, dt, state: State):
 
 
 class StopRequest:
-    """Set by the CLI's signal handlers; the time loop checks it after every step."""
+    """Set by the CLI's signal handlers; the time loop checks it after every step.
 
-    def __init__(self):
+    The first signal is acknowledged at once on ``stream`` (the loop stops after the current step,
+    or after the numba compilation when the kernels are still compiling: ``compiling`` is set by
+    the loop meanwhile).  A second signal exits at once (``os._exit(128 + signum)``), without a new
+    checkpoint: the last one written is kept."""
+
+    def __init__(self, stream=None):
         self.signum = 0
+        self.stream = stream
+        self.compiling = False
 
     def __call__(self, signum, frame=None):
+        if self.signum and self.stream is not None:
+            self._say(f"second signal ({signum}): exiting now without a checkpoint (the last one "
+                      "written, if any, is kept)")
+            os._exit(128 + signum)
         self.signum = signum
+        if self.stream is not None:
+            when = ("after the compilation of the kernels" if self.compiling else
+                    "at the end of the current step")
+            self._say(f"signal {signum} received: stopping {when} (send it again to exit at once)")
+
+    def _say(self, text):
+        try:
+            self.stream.write(f"[sph-slosh] {text}\n")
+            self.stream.flush()
+        except (OSError, ValueError):
+            pass
 
 
 class Interrupted(RuntimeError):
-    """The run was stopped by a signal after writing a checkpoint."""
+    """The run was stopped by a signal (after writing a checkpoint, where it had an output)."""
 
-    def __init__(self, signum, t, step):
-        super().__init__(f"stopped by signal {signum} at t = {t:.6g} s (step {step}); "
-                         "checkpoint written, rerun the same command to resume")
+    def __init__(self, signum, t, step, checkpoint=True):
+        then = ("checkpoint written, rerun the same command to resume" if checkpoint else
+                "no checkpoint written (nothing to save yet); rerun the same command to start")
+        super().__init__(f"stopped by signal {signum} at t = {t:.6g} s (step {step}); {then}")
         self.signum = signum
 
 
@@ -382,10 +429,11 @@ class Checkpointer:
                          if self.every_sim < math.inf else math.inf)
         self.last = self.last_flush = time.perf_counter()
 
-    def write(self, state):
+    def write(self, state, flush=True):
         from .checkpoint import write_checkpoint
         loop, rec = self.loop, self.rec
-        self.out.flush()
+        if flush:
+            self.out.flush()
         write_checkpoint(self.path, self.case, state, self.solver, {
             "phase": loop.phase, "next_sample": loop.next_sample,
             "n_samples": len(rec.series.get("t", [])),
@@ -397,7 +445,7 @@ class Checkpointer:
         signum = self.stop.signum if self.stop is not None else 0
         if self.out is None:
             if signum:
-                raise Interrupted(signum, state.t, state.step)
+                raise Interrupted(signum, state.t, state.step, checkpoint=False)
             return
         now = time.perf_counter()
         if (signum or now - self.last >= self.every_wall
@@ -447,12 +495,17 @@ def _resume(case, solver, ck, partial, log_stream):
     solver.dt_limit_counts.update(ck["dt_limit_counts"])
     out = None
     if partial is not None:
+        lost = []
         try:
-            out = OutputFile.reopen(partial, loop_d["n_samples"], loop_d["n_snapshots"])
+            out = OutputFile.reopen(partial, loop_d["n_samples"], loop_d["n_snapshots"],
+                                    ck["series"])
+            lost = out.missing
             before = str(out.f.attrs.get("backend", "cpu"))
             if solver.backend.name not in before.split(","):  # resumed on another backend
                 out.set_attrs(backend=f"{before},{solver.backend.name}")
-        except (OSError, KeyError) as exc:  # partial file missing or damaged: rebuild the series
+        except OutputError:
+            raise
+        except (OSError, KeyError, ValueError) as exc:  # partial file missing or damaged
             log.warning("partial output unusable (%s): rewritten from the checkpoint; snapshots "
                         "before t = %.6g s are lost", exc, state.t)
             out = OutputFile(partial, case, _root_attrs(case, state, loop.settling_steps,
@@ -461,32 +514,67 @@ def _resume(case, solver, ck, partial, log_stream):
                 out.add_sample({key: v[k] for key, v in ck["series"].items()})
             out.flush()
             out.n_snap = loop_d["n_snapshots"]
+            lost = list(range(loop_d["n_snapshots"]))
+        if lost:
+            _record_missing(case, out, lost, log_stream)
     where = " (settling phase, before t = 0)" if loop.phase == "settling" else ""
     log_stream.write(f"[sph-slosh] resuming from the checkpoint{where} at t = {state.t:.6g} s "
                      f"({state.t / case.period:.3f} T), step {state.step}\n")
     return state, out, loop
 
 
-def _open_checkpoint(case, ckpt_path, restart, threads):
-    """The checkpoint to resume from, or None (``restart`` deletes it)."""
-    from .checkpoint import CheckpointFormatError, case_hash, read_checkpoint
-    if ckpt_path is None or not os.path.exists(ckpt_path):
+def _open_checkpoint(case, ckpt_path, restart, threads, log_stream=sys.stderr):
+    """The checkpoint to resume from, or None (``restart`` deletes it).
+
+    The checkpoint is verified first (checkpoint.read_checkpoint); a damaged one is moved aside
+    to ``<name>.damaged`` with one line on ``log_stream``, and the previous checkpoint
+    (``OUT.h5.ckpt.prev``) is tried next; with neither, the run starts from t = 0 (the settled
+    state comes from the cache where it has it)."""
+    from .checkpoint import (CheckpointDamaged, CheckpointFormatError, case_hash, previous_path,
+                             read_checkpoint)
+    if ckpt_path is None:
         return None
+    candidates = [p for p in (ckpt_path, previous_path(ckpt_path)) if os.path.exists(p)]
     if restart:
-        os.remove(ckpt_path)
+        for p in candidates:
+            os.remove(p)
         return None
-    try:
-        ck = read_checkpoint(ckpt_path)
-    except CheckpointFormatError as exc:
-        raise ResumeError(f"{exc}; rerun with --restart to start over") from None
-    if ck["case_hash"] != case_hash(case):
-        raise ResumeError(
-            f"checkpoint '{ckpt_path}' was written for a different case (the case file or "
-            "an option changed since); rerun with --restart to start over, or restore the case")
-    if ck["threads"] != threads:
-        log.warning("resuming with %d thread(s), the checkpoint was written with %d: results "
-                    "will not be bitwise equal to an uninterrupted run", threads, ck["threads"])
-    return ck
+    for i, path in enumerate(candidates):
+        try:
+            ck = read_checkpoint(path)
+        except CheckpointFormatError as exc:
+            raise ResumeError(f"{exc}; rerun with --restart to start over") from None
+        except CheckpointDamaged as exc:
+            aside = path + ".damaged"
+            os.replace(path, aside)
+            fallback = ("the previous checkpoint" if i + 1 < len(candidates) else
+                        "the start (t = 0; a cached settled state is used where there is one)")
+            log_stream.write(f"[sph-slosh] warning: {exc}; moved to {aside}, resuming from "
+                             f"{fallback}\n")
+            continue
+        if ck["case_hash"] != case_hash(case):
+            raise ResumeError(
+                f"checkpoint '{path}' was written for a different case (the case file or "
+                "an option changed since); rerun with --restart to start over, or restore the case")
+        if ck["threads"] != threads:
+            log.warning("resuming with %d thread(s), the checkpoint was written with %d: results "
+                        "will not be bitwise equal to an uninterrupted run", threads, ck["threads"])
+        return ck
+    return None
+
+
+def _record_missing(case, out, lost, log_stream):
+    """Record in the output the snapshots a damaged partial file lost (attributes
+    snapshots_missing: their count, snapshots_missing_t: their times [s])."""
+    times = snapshot_times(case)[0]
+    lost_t = [times[k] for k in lost if k < len(times)]
+    before = list(out.f.attrs.get("snapshots_missing_t", []))
+    all_t = sorted(set(before) | set(lost_t))
+    out.set_attrs(snapshots_missing=len(all_t), snapshots_missing_t=np.asarray(all_t, dtype=float))
+    log_stream.write(f"[sph-slosh] warning: {len(lost_t)} snapshot(s) lost with the damaged partial "
+                     f"file (t = {', '.join(f'{t:.6g}' for t in lost_t[:5])}"
+                     f"{' ...' if len(lost_t) > 5 else ''} s); recorded in the output as "
+                     "snapshots_missing\n")
 
 
 def run_case(case: Case, out_path=None, progress=False, snapshot_extra=False, restart=False,
@@ -510,7 +598,7 @@ def run_case(case: Case, out_path=None, progress=False, snapshot_extra=False, re
     final = partial = ckpt_path = None
     if out_path is not None:
         final, partial, ckpt_path = output_paths(out_path)
-    ck = _open_checkpoint(case, ckpt_path, restart, threads)
+    ck = _open_checkpoint(case, ckpt_path, restart, threads, log_stream)
     if ck is None:
         loop = _Loop()
         state = settling_start(case)
@@ -532,7 +620,12 @@ def run_case(case: Case, out_path=None, progress=False, snapshot_extra=False, re
     ckpt = Checkpointer(case, out, ckpt_path, solver, rec, loop, stop, threads, state.t)
     observers = (prog, ckpt)
 
+    if stop is not None:
+        stop.compiling = True  # until the first step has run (StopRequest's message)
+
     def after_step(st):
+        if stop is not None:
+            stop.compiling = False
         for obs in observers:
             obs(st)
 
@@ -577,6 +670,16 @@ def run_case(case: Case, out_path=None, progress=False, snapshot_extra=False, re
     except Interrupted as exc:
         status, reason = "interrupted", str(exc)
         raise
+    except OutputError as exc:
+        status, reason = "interrupted", f"I/O error: {exc}"
+        if out is not None and exc.path != ckpt_path + ".tmp":
+            # the partial file failed: a checkpoint (another file) may still fit and keeps the
+            # progress; where it does not, the previous checkpoint stays
+            try:
+                ckpt.write(state, flush=False)
+            except OutputError:
+                pass
+        raise
     except BaseException as exc:  # KeyboardInterrupt, MemoryError, OSError...: never complete
         status = "interrupted"
         reason = f"interrupted at t = {state.t:.6g} s (step {state.step}): {type(exc).__name__}: {exc}"
@@ -608,7 +711,7 @@ def _settling_phase(case, solver, state, loop, out, stop, threads, settle_cache,
     if cached is None:
         with cache.lock(key, stop, log_stream if progress else None) as got:
             if not got:  # a signal while waiting for another job: nothing to save yet
-                raise Interrupted(stop.signum, state.t, state.step)
+                raise Interrupted(stop.signum, state.t, state.step, checkpoint=False)
             cached = cache.load(key)  # the other job may have stored it meanwhile
             if cached is None:
                 loop.settling_steps = _run_settling(case, solver, state, prog, after_step, t_kern,
@@ -645,15 +748,20 @@ def _finish(case, solver, state, rec, loop, out, status, reason, wall, resumed, 
                       n_reflections=state.n_reflections,
                       dt_governing_limit=governing,
                       dt_limit_counts=str(dict(solver.dt_limit_counts)))
-        except OSError as exc:  # disk full while closing: keep the checkpoint, report
-            log.error("could not finalise %s: %s", partial, exc)
-            raise
+        except OutputError as exc:  # disk full while closing: keep the checkpoint, report
+            if status in ("complete", "failed"):
+                log.error("could not finalise %s: %s", partial, exc)
+                raise
+            return stats  # (the run stops on an error already; the partial file stays)
         if status in ("complete", "failed"):
-            # the run has ended: the result file appears in one rename, the checkpoint goes
+            # the run has ended: the result file appears in one rename, the checkpoint goes (the
+            # sidecar first: if it cannot be written, the checkpoint is still there to resume)
+            write_xdmf(partial, as_path=final)
             os.replace(partial, final)
-            write_xdmf(final)  # (none is written for the partial file)
-            if os.path.exists(ckpt_path):
-                os.remove(ckpt_path)
+            from .checkpoint import previous_path
+            for p in (ckpt_path, previous_path(ckpt_path)):
+                if os.path.exists(p):
+                    os.remove(p)
     return stats
 
 
