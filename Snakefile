@@ -13,7 +13,7 @@ import re
 
 from solver import __version__ as SOLVER_VERSION
 from solver.campaign import (case_raw, case_raw_spec, check_config, expand_matrix,
-                             representative_runs, run_name)
+                             representative_runs, run_name, set_aside_damaged_runs)
 
 
 include: "workflow/rules/common.smk"
@@ -62,6 +62,8 @@ for _prefix, _cfg in SUBCONFIGS.items():
         _name = _prefix.rsplit("/", 1)[-1]
         raise WorkflowError(f"invalid campaign config ({_name} section): {exc}")
     MATRICES[_prefix] = (_cfg, expand_matrix(_cfg))
+for _msg in set_aside_damaged_runs(MATRICES):  # a truncated run file is redone, not summarised
+    print(f"sph-slosh campaign: {_msg}", file=sys.stderr)
 RCONFIG = SUBCONFIGS[RR]
 INSTANTS = [x for x in config["analysis"]["surface_instants"] if x <= config["duration_periods"]]
 PY = job_python(workflow)  # the shell jobs' interpreter

@@ -29,6 +29,9 @@ STOKES_DAMPING_MIN = 0.002
 LES_MIN_REYNOLDS = 1500.0  # LES when Re = sqrt(gH) H / nu >= this (glycerin 428, castor oil 4943)
 
 
+KERNEL_SUPPORT_MIN = 1.5  # model.kernel_support [dx]: below, a particle has almost no neighbours
+
+
 class CaseError(ValueError):
     """Invalid case input (exit code 2)."""
 
@@ -256,6 +259,8 @@ def read_text_file(path, what):
         raise CaseError(f"{what} '{path}': not found") from None
     except OSError as exc:
         raise CaseError(f"{what} '{path}': cannot be read ({exc.strerror})") from None
+    if data[:2] in (b"\xff\xfe", b"\xfe\xff"):
+        raise CaseError(f"{what} '{path}': not UTF-8 text (a UTF-16 file); save it as UTF-8")
     if b"\x00" in data:
         raise CaseError(f"{what} '{path}': binary content (NUL bytes), expected a UTF-8 text file")
     try:
@@ -579,6 +584,10 @@ def _derive(case: Case, sigma1: float, T1: float) -> None:
         dec["kernel_support"] = why
     else:
         m["kernel_support"] = float(m["kernel_support"])
+        if m["kernel_support"] < KERNEL_SUPPORT_MIN:
+            _fail("model.kernel_support", m["kernel_support"],
+                  f"allowed: 'auto' or a support 2h >= {KERNEL_SUPPORT_MIN} dx (a smaller kernel "
+                  "reaches almost no neighbour: the SPH sums are meaningless)")
         e = expected_period_error(case.resolution, m["kernel_support"])
         dec["kernel_support"] = (f"2h = {m['kernel_support']:g} dx set by the user"
                                  + (f" (expected period error of mode (1,0) at N = {case.resolution}: "
