@@ -1,10 +1,11 @@
 """Command line: ``sph-slosh run CASE.yaml -o OUT.h5`` and ``sph-slosh info CASE.yaml`` (docs/case-file.md).
 
 Exit codes: 0 done; 2 invalid input (nothing written), including an output folder that cannot be
-written, too little disk space, or a checkpoint of a different case; 3 the run went unstable (the
-output file keeps the data up to the failure, with status = failed and the reason); 4 an I/O
-error during the run (disk full, ...: the last checkpoint is kept, rerun to resume); 128 + signal
-number (130 SIGINT, 143 SIGTERM) after a signal: a checkpoint was written, rerun to resume.
+written, too little disk space or memory, another run writing the same output, or a checkpoint of
+a different case; 3 the run went unstable (the output file keeps the data up to the failure, with
+status = failed and the reason); 4 an I/O error during the run (disk full, a quota, a file-size
+limit: the last checkpoint is kept, rerun to resume); 128 + signal number (129 SIGHUP, 130 SIGINT,
+143 SIGTERM) after a signal: a checkpoint was written, rerun to resume.
 """
 from __future__ import annotations
 
