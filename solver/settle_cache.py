@@ -119,8 +119,12 @@ class SettleCache:
         import h5py
         import yaml
         os.makedirs(self.folder, exist_ok=True)
+        from .storage import arrays_bytes, ensure_room
         p = self.path(key)
         tmp = f"{p}.{os.getpid()}.tmp"
+        # (an OutputError is an OSError: the caller warns and the run goes on without the cache)
+        ensure_room(tmp, arrays_bytes([state.pos, state.rho, state.mass, solver.ref_pos,
+                                       solver.inner_ref]))
         with h5py.File(tmp, "w") as f:
             f.attrs["format"] = FORMAT
             f.attrs["inputs"] = yaml.safe_dump(inputs, sort_keys=True)
