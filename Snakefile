@@ -113,6 +113,12 @@ rule all:
     default_target: True
 
 
+rule animations:
+    # one GIF per representative run (sph-slosh animate), under <results>/figures/animations
+    input:
+        expand(f"{R}/figures/animations/{{run}}.gif", run=REP_RUNS),
+
+
 rule regimes:
     # the regime map of the `regimes:` section (its own matrix, under <results>/regimes)
     input:

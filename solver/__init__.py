@@ -1,2 +1,22 @@
-"""sph-slosh: delta-LES-SPH solver for 3-D resonant viscous sloshing in box tanks."""
+"""sph-slosh: delta-LES-SPH solver for 3-D resonant viscous sloshing in box tanks.
+
+The stable Python interface (docs/api.md): ``run``, ``load``, ``RunResult``, ``CaseError``,
+``SolverError`` and ``__version__``.  They are loaded on first use, so that ``import solver``
+stays light (no numba compilation, no HDF5).
+"""
 __version__ = "0.3.0"
+
+__all__ = ["run", "load", "RunResult", "CaseError", "SolverError", "__version__"]
+
+
+def __getattr__(name):
+    if name in ("run", "load", "RunResult"):
+        from . import api
+        return getattr(api, name)
+    if name == "CaseError":
+        from .case import CaseError
+        return CaseError
+    if name == "SolverError":
+        from .integrate import SolverError
+        return SolverError
+    raise AttributeError(f"module 'solver' has no attribute '{name}'")

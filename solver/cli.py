@@ -62,6 +62,24 @@ def _parser():
     i.add_argument("--jobs", type=int, default=1,
                    help="runs sharing the machine at once, for the wall-time estimate (a campaign "
                         "runs cores / threads_per_run of them; default 1)")
+    a = sub.add_parser("animate", help="an animation of a run's free surface, one frame per snapshot",
+                       description="Write an animation of a run: one frame per snapshot, the "
+                                   "free surface reconstructed from the particles, one colour "
+                                   "scale for the whole run, the time in periods and the tank's "
+                                   "position. GIF always; MP4 where ffmpeg is installed.")
+    a.add_argument("run", help="output file of a run (.h5)")
+    a.add_argument("-o", "--output", required=True, help="animation file (.gif or .mp4)")
+    a.add_argument("--fps", type=float, default=4.0, help="frames per second (default 4)")
+    a.add_argument("--view", choices=("iso", "top", "side"), default="iso",
+                   help="iso (default), top (from above) or side (along y)")
+    a.add_argument("--dpi", type=int, default=80, help="resolution of the frames (default 80)")
+    e = sub.add_parser("export", help="a run's time series as CSV",
+                       description="Write the time series of a run as CSV, one column each, the "
+                                   "unit of each in the header. Given a folder of runs, write one "
+                                   "CSV per run into the --csv folder.")
+    e.add_argument("run", help="output file of a run (.h5), or a folder of them")
+    e.add_argument("--csv", required=True, help="CSV file (a folder when RUN is a folder)")
+    e.add_argument("--probes", action="store_true", help="add the probe series (output.probes)")
     c = sub.add_parser("calibrate", help="measure this machine's speed for the wall-time estimates",
                        description="Run the benchmark case (the paper's tank, water, N = 10, 0.2 s "
                                    "simulated, one thread; about 10 s) and store this machine's "
@@ -87,6 +105,30 @@ def _calibrate(path):
           f"factor {d['speed_factor']:.3g} against the development machine (load average "
           f"{d['load_average']:.2f}); written to {path}")
     return 0
+
+
+def _after_run(args):
+    """``animate`` and ``export``: what users reach for after a run."""
+    try:
+        if args.command == "animate":
+            from .animate import AnimationError, animate
+            try:
+                frames, size = animate(args.run, args.output, fps=args.fps, view=args.view,
+                                       dpi=args.dpi)
+            except AnimationError as exc:
+                return _error(str(exc))
+            print(f"{args.output}: {frames} frames, {size / 1e6:.2f} MB")
+            return 0
+        from .export import ExportError, export
+        try:
+            done = export(args.run, args.csv, probes=args.probes)
+        except ExportError as exc:
+            return _error(str(exc))
+        for path, rows, cols in done:
+            print(f"{path}: {rows} rows x {cols} columns")
+        return 0
+    except OSError as exc:
+        return _error(f"{args.command}: cannot write the result ({exc})", 4)
 
 
 def _error(msg, code=2):
@@ -289,6 +331,8 @@ def main(argv=None):
             return _calibrate(args.output)
         except OSError as exc:
             return _error(f"calibrate: cannot write the result ({exc})", 4)
+    if args.command in ("animate", "export"):
+        return _after_run(args)
     try:
         overrides = list(args.set)
         if getattr(args, "backend", None):

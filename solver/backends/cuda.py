@@ -50,6 +50,12 @@ def cuda_status():
         return False, (f"numba.cuda cannot be imported ({exc}); install the GPU extra: "
                        "pip install -e '.[gpu]'")
     if os.environ.get("NUMBA_ENABLE_CUDASIM") == "1":
+        if os.environ.get("NUMBA_DISABLE_JIT") != "1":
+            # the simulator runs the kernels as Python and calls the shared row functions, which
+            # are numba-compiled CPU functions: it fails inside a kernel ("can't unbox array")
+            return False, ("NUMBA_ENABLE_CUDASIM=1 (numba's CUDA simulator) also needs "
+                           "NUMBA_DISABLE_JIT=1: set both to simulate the GPU on the CPU (slow, "
+                           "for tests), or unset NUMBA_ENABLE_CUDASIM to use a real GPU")
         return True, ""
     try:
         ok = cuda.is_available()

@@ -152,3 +152,24 @@ rule convergence_report:
         "../envs/sph-slosh.yaml"
     script:
         "../scripts/convergence_report.py"
+
+
+rule animation:
+    # one frame per snapshot: the reconstructed free surface, the time in periods and the tank's
+    # position (sph-slosh animate; docs/campaign.md "Animations")
+    input:
+        f"{R}/runs/{{run}}.h5",
+    output:
+        report(f"{R}/figures/animations/{{run}}.gif", caption="../report/animation.rst",
+               category="Animations"),
+    log:
+        f"{R}/logs/animation/{{run}}.log",
+    params:
+        py=PY,
+        src=SRC,
+    localrule: True
+    conda:
+        "../envs/sph-slosh.yaml"
+    shell:
+        "PYTHONPATH={params.src:q}${{PYTHONPATH:+:$PYTHONPATH}} {params.py} -m solver animate"
+        " {input:q} -o {output:q} > {log:q} 2>&1"
