@@ -21,9 +21,7 @@ import statistics
 import sys
 import time
 
-os.environ.setdefault("OMP_WAIT_POLICY", "passive")
-
-import numba  # noqa: E402
+import numba  # noqa: E402  (numba starts its threads on the first parallel call, not here)
 
 from solver.case import resolve  # noqa: E402
 from solver.simulation import run_case  # noqa: E402
@@ -74,8 +72,21 @@ def timed(case):
     return wall, r
 
 
+# Floating-point operations per pair interaction, counted from the source of the pair loops
+# (solver/rates.py; an FMA counts 2, sqrt, max and a division 1 each): loop A (loop_a_row) 78,
+# loop B (_loop_b_pairs, a fluid pair) 137; the bytes each pair reads of its neighbour's row:
+# loop A 8 of the 20 columns, loop B all 20, plus the 8-byte index (docs/performance.md).
+FLOPS_PER_PAIR = {"loop_a_gradients": 78, "loop_b_rates": 137}
+ROW_COLUMNS = {"loop_a_gradients": 8, "loop_b_rates": 20}
+# the kernels that run as numba parallel regions (prange); the rest of a step is serial
+PARALLEL = {"loop_a_gradients", "loop_a2_shifting", "mark_surface_vicinity", "loop_b_rates",
+            "_load_stage", "_finish_rows", "copy_ghost_lambda", "compact_neighbour_list",
+            "_axpy_state", "_accumulate", "_accumulate_next", "stage_sums"}
+
+
 def profile(case):
-    """Wall time per kernel over one run, by wrapping the solver's kernels."""
+    """Wall time per kernel over one run, by wrapping the solver's kernels; the serial share of
+    the wall time (outside the parallel kernels), the pairs per stage and the pair loops' rates."""
     from solver.backends import cpu
 
     totals = {}
@@ -113,6 +124,25 @@ def profile(case):
         acc += t
         print(f"  {name:24s} {t:8.3f} s  {100 * t / wall:5.1f} %")
     print(f"  {'(python, other)':24s} {wall - acc:8.3f} s  {100 * (wall - acc) / wall:5.1f} %")
+    par = sum(t for k, t in totals.items() if k in PARALLEL)
+    print(f"serial share (outside the parallel kernels): {100 * (wall - par) / wall:.1f} % of the "
+          f"wall time on {numba.get_num_threads()} thread(s)")
+    be = r["solver"].backend
+    pairs = int((be.cend - be.start[:be.nf]).sum())
+    stages = 4 * r["stats"]["steps"] + 1
+    single = case.model["precision"] == "float32"
+    word = 4 if single else 8
+    print(f"pairs per stage (the inner list, fluid + ghost neighbours): {pairs} "
+          f"({pairs / case.n_fluid:.1f} per fluid particle)")
+    for name in ("loop_a_gradients", "loop_b_rates"):
+        t = totals.get(name, 0.0)
+        if t > 0:
+            rate = pairs * stages / t
+            gflops = rate * FLOPS_PER_PAIR[name] / 1e9
+            gbytes = rate * (ROW_COLUMNS[name] * word + 8) / 1e9
+            print(f"  {name:18s} {rate:9.3e} pairs/s  {gflops:6.2f} GFLOP/s  {gbytes:6.2f} GB/s of "
+                  f"neighbour rows read ({FLOPS_PER_PAIR[name]} flop, "
+                  f"{ROW_COLUMNS[name] * word + 8} B per pair)")
 
 
 def _rss_now_mb():
@@ -128,6 +158,8 @@ def single(N, sim_time, threads, repeat):
     """One resolution in this process (called in a fresh subprocess per N, so that the peak RSS
     is that of N alone).  Prints one JSON line."""
     import json
+    from solver.threads import decide
+    wait = decide(threads)  # the CLI's rule, before numba starts its threads
     numba.set_num_threads(threads)
     run_case(case_for(N, min(sim_time, 0.01)))  # compile / warm the cache
     case = case_for(N, sim_time)
@@ -146,7 +178,7 @@ def single(N, sim_time, threads, repeat):
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
         "rss_after_runs_mb": rss_mid, "rebuilds": r["stats"]["n_rebuilds"],
         "inner_rebuilds": r["stats"]["n_inner_rebuilds"], "backend": BACKEND,
-        "gpu_peak_mb": GPU_PEAK[0], "load": os.getloadavg()[0]}))
+        "gpu_peak_mb": GPU_PEAK[0], "load": os.getloadavg()[0], "wait": wait}))
 
 
 def main(argv=None):
@@ -175,7 +207,6 @@ def main(argv=None):
     if args.single is not None:
         single(args.single, args.time, args.threads, args.repeat)
         return
-    numba.set_num_threads(args.threads)
     print(f"backend {args.backend}, threads {args.threads} (layer {numba.config.THREADING_LAYER}, OMP_WAIT_POLICY="
           f"{os.environ.get('OMP_WAIT_POLICY')}), precision {case_for(10, 0.1).model['precision']}, "
           f"cpus {os.cpu_count()}, "
@@ -196,8 +227,11 @@ def main(argv=None):
               f"{'/'.join(f'{x:.0f}' for x in d['rss_after_runs_mb']):>14} {d['load']:5.2f}"
               f"   (runs: {', '.join(f'{w:.2f}' for w in d['walls'])} s, sim {t} s"
               + (f", GPU peak {d['gpu_peak_mb']:.0f} MB" if args.backend == "cuda" else "") + ")")
+        print(f"       threads: {d['wait']}")
         sys.stdout.flush()
     if args.profile:
+        from solver.threads import decide
+        print("threads:", decide(args.threads))
         numba.set_num_threads(args.threads)
         run_case(case_for(args.N[0], 0.01))
         profile(case_for(args.N[0], args.time))

@@ -338,6 +338,10 @@ def main(argv=None):
         if getattr(args, "backend", None):
             overrides.append(f"model.backend={args.backend}")
         case = resolve(load_raw(args.case, overrides))
+        wait = None
+        if args.command == "run" and case.model["backend"] == "cpu":
+            from .threads import decide  # before numba starts its threads
+            wait = decide(args.threads)
         threads = _set_threads(args.threads)
         if args.command == "info":
             if args.jobs < 1:
@@ -365,12 +369,12 @@ def main(argv=None):
         if os.path.exists(args.output) and not args.overwrite:  # finished while we checked
             return _error(f"output '{args.output}': exists already; pass --overwrite to replace "
                           "it, or choose another name")
-        return _run(args, case, threads, lock)
+        return _run(args, case, threads, lock, wait)
     finally:
         lock.release()
 
 
-def _run(args, case, threads, lock):
+def _run(args, case, threads, lock, wait=None):
     from .settle_cache import default_dir
     from .simulation import case_warnings
     for w in case_warnings(case):
@@ -388,6 +392,8 @@ def _run(args, case, threads, lock):
                      f"{case.end_time:.4g} s simulated, "
                      + (f"{threads} thread(s)" if case.model["backend"] == "cpu" else
                         "backend cuda") + "\n")
+    if wait and threads > 1 and not args.quiet:
+        sys.stderr.write(f"[sph-slosh] threads: {wait}\n")
     try:
         result = run_case(case, out_path=args.output, progress=not args.quiet,
                           restart=args.restart, stop=stop, threads=threads,

@@ -444,3 +444,17 @@ def test_the_campaign_sets_an_unreadable_run_file_aside(tmp_path, reference):
     msgs = set_aside_damaged_runs({str(tmp_path): ({}, ["good", "cut", "absent"])})
     assert len(msgs) == 1 and "cut.h5" in msgs[0] and "redone" in msgs[0]
     assert sorted(os.listdir(runs)) == ["cut.h5.damaged", "cut.xdmf.damaged", "good.h5"]
+
+
+# -- the threads' wait policy (solver/threads.py) ----------------------------------------------
+def test_the_wait_policy_follows_the_idle_cores_and_the_user():
+    from solver.threads import decide
+    env = {}
+    assert "spin" in decide(2, env, idle=1.9) and "OMP_WAIT_POLICY" not in env
+    env = {}
+    assert "sleep" in decide(2, env, idle=0.9) and env["OMP_WAIT_POLICY"] == "passive"
+    env = {"OMP_WAIT_POLICY": "active"}
+    assert "as set in the environment" in decide(2, env, idle=0.0)
+    assert env["OMP_WAIT_POLICY"] == "active"
+    env = {}
+    assert decide(1, env, idle=0.0) == "one thread: no waiting" and env == {}
