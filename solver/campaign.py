@@ -293,6 +293,7 @@ def summarise_run(path, liquid, n, window_periods=20.0, swirl_ratio=0.3, swirl_p
     p_model = (an.dissipation_rate(t, s["E_V"], window) + an.dissipation_rate(t, s["E_V_turb"], window)
                if "E_V" in s and "E_V_turb" in s else math.nan)
     p_num = an.dissipation_rate(t, s["E_N"], window) if "E_N" in s else math.nan
+    split = dissipation_split(t, s, window, case)
     onset = an.swirl_onset(t, s["F_x"], s["F_y"], period, swirl_ratio, swirl_persist)
     direction = (an.rotation_direction(s["F_x"], s["F_y"], t, onset * period)
                  if onset is not None else "none")
@@ -329,6 +330,7 @@ def summarise_run(path, liquid, n, window_periods=20.0, swirl_ratio=0.3, swirl_p
         "P_input_W": p_in,
         "P_model_W": p_model,
         "P_numerical_W": p_num,
+        **split,
         "closure_error": an.closure_error(s["E_diss"], s["E_diss_balance"]),
         "swirl_onset_T": onset if onset is not None else math.nan,
         "swirl_direction": direction,
@@ -354,6 +356,34 @@ STAGE_COLUMNS = ("t_I_T", "t_II_T", "t_III_T", "t_IV_T",
 ORBIT_COLUMNS = ("orbit_height", "orbit_width", "orbit_lean_deg", "orbit_lean_se_deg",
                  "orbit_phase_deg", "orbit_sense_area", "orbit_sense_lean", "orbit_senses_agree",
                  "swirl_growth_per_T")
+
+
+SPLIT_COLUMNS = ("P_molecular_W", "P_eddy_W", "nu_t_over_nu", "eddy_wall_share",
+                 "molecular_wall_share", "wall_band_volume")
+
+
+def wall_band_volume(case):
+    """The fraction of the liquid's volume at rest within 2h of the floor or a side wall: what
+    the wall shares of the dissipation would be if it were spread evenly."""
+    L, W, H, two_h = (float(case[k]) for k in ("length", "width", "depth", "h"))
+    two_h *= 2.0
+    inner = max(L - 2 * two_h, 0.0) * max(W - 2 * two_h, 0.0) * max(H - two_h, 0.0)
+    return 1.0 - inner / (L * W * H)
+
+
+def dissipation_split(t, s, window, case=None):
+    """Where P_diss goes over the window: the molecular (P_V) and eddy-viscosity (P_V_turb) powers
+    [W, dissipated > 0], their ratio (the dissipation-weighted mean of nu_t / nu: both powers are
+    the same pair sums with mu and mu^T_ij), and the shares of each from the particles within 2h
+    of the floor or a side wall (E_V_wall, E_V_turb_wall; nan for runs written before these
+    series existed)."""
+    rate = lambda k: an.dissipation_rate(t, s[k], window) if k in s else math.nan  # noqa: E731
+    p_v, p_t = rate("E_V"), rate("E_V_turb")
+    p_vw, p_tw = rate("E_V_wall"), rate("E_V_turb_wall")
+    div = lambda a, b: a / b if b and np.isfinite(a) and np.isfinite(b) else math.nan  # noqa: E731
+    return {"P_molecular_W": p_v, "P_eddy_W": p_t, "nu_t_over_nu": div(p_t, p_v),
+            "eddy_wall_share": div(p_tw, p_t), "molecular_wall_share": div(p_vw, p_v),
+            "wall_band_volume": wall_band_volume(case) if case else math.nan}
 
 
 def probe_columns(path, t, window):
@@ -432,12 +462,15 @@ def pool_case(rows):
                      f"{len(done)} of {len(rows)} complete")
     for key, name in (("P_diss_W", "P_diss"), ("P_input_W", "P_input"),
                       ("P_diss_balance_W", "P_diss_balance"), ("P_model_W", "P_model"),
-                      ("P_numerical_W", "P_numerical")):
+                      ("P_numerical_W", "P_numerical"), ("P_molecular_W", "P_molecular"),
+                      ("P_eddy_W", "P_eddy")):
         st = an.ensemble_stats([r.get(key) for r in done])
         out[f"{name}_W"] = st["mean"]
         if name == "P_diss":
             out.update(P_diss_std_W=st["std"], P_diss_ci95_W=st["ci95"], P_diss_min_W=st["min"],
                        P_diss_max_W=st["max"], statistics_note=st["note"])
+    for key in ("nu_t_over_nu", "eddy_wall_share", "molecular_wall_share", "wall_band_volume"):
+        out[key] = an.ensemble_stats([r.get(key) for r in done])["mean"]
     out["closure_error"] = max((r.get("closure_error", math.nan) for r in done), default=math.nan)
     paper = out.get("P_diss_paper_W")
     out["rel_diff_paper"] = ((out["P_diss_W"] - paper) / paper
@@ -510,7 +543,9 @@ def pool_realizations(rows):
 DISSIPATION_COLUMNS = ("liquid", "N", "case", "variant", "frequency_ratio", "amplitude_ratio", "status",
                        "n_realizations", "Re", "Re_paper_printed", "P_diss_W", "P_diss_std_W",
                        "P_diss_ci95_W", "P_diss_min_W", "P_diss_max_W", "P_input_W",
-                       "P_diss_balance_W", "P_model_W", "P_numerical_W", "quasi_periodic", "closure_error", "P_diss_paper_W",
+                       "P_diss_balance_W", "P_model_W", "P_numerical_W", "P_molecular_W",
+                       "P_eddy_W", "nu_t_over_nu", "eddy_wall_share", "molecular_wall_share",
+                       "wall_band_volume", "quasi_periodic", "closure_error", "P_diss_paper_W",
                        "rel_diff_paper", "swirl_fraction", "swirl_onset_T", "swirl_onset_min_T",
                        "swirl_onset_max_T", "swirl_onset_std_T", "swirl_direction", "regime",
                        "regime_counts", "t_I_T", "t_II_T", "t_III_T", "t_IV_T", "stages_reached",

@@ -20,7 +20,10 @@ from .walls import frame_acceleration
 SUMS = ("E_K", "E_P", "E_C", "P_NF", "P_V", "P_V_turb", "P_D", "P_shift_C", "P_shift_M",
         "P_shift_g", "P_wall", "dE_K", "dE_P", "dE_C", "F_x", "F_y", "F_z", "Fg_x", "Fg_y", "Fg_z",
         "mom_x", "mom_y", "mom_z", "max_speed", "max_acc", "rho_min", "rho_max", "nu_t_max",
-        "nu_delta_max", "visc_dt_min", "x_cm", "y_cm", "z_cm", "n_outside", "finite")
+        "nu_delta_max", "visc_dt_min", "x_cm", "y_cm", "z_cm", "n_outside", "finite",
+        "P_V_wall", "P_V_turb_wall")
+# P_V_wall, P_V_turb_wall: the parts of P_V and P_V_turb of the particles within 2h of the floor
+# or a side wall (where the wall layer is, and where plain Smagorinsky is known to over-dissipate)
 S = {name: k for k, name in enumerate(SUMS)}
 # integer slots as module constants (numba freezes them at compile time)
 for _name, _k in S.items():
@@ -91,6 +94,7 @@ def _block_sums(lo, hi, pos, vel, rho, mass, shift, acc, wall_acc, drho_dt, mu_t
     finite = True
     mtot = e_k = e_p = e_c = mom_x = mom_y = mom_z = 0.0
     p_v = p_vt = p_d = p_sc = p_sm = p_sg = p_w = de_k = de_p = de_c = 0.0
+    p_v_w = p_vt_w = 0.0
     f_x = f_y = f_z = fg_x = fg_y = fg_z = x_cm = y_cm = z_cm = n_out = 0.0
     max_speed = max_acc = rho_max = nu_t_max = nu_delta_max = 0.0
     rho_min = visc_dt_min = np.inf
@@ -105,6 +109,11 @@ def _block_sums(lo, hi, pos, vel, rho, mass, shift, acc, wall_acc, drho_dt, mu_t
         mom_z += m * uz
         p_v += pow_visc[i]
         p_vt += pow_turb[i]
+        d_wall = min(pos[i, 0], bounds[0] - pos[i, 0], pos[i, 1], bounds[1] - pos[i, 1],
+                     pos[i, 2])
+        if d_wall < two_h:
+            p_v_w += pow_visc[i]
+            p_vt_w += pow_turb[i]
         p_d += pow_diff[i]
         p_sc += pow_shift_c[i]
         p_sm += pow_shift_m[i]
@@ -148,6 +157,7 @@ def _block_sums(lo, hi, pos, vel, rho, mass, shift, acc, wall_acc, drho_dt, mu_t
     out[I_E_K], out[I_E_P], out[I_E_C] = e_k, e_p, e_c
     out[I_mom_x], out[I_mom_y], out[I_mom_z] = mom_x, mom_y, mom_z
     out[I_P_V], out[I_P_V_turb], out[I_P_D] = p_v, p_vt, p_d
+    out[I_P_V_wall], out[I_P_V_turb_wall] = p_v_w, p_vt_w
     out[I_P_shift_C], out[I_P_shift_M], out[I_P_shift_g], out[I_P_wall] = p_sc, p_sm, p_sg, p_w
     out[I_dE_K], out[I_dE_P], out[I_dE_C] = de_k, de_p, de_c
     out[I_F_x], out[I_F_y], out[I_F_z] = f_x, f_y, f_z

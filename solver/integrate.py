@@ -93,7 +93,7 @@ class State:
 
 
 INTEGRATED = ("W_NF", "E_V", "E_V_turb", "E_N", "E_D", "E_shift_C", "E_shift_M", "E_shift_g",
-              "E_wall", "E_C_rate")
+              "E_wall", "E_C_rate", "E_V_wall", "E_V_turb_wall")
 
 DT_LIMITS = ("acoustic", "viscous", "force", "diffusion")
 
@@ -245,4 +245,5 @@ def _stage_powers(s):
         "W_NF": s[S["P_NF"]], "E_V": -s[S["P_V"]], "E_V_turb": -s[S["P_V_turb"]], "E_N": -p_n,
         "E_D": -s[S["P_D"]], "E_shift_C": -s[S["P_shift_C"]], "E_shift_M": -s[S["P_shift_M"]],
         "E_shift_g": -s[S["P_shift_g"]], "E_wall": -s[S["P_wall"]], "E_C_rate": s[S["dE_C"]],
+        "E_V_wall": -s[S["P_V_wall"]], "E_V_turb_wall": -s[S["P_V_turb_wall"]],
     }

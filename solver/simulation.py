@@ -134,6 +134,7 @@ class Recorder:
         row = {
             "t": state.t, "E_K": s[S["E_K"]], "E_P": s[S["E_P"]], "E_M": E_M, "E_C": s[S["E_C"]],
             "W_NF": W_NF, "P_NF": s[S["P_NF"]], "P_V": s[S["P_V"]], "P_V_turb": s[S["P_V_turb"]],
+            "P_V_wall": s[S["P_V_wall"]], "P_V_turb_wall": s[S["P_V_turb_wall"]],
             "P_N": p_n,
             "E_diss": w.get("E_V", 0.0) + w.get("E_V_turb", 0.0) + w.get("E_N", 0.0),
             "E_diss_balance": W_NF - (E_M - self.E_M0),

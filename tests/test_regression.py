@@ -33,7 +33,8 @@ RTOL_STATE = 1e-7
 ROUNDOFF = {"series/P_N_residual_error"}
 # series added after the reference was computed (the moments of issue 16): not in it
 NEW_SERIES = {f"series/{k}" for k in ("M_x", "M_y", "M_z", "M_global_x", "M_global_y",
-                                      "M_global_z")}
+                                      "M_global_z", "P_V_wall", "P_V_turb_wall", "E_V_wall",
+                                      "E_V_turb_wall")}
 
 
 @pytest.mark.parametrize("name", sorted(CASES))
