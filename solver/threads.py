@@ -3,16 +3,16 @@
 A step runs ~40 parallel regions (about 10 per RK stage).  Between two of them the worker threads
 either spin (and start the next region at once) or sleep (and must be woken by the kernel).  Both
 were measured on the 2-core development VM (paper tank, water, N = 10, 2.7 dx, 2 threads,
-benchmarks/bench.py, 2026-12-19):
+benchmarks/bench.py, 2026-12-19, wall seconds per simulated second):
 
 | machine | spin (GOMP default) | passive (sleep) | one thread |
 |---|---|---|---|
-| idle | 11.2 s per simulated s | 27.3 | 22.9 |
+| idle | 11.2-12.6 | 13.0-27.3 | 15.5-24.4 |
 | one core busy with another run | 35-55 | 23.2 | 20.9 |
 
-Waking a sleeping thread costs ~0.6 ms there (a virtual machine), so on free cores spinning is
-2.4x faster, and on a busy machine the spinning threads steal the cores from the work and it is
-the other way round.  ``decide`` therefore looks at the machine before the threads start: with as
+Waking a sleeping thread costs up to ~0.6 ms there (a virtual machine; it varied between
+sittings), so on free cores spinning is up to 2.4x faster and never slower, and on a busy machine
+the spinning threads steal the cores from the work and it is the other way round.  ``decide`` therefore looks at the machine before the threads start: with as
 many idle cores as threads, the threads spin (libgomp's default: ``GOMP_SPINCOUNT`` 300000, then
 sleep); otherwise they sleep (``OMP_WAIT_POLICY=passive``).  A policy set by the user
 (OMP_WAIT_POLICY, GOMP_SPINCOUNT, or NUMBA_THREADING_LAYER) is kept.  The choice must be made
