@@ -1,20 +1,20 @@
 #!/usr/bin/env bash
-# Runs the ablations of config/ablation_oils.yaml one at a time (one thread), most informative
-# first, so that a stopped session leaves the most useful subset. Usage: benchmarks/ablation_oils.sh
+# Runs the ablation runs of a config (default config/ablation_oils.yaml) one at a time (one
+# thread), the most informative first, so that a stopped session leaves the most useful subset.
+# usage: benchmarks/ablation_oils.sh [CONFIG] [VARIANTS...]   (variants default: all, in order)
 set -u
 cd "$(dirname "$0")/.."
-S=results_ablation/settings/summaries
-for r in r0 r1; do
-  for v in default les_off; do
-    for l in castor_oil sunflower_oil; do echo "$S/${l}_N7_v-${v}_${r}.json"; done
-  done
-done > /tmp/ablation_targets.txt
-for r in r0 r1; do for v in cs_half support_2.7; do for l in castor_oil sunflower_oil; do
-  echo "$S/${l}_N7_v-${v}_${r}.json"; done; done; done >> /tmp/ablation_targets.txt
-for r in r0 r1; do for v in default les_off; do echo "$S/water_N7_v-${v}_${r}.json"; done; done >> /tmp/ablation_targets.txt
+CFG="${1:-config/ablation_oils.yaml}"; shift || true
+VARIANTS="${*:-default les_off cs_half support_2.7}"
+RES=$(python -c "import yaml,sys; print(yaml.safe_load(open('$CFG'))['results'])")
+S=$RES/settings/summaries
+T=$(mktemp)
+for r in r0 r1; do for v in $VARIANTS; do for l in castor_oil sunflower_oil; do
+  echo "$S/${l}_N7_v-${v}_${r}.json"; done; done; done > "$T"
+for r in r0 r1; do for v in default les_off; do echo "$S/water_N7_v-${v}_${r}.json"; done; done >> "$T"
 while read -r t; do
   echo "=== $(date -u +%H:%M:%S) $t"
-  snakemake --configfile config/ablation_oils.yaml --cores 1 "$t" > /tmp/ablation_last.log 2>&1 \
-    || { echo "failed: $t"; tail -5 /tmp/ablation_last.log; }
-done < /tmp/ablation_targets.txt
+  snakemake --configfile "$CFG" --cores 1 "$t" > "$RES.last.log" 2>&1 \
+    || { echo "failed: $t"; tail -5 "$RES.last.log"; }
+done < "$T"
 echo "=== all done $(date -u +%H:%M:%S)"

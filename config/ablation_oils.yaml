@@ -1,3 +1,6 @@
+# (As run on 2026-12-19 the oils' walls were free-slip: the settings section of config/config.yaml
+# freezes them so (model_per_liquid), and Snakemake merges this file into it; the auto rule's
+# no-slip walls are config/ablation_oils_noslip.yaml.)
 # Ablations of the turbulence model and the kernel support for the oils at N = 7 (the fidelity
 # work toward Table II for the oils): `snakemake settings --configfile config/ablation_oils.yaml
 # --cores 2`. The paper's 85-period case, P_diss over the last 20 periods, two realizations per
