@@ -215,9 +215,10 @@ def run_file_problem(path):
             status = status.decode() if isinstance(status, bytes) else status
             if status not in ("complete", "failed"):
                 return f"status = {status!r}, not a finished run"
-            if "timeseries" not in f or "t" not in f["timeseries"]:
+            if "timeseries" in f and "t" in f["timeseries"]:
+                f["timeseries"]["t"][()]
+            elif status == "complete":  # (a run that failed at once may have none)
                 return "no time series"
-            f["timeseries"]["t"][()]
     except Exception as exc:  # noqa: BLE001 (h5py: OSError, KeyError, RuntimeError, ...)
         return f"cannot be read ({type(exc).__name__}: {str(exc).splitlines()[0][:120]})"
     return None

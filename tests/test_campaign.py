@@ -295,3 +295,52 @@ def test_settings_and_convergence_targets_run_their_own_matrices(tmp_path):
     assert "finest complete N = 5" in (res / "convergence" / "convergence.md").read_text()
     assert (res / "convergence" / "figures" / "convergence.png").stat().st_size > 10_000
     assert not (res / "tables").exists()  # the campaign itself did not run
+
+
+def test_snakemake_killed_9_orphan_and_rerun_never_corrupt_the_run(tmp_path):
+    """kill -9 of Snakemake leaves its solver job running (an orphan) and its directory lock.
+    The same command then refuses until `snakemake --unlock` (docs/campaign.md says so); rerun
+    while the orphan runs, the job is refused at once by the solver's output lock (naming the
+    orphan), and the orphan completes a readable file; the next rerun completes the campaign."""
+    import signal
+    import time
+
+    import h5py
+
+    shutil.copytree(os.path.join(REPO, ".test", "config"), tmp_path / "config")
+    cfg = tmp_path / "config" / "config.yaml"
+    text = cfg.read_text().replace("liquids: [water, glycerin]", "liquids: [water]")
+    text = text.replace("resolutions: [4, 5]", "resolutions: [5]")
+    text = text.replace("duration_periods: 3", "duration_periods: 6")
+    cfg.write_text(text)
+    env = dict(os.environ, OMP_WAIT_POLICY="passive")
+    cmd = [sys.executable, "-m", "snakemake", "--snakefile", SNAKEFILE, "--directory",
+           str(tmp_path), "-c1"]
+    p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
+    run = tmp_path / "results" / "runs" / "water_N5.h5"
+    partial = str(run) + ".partial"
+    t0 = time.time()
+    while not os.path.exists(partial):
+        assert time.time() - t0 < 300 and p.poll() is None, "the run never started"
+        time.sleep(0.1)
+    p.send_signal(signal.SIGKILL)  # Snakemake alone: its solver job goes on
+    p.wait(timeout=30)
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=300, env=env)
+    assert r.returncode != 0 and "--unlock" in r.stderr
+    assert subprocess.run(cmd + ["--unlock"], capture_output=True, timeout=300,
+                          env=env).returncode == 0
+    orphan_running = os.path.exists(str(run) + ".lock") and not run.exists()
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=env)
+    log = (tmp_path / "results" / "logs" / "water_N5.log").read_bytes().decode(errors="replace")
+    if orphan_running and r.returncode != 0:
+        assert "another run is writing it" in log  # the clear refusal
+    t0 = time.time()
+    while os.path.exists(str(run) + ".lock"):  # the orphan finishes
+        assert time.time() - t0 < 300
+        time.sleep(0.2)
+    r = subprocess.run(cmd + ["-q"], capture_output=True, text=True, timeout=600, env=env)
+    assert r.returncode == 0, r.stderr[-3000:]
+    with h5py.File(run, "r") as f:  # complete and readable
+        assert f.attrs["status"] == "complete" and len(f["timeseries/t"]) > 100
+    table = pd.read_csv(tmp_path / "results" / "tables" / "dissipation.csv")
+    assert table["status"].tolist() == ["complete"]
