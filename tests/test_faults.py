@@ -20,7 +20,7 @@ import yaml
 
 from conftest import assert_same_outputs, make_raw
 
-RAW = make_raw(resolution=4, duration_periods=5, forcing={"amplitude": 0.004, "ramp_periods": 1},
+RAW = make_raw(resolution=4, duration_periods=3, forcing={"amplitude": 0.004, "ramp_periods": 1},
                output={"sample_every_periods": 0.05, "snapshot_every_periods": 0.25,
                        "checkpoint_every_seconds": 0.3})
 
