@@ -30,6 +30,18 @@ def assert_same_outputs(a, b, attrs=("steps",)):
             assert fa.attrs[k] == fb.attrs[k], k
 
 
+def run_cmd(case, out, *extra):
+    """The command line of a quiet single-thread run of ``case`` into ``out``."""
+    import sys
+    return [sys.executable, "-m", "solver", "run", str(case), "-o", str(out), "--threads", "1",
+            "--quiet", *extra]
+
+
+def quiet_env():
+    """The environment of a solver subprocess: threads that sleep while they wait."""
+    return dict(os.environ, OMP_WAIT_POLICY="passive")
+
+
 def make_raw(**over):
     """A small valid case (a tank that is not the paper's), with overrides."""
     raw = {"tank": dict(SMALL_TANK), "fill_height": 0.15, "liquid": "water", "resolution": 5,

@@ -18,20 +18,14 @@ import numpy as np
 import pytest
 import yaml
 
-from conftest import assert_same_outputs, make_raw
+from conftest import assert_same_outputs, make_raw, quiet_env, run_cmd
 
 RAW = make_raw(resolution=4, duration_periods=6, forcing={"amplitude": 0.004, "ramp_periods": 1},
                output={"sample_every_periods": 0.05, "snapshot_periods": [1, 3, 5],
                        "checkpoint_every_seconds": 0.5})
 
 
-def _cmd(case, out, *extra):
-    return [sys.executable, "-m", "solver", "run", str(case), "-o", str(out), "--threads", "1",
-            "--quiet", *extra]
-
-
-def _env():
-    return dict(os.environ, OMP_WAIT_POLICY="passive")
+_cmd, _env = run_cmd, quiet_env
 
 
 @pytest.fixture(scope="module")
