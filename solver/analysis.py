@@ -87,7 +87,7 @@ def linear_forced_response(t, length, width, depth, amplitude, sigma, rho, n_mod
 
 
 # ----------------------------------------------------------------------------------------------
-# Campaign analysis (issue 4): dissipation rate, swirl onset and direction, Reynolds number.
+# Campaign analysis: dissipation rate, swirl onset and direction, Reynolds number.
 
 def window_mask(t, t_end, window):
     """Samples with t_end - window <= t <= t_end."""
@@ -205,7 +205,7 @@ def reynolds(depth, nu, g=G):
 
 
 # ----------------------------------------------------------------------------------------------
-# Grid convergence (issue 6): observed order, Richardson extrapolation, grid-convergence index
+# Grid convergence: observed order, Richardson extrapolation, grid-convergence index
 # (Roache; the three-grid procedure of Celik et al. 2008, J. Fluids Eng. 130, 078001).
 
 def observed_order(h, f, max_iter=200, tol=1e-12):
@@ -277,7 +277,7 @@ def pareto_front(cost, error):
 
 
 # ----------------------------------------------------------------------------------------------
-# Ensembles of realizations (issue 13): statistics of a small sample.
+# Ensembles of realizations: statistics of a small sample.
 
 # Two-sided 95 % quantiles of Student's t distribution, t_{0.975, nu}, nu = 1..30 (standard
 # tables); beyond 30 degrees of freedom the normal quantile 1.96 is within 2 %.
@@ -319,7 +319,7 @@ def ensemble_stats(values):
 
 
 # ----------------------------------------------------------------------------------------------
-# Regimes of the forced response (issue 13): planar, swirling, irregular.
+# Regimes of the forced response: planar, swirling, irregular.
 
 REGIME_DEFAULTS = {
     "window_periods": 20.0,   # the late window the regime is judged on (the last periods)
@@ -409,7 +409,7 @@ def quasi_periodic(p_diss, p_input, tolerance=0.1):
     return abs(p_input - p_diss) <= tolerance * abs(p_diss)
 
 
-# -- the four stages of the transient (issue 17; the seed paper's Sec. III-B) ----------------------
+# -- the four stages of the transient (the seed paper's Sec. III-B) ----------------------
 STAGE_DROP = 0.10  # a maximum of the period-mean E_M ends stage I if E_M then falls by this fraction
 STAGE_FLOOR = 0.5  # stage II ends where the mean E_M first comes within floor * drop * max (5 %)
 # of its minimum: above the 1-2 % (std) scatter of the period means on the floor of a planar run
@@ -514,7 +514,7 @@ def transient_stages(t, e_m, w_nf, fx, fy, period, drop=STAGE_DROP, swirl_ratio=
     return out
 
 
-# -- orbit geometry (issue 17; the seed paper's Fig. 5 discussion) --------------------------------
+# -- orbit geometry (the seed paper's Fig. 5 discussion) --------------------------------
 ORBIT_QUANTILE = 0.02  # the parallelogram's sides at the 2 % and 98 % quantiles (robust to impacts)
 ORBIT_MIN_HEIGHT = 0.3  # height / width below which the orbit is planar (no lean, no sense): the
 # swirl criterion's amp(F_y)/amp(F_x) (the coarse planar runs reach 0.02-0.1 from F_y noise)

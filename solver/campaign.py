@@ -1,4 +1,4 @@
-"""Campaign layer (issue 4): case files from a campaign config, run summaries and the tables.
+"""Campaign layer: case files from a campaign config, run summaries and the tables.
 
 The Snakemake workflow (Snakefile, workflow/) calls these functions through thin scripts; they are
 plain functions of files and dicts so that they can be unit tested without Snakemake.

@@ -18,9 +18,9 @@ import yaml
 from .liquids import LIQUIDS
 
 G = 9.81  # gravity [m/s^2], the value used throughout docs/model.md
-# Auto-decision thresholds (issue 6; README "Scene-adaptive model choice").
+# Auto-decision thresholds (README "Scene-adaptive model choice").
 # no-slip when the Stokes layers damp mode (1,0) by at least this damping ratio gamma_s / sigma1
-# (issue 14; docs/validation.md): water 0.092 %, sunflower oil 0.64 %, castor oil 0.93 %,
+# (docs/validation.md): water 0.092 %, sunflower oil 0.64 %, castor oil 0.93 %,
 # glycerin 3.2 % in the paper's tank.  0.2 % is about half the numerical damping ratio of the
 # finest measured setting (0.45 %, N = 12, 2h = 3.3 dx): below it the wall layers' effect is lost
 # in the numerical damping at any affordable N; above it the no-slip ghost walls reproduce the
@@ -76,7 +76,7 @@ OUTPUT_SCHEMA = {
     "progress_every_seconds": ("number", ">0", 5.0),
     "checkpoint_every_seconds": ("number", ">0", 300.0),
     "checkpoint_every_periods": ("number_or_none", ">0", None),
-    # issue 16: wave gauges and pressure probes, sampled with the time series (validate_probes)
+    # wave gauges and pressure probes, sampled with the time series (validate_probes)
     "probes": ("probes", None, []),
 }
 PROBE_KEYS = {"elevation": ("name", "type", "x", "y"), "pressure": ("name", "type", "position")}
@@ -91,7 +91,7 @@ FORCING_SCHEMA = {
     "transverse_perturbation": ("number", ">=0", 1.0e-3),
     "perturbation_periods": ("number", ">=0", 2.0),
     "realization": ("int", ">=0", 0),
-    # issue 16: x = A erf(2t/tau) sin(2 pi t / T + phase) along `direction` (x, y or degrees from x)
+    # x = A erf(2t/tau) sin(2 pi t / T + phase) along `direction` (x, y or degrees from x)
     "phase": ("number", None, 0.0),
     "direction": ("direction", None, "x"),
 }
@@ -358,10 +358,10 @@ class Case:
     period_error_expected: float = math.nan
     decisions: dict = field(default_factory=dict)
     realization: int = 0
-    # harmonic forcing (issue 16): phase [rad] and direction [deg from x] of the tank motion
+    # harmonic forcing: phase [rad] and direction [deg from x] of the tank motion
     forcing_phase: float = 0.0
     forcing_direction: float = 0.0
-    # a tabulated rigid motion (issue 16; solver/motion.py) instead of the harmonic forcing:
+    # a tabulated rigid motion (solver/motion.py) instead of the harmonic forcing:
     # {file, sha256, columns, interpolation, pivot, t_end}, or None
     motion: dict | None = None
 
@@ -574,7 +574,7 @@ def _derive(case: Case, sigma1: float, T1: float) -> None:
         _fail("model.neighbour_inner_skin", m["neighbour_inner_skin"],
               f"allowed: 0 <= neighbour_inner_skin <= neighbour_skin ({m['neighbour_skin']})")
     dec = {}
-    # Kernel support (issue 14): auto = the cheapest support whose measured period error of mode
+    # Kernel support: auto = the cheapest support whose measured period error of mode
     # (1,0) meets the target at this N (solver/support_law.py); the resolved number replaces
     # "auto" in the model mapping, so that everything downstream sees 2h/dx.
     from .discretisation import auto_diffusion_cap, neighbour_reach
@@ -644,7 +644,7 @@ def _derive(case: Case, sigma1: float, T1: float) -> None:
         case.u_max = float(m["shifting_u_max"])
         dec["shifting_u_max"] = f"U_max = {case.u_max} m/s set by the user"
 
-    # Wall condition (issue 6, rule of issue 14): no-slip where the Stokes layers on the walls and
+    # Wall condition: no-slip where the Stokes layers on the walls and
     # the bottom carry a physically significant part of the damping of mode (1,0): damping ratio
     # zeta_s = gamma_s / sigma1 >= STOKES_DAMPING_MIN (linear theory, docs/model.md §10.3).  The rule
     # does not depend on the resolution: the free-decay table shows the no-slip ghost walls giving
@@ -675,7 +675,7 @@ def _derive(case: Case, sigma1: float, T1: float) -> None:
         dec["boundary"] = (f"{case.boundary} set by the user (Stokes-layer damping ratio "
                            f"{100 * zeta_s:.3g} %, boundary layer H/sqrt(Re) = "
                            f"{delta_bl * 1e3:.3g} mm = {ratio:.3g} dx)")
-    # Turbulence (issue 6): the Smagorinsky term only where the Reynolds number calls for it.
+    # Turbulence: the Smagorinsky term only where the Reynolds number calls for it.
     if m["turbulence"] == "auto":
         case.turbulence = ("les" if re_num >= LES_MIN_REYNOLDS and m["smagorinsky_constant"] > 0
                            else "none")
@@ -688,7 +688,7 @@ def _derive(case: Case, sigma1: float, T1: float) -> None:
     else:
         case.turbulence = m["turbulence"]
         dec["turbulence"] = f"{case.turbulence} set by the user (Re = {re_num:.4g})"
-    # Roof (issue 6): ghosts are made only for particles within 2h + skin of a wall, so the roof
+    # Roof: ghosts are made only for particles within 2h + skin of a wall, so the roof
     # costs nothing until the liquid gets there; the run-up estimate says whether it will.
     runup = H + case.u_max ** 2 / (2 * G) if case.moving else H
     reach = neighbour_reach(2 * case.h, m["neighbour_skin"])

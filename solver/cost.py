@@ -222,8 +222,8 @@ CLUSTER_DEFAULTS = {"runtime_safety": 2.0, "memory_safety": 1.5, "max_runtime_ho
                     "node_memory_gb": 64.0, "speed_factor": 1.0}
 
 # The cuda backend's throughput [fluid-particle steps per second] for the scheduler's runtime
-# request.  NOT MEASURED: no GPU has been available yet (docs/backends.md); this is the target of
-# issue 15 on one H100, used until benchmarks/gpu_check.sh gives a number (cluster config key
+# request.  NOT MEASURED: no GPU has been available yet (docs/backends.md); this is the
+# backend's design target on one H100, used until benchmarks/gpu_check.sh gives a number (cluster config key
 # gpu_fluid_particle_steps_per_s overrides it).
 GPU_FLUID_PARTICLE_STEPS_PER_S = 2.0e7
 GPU_COMPILE_SECONDS = 120.0  # numba compiling the kernels on a fresh node (not measured either)

@@ -1,4 +1,4 @@
-"""Free decay of sloshing mode (1,0): the numerical natural frequency and damping (issue 14).
+"""Free decay of sloshing mode (1,0): the numerical natural frequency and damping.
 
 Pure functions (the damped-sinusoid fit, the viscous linear theory, the error law of the period)
 and a sweep runner: ``python -m solver.decay sweep OUTDIR`` runs the free-decay matrix (tanks x

@@ -1,4 +1,4 @@
-"""Every number the time loop derives from a resolved case, computed once (issue 15).
+"""Every number the time loop derives from a resolved case, computed once.
 
 ``Discretisation.of(case)`` is a frozen object: the smoothing length and kernel support, the neighbour-list
 skins, the time-step bases, the precision, the wall mode, and the coefficients of the two kinds of
@@ -110,7 +110,7 @@ class Discretisation:
         (``stale``: no valid list).  The Verlet list (2h + skin) is rebuilt when a particle has
         moved half the skin; the inner list (2h + inner skin) when one has moved half the inner
         skin, and it is complete only if no particle has moved more than (skin - inner skin)/2
-        since the Verlet build, else the Verlet list is rebuilt too (issue 3)."""
+        since the Verlet build, else the Verlet list is rebuilt too."""
         rebuild = stale or d_outer2 > (0.5 * self.skin) ** 2
         inner = rebuild or d_inner2 > (0.5 * self.inner_skin) ** 2
         if inner and d_outer2 > (0.5 * (self.skin - self.inner_skin)) ** 2:

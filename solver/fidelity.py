@@ -1,4 +1,4 @@
-"""Fidelity at coarse resolution (issue 14): the settings comparison and the convergence campaign.
+"""Fidelity at coarse resolution: the settings comparison and the convergence campaign.
 
 Both are campaign matrices (solver/campaign.py) with their own reports:
 

@@ -25,7 +25,7 @@ def wendland_pair(r, inv_h, aw, af, zero, half, one, two):
     rest of the kernel evaluation.  Both are exactly 0 for r >= 2h (t is clamped at 0), so a pair
     loop over a Verlet list (which holds pairs up to 2h + skin) needs no "r < 2h" branch: every
     contribution carries a factor W or F.  Dropping that unpredictable branch made loop B 1.8x
-    faster at N = 10 (issue 3).
+    faster at N = 10.
     """
     q = r * inv_h
     t = max(one - half * q, zero)

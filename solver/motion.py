@@ -1,4 +1,4 @@
-"""Tabulated rigid tank motion (issue 16 item 2; case-file section ``motion``).
+"""Tabulated rigid tank motion (case-file section ``motion``).
 
 A CSV table with a header row: ``t`` [s] and any of ``x``, ``y``, ``z`` [m] (the displacement of
 the tank's origin) and ``roll``, ``pitch``, ``yaw`` [deg]. The table is interpolated

@@ -81,7 +81,7 @@ def count_or_fill_row(i, pos, ps, order, nf, cc, ncell, cell_start, cut2, start,
     The candidates of i are the 3 x 3 columns of cells around it; along z the three cells of a
     column are adjacent in the sorted order, so each column is one contiguous range of the
     cell-sorted positions ``ps`` (streamed, not gathered): 2x faster than reading pos[order[s]]
-    cell by cell (issue 3), which matters because a sloshing run rebuilds the list every few
+    cell by cell, which matters because a sloshing run rebuilds the list every few
     steps.  (A branch-free fill, writing every candidate, measured 3x slower than this.)
     """
     xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]

@@ -22,7 +22,7 @@ class OutputFile:
     """Incremental writer: the file is valid HDF5 with a ``status`` attribute at all times.
 
     ``path`` is the file written while the run goes (the CLI passes ``OUT.h5.partial`` and renames
-    it to ``OUT.h5`` when the run has ended, issue 5).
+    it to ``OUT.h5`` when the run has ended).
     """
 
     def __init__(self, path, case, attrs):

@@ -1,4 +1,4 @@
-"""Campaign figures (issue 4): the seed paper's Figs. 2-7 from our runs.
+"""Campaign figures: the seed paper's Figs. 2-7 from our runs.
 
 Every function takes already-read runs: ``runs`` maps (liquid, N) to (series, case dict) as
 returned by :func:`solver.campaign.read_run`; figures are written with the Agg backend.

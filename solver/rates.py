@@ -15,7 +15,7 @@ ones first, ghosts from gstart[i] on.
 Arrays hold fluid particles in [0, nf) and ghosts after them; every loop is parallel over fluid i
 in gather form (i writes only its own slots), so results do not depend on the thread schedule or
 the thread count.  (Evaluating each fluid pair once, with per-thread buffers for the j side, was
-tried in issue 3 and was slower: the scatter to j stops LLVM from vectorising the pair loop.)
+tried and was slower: the scatter to j stops LLVM from vectorising the pair loop.)
 """
 import math
 
@@ -262,8 +262,8 @@ def mark_surface_vicinity(nf, start, end, idx, jd, kc, lam, parent, near):
     The rule is symmetric in the pair, so each fluid p with lambda_p <= 0.75 marks its fluid
     neighbours within 2h, and for a ghost neighbour (an image of fluid i) marks i: i is within 2h
     of p's image exactly when p is within 2h of i's (same mirror), and i's image is in p's list.
-    Marking from the ~10 % surface particles replaces a scan of every particle's neighbours
-    (issue 3).  Concurrent stores write the same value (True).
+    Marking from the ~10 % surface particles replaces a scan of every particle's neighbours.
+    Concurrent stores write the same value (True).
     """
     near[:] = False
     for p in nb.prange(nf):
@@ -468,7 +468,7 @@ def loop_b_rates(nf, start, gstart, end, idx, jd, kc, mu, rho_off, body, drho_dt
     pow_shift_c = V_i p_i/rho_i [shifting terms of (C)], pow_shift_m = m_i u_i . [shifting term of
     (M)], pow_wall = -V_i sum_{j ghost} V_j (p_j u_i + p_i u_j) . grad W.
 
-    Written for speed (issue 3), with the same terms as the equations:
+    Written for speed, with the same terms as the equations:
     * the fluid neighbours and the ghosts of i are two loops (the neighbour list holds them in
       that order, from gstart[i] on); the ghost loop alone carries the viscous ghost velocity and
       the wall terms, so the fluid loop has fewer sums and no selection factor;

@@ -397,7 +397,7 @@ class ResumeError(ValueError):
 
 
 def output_paths(out_path):
-    """(final, partial, checkpoint) paths of one run (issue 5)."""
+    """(final, partial, checkpoint) paths of one run."""
     out_path = os.fspath(out_path)
     return out_path, out_path + ".partial", out_path + ".ckpt"
 

@@ -1,4 +1,4 @@
-"""Speed/accuracy study and stability map (issue 6): case matrix, trade-off table, reports.
+"""Speed/accuracy study and stability map: case matrix, trade-off table, reports.
 
 One liquid, a short window of the paper's case (ramp and duration shortened), swept in
 resolution and in the numerical knobs that trade cost for accuracy; every run is compared with

@@ -1,4 +1,4 @@
-"""The measured period error of sloshing mode (1,0) and the `auto` kernel-support rule (issue 14).
+"""The measured period error of sloshing mode (1,0) and the `auto` kernel-support rule.
 
 The error law e(N, s) = T_SPH / T_theory - 1 = e_inf(s) + b(s) N^-p(s) per kernel support
 s = 2h/dx is fitted on the free-decay table reference_results/decay/decay.csv (command:

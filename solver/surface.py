@@ -1,4 +1,4 @@
-"""Free-surface reconstruction from the particles (issue 17): the height field of the liquid over
+"""Free-surface reconstruction from the particles: the height field of the liquid over
 the tank floor, for pictures like the seed paper's Fig. 3 (docs/campaign.md, "Free-surface
 pictures").
 

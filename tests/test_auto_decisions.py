@@ -1,4 +1,4 @@
-"""Scene-adaptive model choices (issue 6): each auto rule on scenes that should and should not
+"""Scene-adaptive model choices: each auto rule on scenes that should and should not
 trigger it, with the reason stored in the case."""
 import pytest
 
@@ -24,7 +24,7 @@ def test_boundary_rule_reproduces_the_paper_choices_at_its_resolutions(n):
 
 
 def test_boundary_rule_follows_the_stokes_layer_damping_not_the_resolution():
-    # issue 14: no-slip where the wall layers damp the mode by >= 0.2 % (the oils), at any N;
+    # no-slip where the wall layers damp the mode by >= 0.2 % (the oils), at any N;
     # free-slip for water (0.09 %)
     for n in (5, 40):
         assert paper("sunflower_oil", n).boundary == "no-slip"

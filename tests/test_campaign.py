@@ -1,4 +1,4 @@
-"""The Snakemake campaign end to end (issue 4): a tiny matrix, dry runs, bad configs.
+"""The Snakemake campaign end to end: a tiny matrix, dry runs, bad configs.
 
 The tiny campaign (.test/config/config.yaml: 2 liquids x N = 4, 5, 3 periods in a small tank)
 runs through ``python -m snakemake`` in a temporary folder, about 30 s here.
@@ -55,7 +55,7 @@ def test_tiny_campaign_produces_every_table_and_figure(tiny_campaign):
                            for t in (1.5, 2.5))
     # the Fig. 3 layout: one figure, every liquid at the finest N (not-reached panels marked)
     assert (res / "figures" / "free_surface.png").stat().st_size > 10_000
-    # the stage and orbit columns (issue 17), pooled and per realization
+    # the stage and orbit columns, pooled and per realization
     for col in ("t_I_T", "t_II_T", "t_III_T", "t_IV_T", "stages_reached", "orbit_height",
                 "swirl_growth_per_T", "orbit_senses_agree"):
         assert col in table, col
@@ -177,7 +177,7 @@ def test_tiny_study_end_to_end(tiny_campaign):
 
 def test_interrupted_campaign_resumes_its_cases(tmp_path):
     """SIGTERM to Snakemake mid-run, then the same command again: the case resumes from its
-    checkpoint instead of starting over (issue 5)."""
+    checkpoint instead of starting over."""
     import signal
     import time
 
@@ -269,7 +269,7 @@ def test_regimes_target_runs_its_own_matrix(tmp_path):
 
 def test_settings_and_convergence_targets_run_their_own_matrices(tmp_path):
     """snakemake settings (model variants x K) and snakemake convergence (N series with its own
-    realizations per N) end to end on the tiny config (issue 14)."""
+    realizations per N) end to end on the tiny config."""
     shutil.copytree(os.path.join(REPO, ".test", "config"), tmp_path / "config")
     cfg = tmp_path / "config" / "config.yaml"
     cfg.write_text(cfg.read_text() + (

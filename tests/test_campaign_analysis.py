@@ -1,4 +1,4 @@
-"""Campaign analysis functions on synthetic signals with known answers (issue 4)."""
+"""Campaign analysis functions on synthetic signals with known answers."""
 import math
 
 import numpy as np

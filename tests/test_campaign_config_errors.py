@@ -1,4 +1,4 @@
-"""Campaign configs that must fail before any job, with a message naming the file/key (issue 12).
+"""Campaign configs that must fail before any job, with a message naming the file/key.
 
 Dry runs (-n) of the tiny campaign (.test/config) in a temporary folder, 1-2 s each.
 """

@@ -1,4 +1,4 @@
-"""Grid-convergence functions (issue 6) on synthetic sequences with a known order."""
+"""Grid-convergence functions on synthetic sequences with a known order."""
 import math
 
 import numpy as np

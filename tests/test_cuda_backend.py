@@ -1,4 +1,4 @@
-"""The cuda backend without a GPU (issue 15): numba's CUDA simulator runs the backend's kernels,
+"""The cuda backend without a GPU: numba's CUDA simulator runs the backend's kernels,
 which call the same per-row functions as the CPU loops, on a tiny case (~150 particles, N = 3,
 forcing, an initial wave, no-slip walls, LES, shifting, density diffusion) for 3 RK4 steps, and
 stops there with a checkpoint; the CPU backend resumes it to the end.  The whole result must agree

@@ -1,4 +1,4 @@
-"""Statistics of realizations and the regime classifier (issue 13), on synthetic data."""
+"""Statistics of realizations and the regime classifier, on synthetic data."""
 import math
 
 import numpy as np

@@ -1,4 +1,4 @@
-"""Issue 14: the free-decay fit, the viscous linear theory, the period-error law and the auto
+"""The free-decay fit, the viscous linear theory, the period-error law and the auto
 kernel-support rule, the numerical sigma1 a case reports, and the campaign dimensions and reports
 of the settings comparison and the convergence campaign."""
 import math

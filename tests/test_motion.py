@@ -1,4 +1,4 @@
-"""Harmonic forcing with a phase and a direction (issue 16, item 1)."""
+"""Harmonic forcing with a phase and a direction."""
 import math
 
 import numpy as np

@@ -1,4 +1,4 @@
-"""Tabulated tank motion (issue 16 item 2, translations): the spline, a table that reproduces the
+"""Tabulated tank motion (translations): the spline, a table that reproduces the
 harmonic forcing, the impulses of a linear table, and the bad inputs."""
 import math
 import os

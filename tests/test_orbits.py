@@ -1,4 +1,4 @@
-"""Orbit geometry of the horizontal force (issue 17 item 2): the parallelogram's height, lean and
+"""Orbit geometry of the horizontal force: the parallelogram's height, lean and
 the sense of rotation from synthetic orbits with known shape; the swirl growth rate."""
 import math
 

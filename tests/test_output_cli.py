@@ -92,7 +92,7 @@ def test_interrupted_run_is_not_marked_complete(tmp_path, monkeypatch):
         pass
     else:
         raise AssertionError("the interrupt did not propagate")
-    # the run has not ended: no result file, the partial file says what it is (issue 5)
+    # the run has not ended: no result file, the partial file says what it is
     assert not out.exists()
     with h5py.File(str(out) + ".partial", "r") as f:
         assert f.attrs["status"] == "interrupted"

@@ -1,4 +1,4 @@
-"""Physics validation of the solver (issue 2): hydrostatics, energy budget, force, extremes.
+"""Physics validation of the solver: hydrostatics, energy budget, force, extremes.
 
 Fast cases run by default; the resolution-demanding ones (free decay and forced response at
 N >= 10) are in test_validation_slow.py behind the ``slow`` marker.

@@ -1,4 +1,4 @@
-"""model.precision = float32: the pair loops in single precision, the state in double (issue 3).
+"""model.precision = float32: the pair loops in single precision, the state in double.
 
 What must hold: the float32 run is the float64 run up to float32 round-off (a forced, viscous,
 no-slip case, one period: the time series agree to 1e-5 of their scale, 2e-6 measured; particle

@@ -1,4 +1,4 @@
-"""Wave gauges and pressure probes (output.probes, issue 16 item 4)."""
+"""Wave gauges and pressure probes (output.probes)."""
 import os
 
 import numpy as np

@@ -1,5 +1,5 @@
 """The pair loops of solver.rates tested directly, against properties they must have exactly or
-against analytical operators (issue 15).
+against analytical operators.
 
 The harness below builds the particle rows (columns rates.J_*) and the neighbour lists of a free
 particle cloud (no walls, no ghosts) and calls loop A, the shifting loop and loop B as

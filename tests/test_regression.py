@@ -1,8 +1,8 @@
-"""Speed work must not change the physics (issue 3).
+"""Speed work must not change the physics.
 
 The reference (tests/data/regression_reference.npz) was computed by the solver before the
-optimisations of issue 3 and validated them; it was recomputed once since, when the settling
-phase became independent of the liquid's viscosity and wall condition (issue 12: a deliberate
+pair-loop optimisations and validated them; it was recomputed once since, when the settling
+phase became independent of the liquid's viscosity and wall condition (a deliberate
 change of the initial state; it moved E_diss at the end of the two cases by 0.6 % and 2.2 %,
 W_NF by 0.2 %).  These tests rerun the same small cases with the current code, on one thread,
 and compare every time series and the final particle state.
@@ -11,7 +11,7 @@ Tolerance: the optimised pair loops sum the same terms in a different order (fus
 accumulators, fastmath reassociation), so results are not bitwise equal; round-off differences
 of ~1e-15 per stage grow over the run.  We require 1e-9 of each time series' scale and 1e-7 for
 the final state of single particles (a splashing particle amplifies round-off most: 9e-10 seen
-for the roof case after the issue-3 loop rewrite, 8e-12 for the series), far below any physical
+for the roof case after the pair-loop rewrite, 8e-12 for the series), far below any physical
 effect (a changed formula or a dropped term moves these numbers by > 1e-4).
 """
 import os
@@ -31,7 +31,7 @@ RTOL = 1e-9
 RTOL_STATE = 1e-7
 # round-off monitors (differences of equal sums, ~1e-15 of their terms): not comparable
 ROUNDOFF = {"series/P_N_residual_error"}
-# series added after the reference was computed (the moments of issue 16): not in it
+# series added after the reference was computed (the moments and the near-wall powers): not in it
 NEW_SERIES = {f"series/{k}" for k in ("M_x", "M_y", "M_z", "M_global_x", "M_global_y",
                                       "M_global_z", "P_V_wall", "P_V_turb_wall", "E_V_wall",
                                       "E_V_turb_wall")}

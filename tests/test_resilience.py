@@ -1,4 +1,4 @@
-"""Runs that survive (issue 5): kill -9 and resume, SIGTERM, changed case, instability, bad folder.
+"""Runs that survive: kill -9 and resume, SIGTERM, changed case, instability, bad folder.
 
 Resumed runs are compared with an uninterrupted run of the same command and thread count
 BITWISE: every pair loop is a gather loop with a fixed order, the reductions split the same way

@@ -1,4 +1,4 @@
-"""A rotating tank (issue 16 items 2-3): the frame's kinematics, a constant tilt (hydrostatics in
+"""A rotating tank: the frame's kinematics, a constant tilt (hydrostatics in
 tilted axes), the energy closure of a pitching and a rolling tank, and the limits."""
 import math
 

@@ -1,4 +1,4 @@
-"""What rule run_case asks SLURM for (issue 12, item 1), read from a dry run of the paper matrix.
+"""What rule run_case asks SLURM for, read from a dry run of the paper matrix.
 
 `snakemake -n --configfile config/paper.yaml --profile profiles/slurm` needs the slurm executor
 plugin (the [test] extra) but no cluster: nothing is submitted. The Snakefile prints the table of

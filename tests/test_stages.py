@@ -1,4 +1,4 @@
-"""The four stages of the transient from synthetic signals with known boundaries (issue 17)."""
+"""The four stages of the transient from synthetic signals with known boundaries."""
 import math
 
 import numpy as np

@@ -1,4 +1,4 @@
-"""Free-surface reconstruction (issue 17 item 3): the height field of a flat liquid at rest, of a
+"""Free-surface reconstruction: the height field of a flat liquid at rest, of a
 linear standing wave, its agreement with the wave gauges, and the figures drawn from it."""
 import math
 import os

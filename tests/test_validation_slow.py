@@ -1,8 +1,8 @@
 """Validation against linear theory at N >= 10 (minutes each): run with ``pytest -m slow``.
 
 * Free decay of mode (1,0) with the default (auto) kernel support, the paper's tank and a non-square
-  one (docs/model.md §9.2, §10.3): period within 1.5 % of linear theory at N = 6 and 1 % at N = 10
-  (issue 14); for castor oil with no-slip walls the period is compared with the viscous theory and
+  one (docs/model.md §9.2, §10.3): period within 1.5 % of linear theory at N = 6 and 1 % at N = 10;
+  for castor oil with no-slip walls the period is compared with the viscous theory and
   the decay rate with the Stokes-layer theory (SPH at these resolutions cannot resolve the
   3.8-5.4 mm Stokes layers: expect over-prediction, docs/model.md §10.3).
 * Linear forced response away from resonance (docs/model.md §10.5): sigma/sigma1 = 0.7, A/L = 0.005, wall
@@ -35,7 +35,7 @@ def _decay_case(liquid, N, periods=4, model=None):
                     "output": {"sample_every_periods": 0.02}, "model": model or {}})
 
 
-# Targets of issue 14 with the default (auto) kernel support: the period of mode (1,0) within
+# Targets with the default (auto) kernel support: the period of mode (1,0) within
 # 1.5 % of linear theory at N >= 6 and within 1 % at N >= 10, in the paper's tank and in the
 # non-square one (water, free-slip: the inviscid period).  The table behind the auto rule is
 # reference_results/decay/decay.csv (docs/validation.md).

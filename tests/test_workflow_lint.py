@@ -1,4 +1,4 @@
-"""The Snakemake workflow passes `snakemake --lint` (the workflow catalogue's check, issue 12).
+"""The Snakemake workflow passes `snakemake --lint` (the workflow catalogue's check).
 
 Every rule that runs code has a log and the conda environment workflow/envs/sph-slosh.yaml, no
 path is hard-coded, no helper function sits beside rules. About 2 s.

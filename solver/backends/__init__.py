@@ -1,4 +1,4 @@
-"""Backends that evaluate the RK stages of a run (issue 15; docs/backends.md).
+"""Backends that evaluate the RK stages of a run (docs/backends.md).
 
 ``cpu``: numba kernels on the host (solver/backends/cpu.py), the reference; ``cuda``: one NVIDIA
 GPU through numba.cuda (solver/backends/cuda.py), the same per-row functions as kernels.  A backend gets the

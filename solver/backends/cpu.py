@@ -1,4 +1,4 @@
-"""The CPU backend: numba kernels, parallel over fluid particles, in the gather form (issue 15).
+"""The CPU backend: numba kernels, parallel over fluid particles, in the gather form.
 
 A backend owns the particle rows of a stage, the ghosts, the two neighbour lists and the RK4
 buffers, and evaluates what the time loop (``integrate.Solver``) asks of it:
@@ -68,8 +68,8 @@ def load_row(k, nf, pos, vel, rho, mass, c2, inv_c2, rho0, parent, code, bounds,
 @nb.njit(cache=True, parallel=True)
 def _load_stage(pos, vel, rho, mass, c0, rho0, parent, code, bounds, g_eff, no_slip, clone,
                 pos_all, u_fs, u_vis, rho_all, p_all, vol_all, jd, single, x_off, jd32):
-    """All rows of the stage state (load_row), fluid and ghosts in one parallel loop (issue 3:
-    each parallel region costs a thread wake-up)."""
+    """All rows of the stage state (load_row), fluid and ghosts in one parallel loop (each
+    parallel region costs a thread wake-up)."""
     nf = pos.shape[0]
     c2 = c0 * c0
     inv_c2 = 1.0 / c2
@@ -246,7 +246,7 @@ class CpuBackend:
         self.nf, self.ng = nf, ng
         # What the pair loops read of a neighbour j sits in one row of self.jd (fluid and ghosts,
         # columns in rates.J_*): one address per neighbour instead of one per array, which made
-        # the vectorised pair loops 15-20 % faster (issue 3).  The named arrays are views of it.
+        # the vectorised pair loops 15-20 % faster.  The named arrays are views of it.
         self.jd = np.zeros((nt, NJ))
         jd = self.jd
         self.pos_all, self.u_fs, self.u_vis = jd[:, J_X:J_X + 3], jd[:, J_U:J_U + 3], jd[:, J_UV:J_UV + 3]
@@ -274,7 +274,7 @@ class CpuBackend:
 
     def restore_neighbour_list(self, ref_pos, inner_ref, rho, mass, body):
         """Rebuild the ghost set, the Verlet list and the inner list exactly as they were built at
-        ``ref_pos`` and ``inner_ref`` (resume from a checkpoint, issue 5): they depend only on
+        ``ref_pos`` and ``inner_ref`` (resume from a checkpoint): they depend only on
         those positions."""
         self._rebuild(ref_pos)
         self.n_rebuilds -= 1
@@ -315,7 +315,7 @@ class CpuBackend:
         """One RK stage of the ``stage`` model (Discretisation.run or .settling) with the body
         force ``body`` = g - a_tank: fills self.acc, self.drho, self.shift[:nf]; returns the stage
         sums (with ``full=False`` only the powers and the finiteness flag: diagnostics.stage_sums)."""
-        # Two lists (issue 3): the Verlet list (2h + skin, cell-list build, with the ghost set) and
+        # Two lists: the Verlet list (2h + skin, cell-list build, with the ghost set) and
         # the inner list the pair loops use (2h + inner skin, compacted from the Verlet list);
         # when each is due: Discretisation.list_refresh.
         stale = (self.ref_pos is None or self.ref_pos.shape != pos.shape

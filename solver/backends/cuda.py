@@ -1,4 +1,4 @@
-"""The CUDA backend (numba.cuda; issue 15, docs/backends.md).
+"""The CUDA backend (numba.cuda; docs/backends.md).
 
 The physics is not copied: every kernel here is one thread per row calling the same per-row
 functions the CPU loops call (rates.loop_a_row, vicinity_row, shifting_row, loop_b_row,

@@ -1,5 +1,5 @@
 """Compile every kernel of the cuda backend for a real device (PTX, compute capability 9.0 = H100)
-without a GPU (issue 15): numba's CUDA target and libnvvm from a CUDA toolkit are enough.
+without a GPU: numba's CUDA target and libnvvm from a CUDA toolkit are enough.
 
   python tests/data/cuda_compile_check.py record SIGS.json   (NUMBA_ENABLE_CUDASIM=1
         NUMBA_DISABLE_JIT=1: runs the tiny case on the simulated backend and writes the argument

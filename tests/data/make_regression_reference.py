@@ -1,6 +1,6 @@
-"""Regenerate tests/data/regression_reference.npz (issue 3: speed work must not change results).
+"""Regenerate tests/data/regression_reference.npz (speed work must not change results).
 
-The reference was produced by the solver BEFORE the optimisations of issue 3 (commit 441844d);
+The reference was produced by the solver BEFORE the pair-loop optimisations (commit 441844d);
 test_regression.py reruns the same cases with the current code and compares.  Regenerate only
 after a deliberate change of the numerics, and say so in the commit message.
 
@@ -23,7 +23,7 @@ CASES = {
     # resonant forcing, viscous no-slip liquid, LES and dynamic density diffusion on
     # (the model choices are pinned: the reference was made when auto gave these, in float64,
     # the only precision before model.precision existed, with the kernel support 2.7 dx that was
-    # the default before the auto rule of issue 14)
+    # the default before the auto support rule)
     "castor_forced": make_raw(liquid="castor_oil", duration_periods=2,
                               forcing={"amplitude": 0.006, "ramp_periods": 0.5},
                               model={"boundary": "no-slip", "turbulence": "les",

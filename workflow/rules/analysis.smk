@@ -117,7 +117,7 @@ rule surface_panels:
 
 
 rule settings_report:
-    # which model variant brings coarse P_diss closest to the paper's N = 80 value (issue 14)
+    # which model variant brings coarse P_diss closest to the paper's N = 80 value
     input:
         f"{SETR}/tables/dissipation.csv",
     output:
@@ -136,7 +136,7 @@ rule settings_report:
 
 
 rule convergence_report:
-    # P_diss vs N toward the paper's Table II: order, Richardson, GCI (issue 14)
+    # P_diss vs N toward the paper's Table II: order, Richardson, GCI
     input:
         f"{CR}/tables/dissipation.csv",
     output:

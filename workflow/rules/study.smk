@@ -1,4 +1,4 @@
-# Speed/accuracy study and stability map (issue 6): `snakemake study --cores 2`.
+# Speed/accuracy study and stability map: `snakemake study --cores 2`.
 import re as _re
 
 from solver.study import stability_matrix, study_matrix
