@@ -72,7 +72,7 @@ def run(case, output=None, threads=None, overrides=(), progress=False, restart=F
 
     from . import cli
     from .case import resolve
-    from .simulation import run_case
+    from .simulation import _root_attrs, run_case
     c = resolve(_raw_case(case, overrides))
     if backend is not None:
         c.model["backend"] = backend
@@ -81,12 +81,11 @@ def run(case, output=None, threads=None, overrides=(), progress=False, restart=F
     if output is None:
         r = run_case(c, progress=progress, threads=n, settle_cache=settle_cache)
         st = r["stats"]
-        attrs = {"status": "complete", "solver_version": _version(), "n_fluid": c.n_fluid,
-                 "dx": c.dx, "h": c.h, "c0": c.c0, "rho0": c.rho0, "nu": c.nu,
-                 "boundary": c.boundary, "turbulence": c.turbulence, "steps": st["steps"],
-                 "wall_seconds": st["wall_seconds"], "settling_steps": st["settling_steps"],
-                 "n_rebuilds": st["n_rebuilds"], "n_reflections": st["n_reflections"],
-                 "backend": r["solver"].backend.name}
+        # the root attributes an output file would have (simulation._root_attrs), and its stats
+        attrs = dict(_root_attrs(c, r["state"], st["settling_steps"], r["solver"].backend.name),
+                     status="complete", solver_version=_version(), steps=st["steps"],
+                     wall_seconds=st["wall_seconds"], n_rebuilds=st["n_rebuilds"],
+                     n_inner_rebuilds=st["n_inner_rebuilds"], n_reflections=st["n_reflections"])
         from .output import PROBE_PREFIX
         series = {k: v for k, v in r["series"].items() if not k.startswith(PROBE_PREFIX)}
         probes = {k[len(PROBE_PREFIX):]: v for k, v in r["series"].items()

@@ -359,10 +359,6 @@ ORBIT_COLUMNS = ("orbit_height", "orbit_width", "orbit_lean_deg", "orbit_lean_se
                  "swirl_growth_per_T")
 
 
-SPLIT_COLUMNS = ("P_molecular_W", "P_eddy_W", "nu_t_over_nu", "eddy_wall_share",
-                 "molecular_wall_share", "wall_band_volume")
-
-
 def wall_band_volume(case):
     """The fraction of the liquid's volume at rest within 2h of the floor or a side wall: what
     the wall shares of the dissipation would be if it were spread evenly."""

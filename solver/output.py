@@ -13,7 +13,7 @@ import h5py
 import numpy as np
 
 from . import __version__
-from .storage import OutputError, arrays_bytes, ensure_room, series_bytes
+from .storage import SERIES_CHUNK, OutputError, arrays_bytes, ensure_room, series_bytes
 
 SNAPSHOT_FIELDS = ("position", "velocity", "pressure", "density")
 
@@ -88,11 +88,9 @@ class OutputFile:
             if n_samples and self._dataset_of(key) is None:
                 if len(src) < n_samples:
                     raise OSError(f"{path}: the checkpoint's series '{key}' is short")
-                grp, name = self.ts, key
-                if key.startswith(PROBE_PREFIX):
-                    grp, name = self.f.require_group("probes"), key[len(PROBE_PREFIX):]
+                grp, name = self._place(key)
                 grp.create_dataset(name, data=np.asarray(src[:n_samples], dtype=np.float64),
-                                   maxshape=(None,), chunks=(1024,))
+                                   maxshape=(None,), chunks=(SERIES_CHUNK,))
         for key in list(self.snaps.keys()):
             complete = all(f in self.snaps[key] for f in SNAPSHOT_FIELDS)
             if int(key) >= n_snapshots or not complete:
@@ -117,21 +115,27 @@ class OutputFile:
 
     def pad_series(self, key, n):
         """Start series ``key`` with n nan samples (a series absent from the resumed file)."""
-        grp, name = self.ts, key
-        if key.startswith(PROBE_PREFIX):
-            grp, name = self.f.require_group("probes"), key[len(PROBE_PREFIX):]
+        grp, name = self._place(key)
         if name not in grp:
             self._room(8 * n + 4096)
-            grp.create_dataset(name, data=np.full(n, np.nan), maxshape=(None,), chunks=(1024,))
+            grp.create_dataset(name, data=np.full(n, np.nan), maxshape=(None,),
+                               chunks=(SERIES_CHUNK,))
 
     def add_sample(self, sample: dict):
         for k, v in sample.items():
             self.buffer.setdefault(k, []).append(float(v))
 
-    def _dataset_of(self, k):
-        grp, name = self.ts, k
-        if k.startswith(PROBE_PREFIX):
-            grp, name = self.f.get("probes"), k[len(PROBE_PREFIX):]
+    def _place(self, key, create=True):
+        """(group, dataset name) of sample key ``key``: ``/timeseries/<key>``, or
+        ``/probes/<name>`` for ``probes/<name>``; the probes group is made if ``create`` (else
+        None when absent)."""
+        if not key.startswith(PROBE_PREFIX):
+            return self.ts, key
+        name = key[len(PROBE_PREFIX):]
+        return (self.f.require_group("probes") if create else self.f.get("probes")), name
+
+    def _dataset_of(self, key):
+        grp, name = self._place(key, create=False)
         return grp[name] if grp is not None and name in grp else None
 
     def flush(self):
@@ -152,11 +156,10 @@ class OutputFile:
         for k, vals in self.buffer.items():
             if not vals:
                 continue
-            grp, name = self.ts, k
-            if k.startswith(PROBE_PREFIX):
-                grp, name = self.f.require_group("probes"), k[len(PROBE_PREFIX):]
+            grp, name = self._place(k)
             if name not in grp:
-                grp.create_dataset(name, shape=(0,), maxshape=(None,), dtype="f8", chunks=(1024,))
+                grp.create_dataset(name, shape=(0,), maxshape=(None,), dtype="f8",
+                                   chunks=(SERIES_CHUNK,))
             d = grp[name]
             n = d.shape[0]
             d.resize((n + len(vals),))

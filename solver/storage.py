@@ -19,7 +19,7 @@ import os
 # Room kept beyond the payload of a write, for HDF5's metadata (object headers, B-tree nodes,
 # heaps, the superblock): a series flush or a snapshot adds a few kB of it, closing a file less.
 MARGIN_BYTES = 256 * 1024
-SERIES_CHUNK = 1024  # samples per chunk of a /timeseries dataset (output.OutputFile)
+SERIES_CHUNK = 1024  # samples per chunk of a /timeseries dataset (output.OutputFile uses it)
 
 
 class OutputError(OSError):
