@@ -12,8 +12,7 @@ from snakemake.utils import validate
 import re
 
 from solver import __version__ as SOLVER_VERSION
-from solver.campaign import (case_raw, case_raw_spec, check_config, expand_matrix,
-                             representative_runs, run_name, set_aside_damaged_runs)
+from solver.post.campaign import (case_raw, case_raw_spec, check_config, expand_matrix, representative_runs, run_name, set_aside_damaged_runs)
 
 
 include: "workflow/rules/common.smk"

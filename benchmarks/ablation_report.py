@@ -15,9 +15,9 @@ import sys
 
 import pandas as pd
 
-from solver.analysis import dissipation_rate
 from solver.api import load
-from solver.campaign import dissipation_split
+from solver.post.analysis import dissipation_rate
+from solver.post.campaign import dissipation_split
 
 
 def rows(folder):

@@ -24,7 +24,7 @@ import time
 import numba  # noqa: E402  (numba starts its threads on the first parallel call, not here)
 
 from solver.case import resolve  # noqa: E402
-from solver.simulation import run_case  # noqa: E402
+from solver.runtime.simulation import run_case  # noqa: E402
 
 PAPER = {
     "tank": {"length": 0.5901, "width": 0.5901, "height": 0.6},
@@ -87,7 +87,7 @@ PARALLEL = {"loop_a_gradients", "loop_a2_shifting", "mark_surface_vicinity", "lo
 def profile(case):
     """Wall time per kernel over one run, by wrapping the solver's kernels; the serial share of
     the wall time (outside the parallel kernels), the pairs per stage and the pair loops' rates."""
-    from solver.backends import cpu
+    from solver.sph.backends import cpu
 
     totals = {}
 
@@ -158,7 +158,8 @@ def single(N, sim_time, threads, repeat):
     """One resolution in this process (called in a fresh subprocess per N, so that the peak RSS
     is that of N alone).  Prints one JSON line."""
     import json
-    from solver.threads import decide
+
+    from solver.runtime.threads import decide
     wait = decide(threads)  # the CLI's rule, before numba starts its threads
     numba.set_num_threads(threads)
     run_case(case_for(N, min(sim_time, 0.01)))  # compile / warm the cache
@@ -230,7 +231,7 @@ def main(argv=None):
         print(f"       threads: {d['wait']}")
         sys.stdout.flush()
     if args.profile:
-        from solver.threads import decide
+        from solver.runtime.threads import decide
         print("threads:", decide(args.threads))
         numba.set_num_threads(args.threads)
         run_case(case_for(args.N[0], 0.01))

@@ -60,9 +60,10 @@ def gpu_memory_mb():
 
 
 def correctness(out):
-    import cuda_vs_cpu as cv
     import io
     from contextlib import redirect_stdout
+
+    import cuda_vs_cpu as cv
     res = {}
     for prec in ("float64", "float32"):
         files = {}

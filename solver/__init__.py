@@ -4,19 +4,19 @@ The stable Python interface (docs/api.md): ``run``, ``load``, ``RunResult``, ``C
 ``SolverError`` and ``__version__``.  They are loaded on first use, so that ``import solver``
 stays light (no numba compilation, no HDF5).
 """
-__version__ = "0.3.0"
+from solver.util.version import __version__
 
 __all__ = ["run", "load", "RunResult", "CaseError", "SolverError", "__version__"]
 
 
 def __getattr__(name):
     if name in ("run", "load", "RunResult"):
-        from . import api
+        from solver import api
         return getattr(api, name)
     if name == "CaseError":
-        from .case import CaseError
+        from solver.case import CaseError
         return CaseError
     if name == "SolverError":
-        from .integrate import SolverError
+        from solver.sph.integrate import SolverError
         return SolverError
     raise AttributeError(f"module 'solver' has no attribute '{name}'")

@@ -44,7 +44,7 @@ class RunResult:
 
 
 def _raw_case(case, overrides):
-    from .case import CaseError, load_raw, set_by_path
+    from solver.case import CaseError, load_raw, set_by_path
     if isinstance(case, (str, os.PathLike)):
         return load_raw(os.fspath(case), list(overrides))
     if isinstance(case, dict):
@@ -70,9 +70,9 @@ def run(case, output=None, threads=None, overrides=(), progress=False, restart=F
     SolverError when the run goes unstable."""
     import numba
 
-    from . import cli
-    from .case import resolve
-    from .simulation import _root_attrs, run_case
+    from solver import cli
+    from solver.case import resolve
+    from solver.runtime.simulation import _root_attrs, run_case
     c = resolve(_raw_case(case, overrides))
     if backend is not None:
         c.model["backend"] = backend
@@ -86,13 +86,13 @@ def run(case, output=None, threads=None, overrides=(), progress=False, restart=F
                      status="complete", solver_version=_version(), steps=st["steps"],
                      wall_seconds=st["wall_seconds"], n_rebuilds=st["n_rebuilds"],
                      n_inner_rebuilds=st["n_inner_rebuilds"], n_reflections=st["n_reflections"])
-        from .output import PROBE_PREFIX
+        from solver.runtime.output import PROBE_PREFIX
         series = {k: v for k, v in r["series"].items() if not k.startswith(PROBE_PREFIX)}
         probes = {k[len(PROBE_PREFIX):]: v for k, v in r["series"].items()
                   if k.startswith(PROBE_PREFIX)}
         return RunResult(series, probes, attrs, c.to_dict())
-    from .case import CaseError
-    from .runlock import OutputLock
+    from solver.case import CaseError
+    from solver.runtime.runlock import OutputLock
     output = os.fspath(output)
     cli._check_output_path(output, c, overwrite=overwrite)
     with OutputLock(output):
@@ -104,7 +104,7 @@ def run(case, output=None, threads=None, overrides=(), progress=False, restart=F
 
 
 def _version():
-    from . import __version__
+    from solver.util.version import __version__
     return __version__
 
 

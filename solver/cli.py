@@ -15,8 +15,9 @@ import math
 import os
 import sys
 
-from . import __version__
-from .case import CaseError, load_raw, natural_frequency, resolve
+from solver.util.version import __version__
+from solver.case import CaseError, load_raw, resolve
+from solver.physics.linear import natural_frequency
 
 DESCRIPTION = ("sph-slosh: 3-D delta-LES-SPH simulation of sloshing in box tanks. 'sph-slosh run "
                "CASE.yaml -o OUT.h5' runs one case, 'sph-slosh info CASE.yaml' shows what a run "
@@ -93,7 +94,7 @@ def _parser():
 def _calibrate(path):
     import json
 
-    from .cost import calibration_path, measure_speed
+    from solver.runtime.cost import calibration_path, measure_speed
     path = path or calibration_path()
     sys.stderr.write("[sph-slosh] measuring (the paper's tank, N = 10, one thread) ...\n")
     d = measure_speed()
@@ -111,7 +112,7 @@ def _after_run(args):
     """``animate`` and ``export``: what users reach for after a run."""
     try:
         if args.command == "animate":
-            from .animate import AnimationError, animate
+            from solver.post.animate import AnimationError, animate
             try:
                 frames, size = animate(args.run, args.output, fps=args.fps, view=args.view,
                                        dpi=args.dpi)
@@ -119,7 +120,7 @@ def _after_run(args):
                 return _error(str(exc))
             print(f"{args.output}: {frames} frames, {size / 1e6:.2f} MB")
             return 0
-        from .export import ExportError, export
+        from solver.post.export import ExportError, export
         try:
             done = export(args.run, args.csv, probes=args.probes)
         except ExportError as exc:
@@ -170,7 +171,7 @@ def _check_output_path(path, case=None, overwrite=False):
 
 def estimated_output_bytes(case):
     """Rough size of the output file plus two checkpoints [bytes] (counted, nothing listed)."""
-    from .simulation import sample_count, snapshot_count
+    from solver.runtime.simulation import sample_count, snapshot_count
     n = case.n_fluid
     series = 80 * 8 * sample_count(case)
     return int(3 * series + snapshot_count(case) * n * 9 * 8 + 2 * n * 11 * 8 + 1e6)
@@ -178,7 +179,7 @@ def estimated_output_bytes(case):
 
 def _check_memory(case, threads, max_memory):
     """Refuse (CaseError -> exit 2) a run whose estimated peak memory exceeds what it may use."""
-    from .cost import available_memory_mb, memory_mb, parse_memory
+    from solver.runtime.cost import available_memory_mb, memory_mb, parse_memory
     need = memory_mb(case)
     if max_memory is not None:
         try:
@@ -210,14 +211,19 @@ def _set_threads(threads):
 
 
 def info_text(case, threads=1, jobs=1):
-    from .cost import estimate, format_seconds
-    from .initial import lattice
-    from .simulation import case_warnings, settling_time, snapshot_cadence
-    from .walls import generate_ghosts
     import numpy as np
 
-    from .discretisation import Discretisation
-    from .simulation import sample_count, snapshot_count
+    from solver.runtime.cost import estimate, format_seconds
+    from solver.runtime.simulation import (
+        case_warnings,
+        sample_count,
+        settling_time,
+        snapshot_cadence,
+        snapshot_count,
+    )
+    from solver.sph.discretisation import Discretisation
+    from solver.sph.initial import lattice
+    from solver.sph.walls import generate_ghosts
     disc = Discretisation.of(case)
     two_h = disc.two_h
     if case.n_fluid <= INFO_LATTICE_MAX:  # the ghost count of the lattice itself
@@ -270,7 +276,7 @@ def info_text(case, threads=1, jobs=1):
                  "ghosts included on a wall; nan out of the liquid)")
         lines.append(f"probe          {pr['name']}: {pr['type']} {where}")
     for mn in ((1, 0), (0, 1), (1, 1), (2, 0)):
-        s, _ = natural_frequency(case.length, case.width, case.depth, *mn)
+        s = natural_frequency(case.length, case.width, case.depth, *mn)
         lines.append(f"mode {mn}       sigma = {s:.5g} rad/s, T = {2 * math.pi / s:.5g} s")
     lines.append("model choices:")
     for k, v in case.model.items():
@@ -290,12 +296,12 @@ def info_text(case, threads=1, jobs=1):
            "once to scale it to this one")
         + " (docs/performance.md)")
     if case.model["backend"] == "cuda":
-        from .cost import gpu_estimate
+        from solver.runtime.cost import gpu_estimate
         g = gpu_estimate(case)
         lines.append(f"cuda estimate       ~{format_seconds(g['wall_s'])} on one GPU at an assumed "
                      f"{g['fps']:.3g} fluid-particle steps/s (not measured yet: "
                      "benchmarks/gpu_check.sh measures it; docs/backends.md)")
-    from .cost import available_memory_mb
+    from solver.runtime.cost import available_memory_mb
     avail = available_memory_mb()
     lines.append(f"memory estimate     ~{est['memory_mb']:,.0f} MB peak"
                  + (f" ({avail:,.0f} MB available here" + (": 'run' would refuse it, see "
@@ -313,7 +319,7 @@ def numerical_mode_line(case):
     if not math.isfinite(case.period_error_expected):
         return ("numerical mode no measured period-error law for 2h = "
                 f"{case.model['kernel_support']:g} dx: sigma1 of the discretised tank unknown")
-    from .support_law import FIT_RANGE
+    from solver.case.support_law import FIT_RANGE
     sig = 2 * math.pi / case.period
     extra = ("" if FIT_RANGE[0] <= case.resolution <= FIT_RANGE[1] else
              f", extrapolated: the law is measured at N = {FIT_RANGE[0]}-{FIT_RANGE[1]}")
@@ -340,7 +346,7 @@ def main(argv=None):
         case = resolve(load_raw(args.case, overrides))
         wait = None
         if args.command == "run" and case.model["backend"] == "cpu":
-            from .threads import decide  # before numba starts its threads
+            from solver.runtime.threads import decide  # before numba starts its threads
             wait = decide(args.threads)
         threads = _set_threads(args.threads)
         if args.command == "info":
@@ -350,13 +356,13 @@ def main(argv=None):
             return 0
         _check_memory(case, threads, args.max_memory)
         _check_output_path(args.output, case, overwrite=args.overwrite)
-        from .backends import backend_status
+        from solver.sph.backends import backend_status
         ok, why = backend_status(case.model["backend"])
         if not ok:
             raise CaseError(f"model.backend = {case.model['backend']}: {why}")
     except CaseError as exc:
         return _error(str(exc))
-    from .runlock import LockHeld, OutputLock
+    from solver.runtime.runlock import LockHeld, OutputLock
     lock = OutputLock(args.output)
     try:
         lock.acquire()
@@ -375,15 +381,15 @@ def main(argv=None):
 
 
 def _run(args, case, threads, lock, wait=None):
-    from .settle_cache import default_dir
-    from .simulation import case_warnings
+    from solver.runtime.settle_cache import default_dir
+    from solver.runtime.simulation import case_warnings
     for w in case_warnings(case):
         sys.stderr.write(f"sph-slosh: warning: {w}\n")
     settle_cache = None if args.no_settle_cache else (args.settle_cache or default_dir())
     import signal
 
-    from .integrate import SolverError
-    from .simulation import Interrupted, ResumeError, StopRequest, run_case
+    from solver.runtime.simulation import Interrupted, ResumeError, StopRequest, run_case
+    from solver.sph.integrate import SolverError
 
     stop = StopRequest(stream=sys.stderr)
     for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
@@ -406,7 +412,7 @@ def _run(args, case, threads, lock, wait=None):
     except Interrupted as exc:
         return _error(f"{exc}", 128 + exc.signum)
     except OSError as exc:
-        from .checkpoint import previous_path
+        from solver.runtime.checkpoint import previous_path
         ckpt = args.output + ".ckpt"
         kept = [p for p in (ckpt, previous_path(ckpt)) if os.path.exists(p)]
         then = (f"the last checkpoint ({kept[0]}) is kept: rerun the same command to resume once "

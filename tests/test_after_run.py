@@ -10,7 +10,6 @@ import h5py
 import numpy as np
 import pytest
 import yaml
-
 from conftest import make_raw
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -61,8 +60,8 @@ def test_animate_writes_one_frame_per_snapshot(run_file, tmp_path):
 
 def test_one_colour_scale_for_the_whole_run(run_file):
     """The colour limit is the largest elevation of any frame (not of each frame)."""
-    from solver.animate import read_frames
-    from solver.surface import case_height_field
+    from solver.post.animate import read_frames
+    from solver.sph.surface import case_height_field
     case, snaps, _ = read_frames(run_file)
     per_frame = [np.nanmax(np.abs(case_height_field(p, case)[2] - case["depth"])) for _, p in snaps]
     assert max(per_frame) > 1.5 * min(per_frame)  # the frames differ: one scale matters here

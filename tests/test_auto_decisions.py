@@ -1,8 +1,8 @@
 """Scene-adaptive model choices: each auto rule on scenes that should and should not
 trigger it, with the reason stored in the case."""
 import pytest
-
 from conftest import PAPER_TANK, make_raw
+
 from solver.case import resolve
 
 PAPER = {"tank": PAPER_TANK, "fill_height": 0.2998,

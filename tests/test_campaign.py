@@ -66,7 +66,7 @@ def test_tiny_campaign_produces_every_table_and_figure(tiny_campaign):
     assert real["orbit_height"].ge(0).all()
     # a probe of the config is a column: the gauge at (0, W/2) is the wall elevation eta_x0 + H
     assert table["probe_gauge_x0_max"].gt(0.15).all() and table["probe_gauge_x0_amp"].gt(0).all()
-    from solver.output import read_probes, read_timeseries
+    from solver.runtime.output import read_probes, read_timeseries
     run = res / "runs" / "water_N5.h5"
     gauge, ts = read_probes(run)["gauge_x0"], read_timeseries(run)
     row = real[real["case"] == "water_N5"].iloc[0]

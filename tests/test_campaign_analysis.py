@@ -4,9 +4,15 @@ import math
 import numpy as np
 import pytest
 
-from solver import analysis as an
-from solver.campaign import PAPER_P_DISS, case_raw, check_config, markdown_table, dissipation_table
-
+from solver.physics import linear
+from solver.post import analysis as an
+from solver.post.campaign import (
+    PAPER_P_DISS,
+    case_raw,
+    check_config,
+    dissipation_table,
+    markdown_table,
+)
 
 T = 0.9
 
@@ -69,8 +75,8 @@ def test_planar_flow_has_no_swirl():
 
 def test_reynolds_number_definition():
     # docs/model.md §9.4: sqrt(gH) H / nu = 5.04e5 for water, twice the paper's printed 253,100
-    assert an.reynolds(0.2998, 1.02e-6) == pytest.approx(5.04e5, rel=2e-3)
-    assert an.reynolds(0.2998, 1.2e-3) == pytest.approx(428, rel=3e-3)
+    assert linear.reynolds(0.2998, 1.02e-6) == pytest.approx(5.04e5, rel=2e-3)
+    assert linear.reynolds(0.2998, 1.2e-3) == pytest.approx(428, rel=3e-3)
 
 
 CONFIG = {"liquids": ["water", "glycerin"], "resolutions": [4], "tank": {"length": 0.4, "width": 0.3, "height": 0.3},

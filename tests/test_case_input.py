@@ -5,8 +5,8 @@ import sys
 
 import pytest
 import yaml
-
 from conftest import make_raw
+
 from solver.case import CaseError, resolve, set_by_path
 
 BAD = [

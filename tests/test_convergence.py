@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from solver import analysis as an
+from solver.post import analysis as an
 
 
 @pytest.mark.parametrize("p_true", [1.0, 1.5, 2.0])

@@ -118,8 +118,9 @@ def test_every_cuda_kernel_compiles_for_the_device(tmp_path):
 
 def test_a_cuda_campaign_job_asks_for_one_gpu_and_says_its_throughput_is_assumed():
     from conftest import PAPER_TANK
+
     from solver.case import resolve
-    from solver.cost import scheduler_request
+    from solver.runtime.cost import scheduler_request
     raw = {"tank": PAPER_TANK, "fill_height": 0.2998, "liquid": "water", "resolution": 40,
            "duration_periods": 85, "forcing": {"amplitude": 0.0092, "period": 0.9059,
                                                "ramp_periods": 15}}
@@ -140,9 +141,9 @@ import sys
 sys.path.insert(0, {HERE!r})
 import numpy as np
 from conftest import make_raw
-from solver.backends import BackendUnavailable
+from solver.sph.backends import BackendUnavailable
 from solver.case import resolve
-from solver.integrate import Solver
+from solver.sph.integrate import Solver
 t = np.linspace(0.0, 1.0, 11)
 np.savetxt({str(tmp_path / 'roll.csv')!r}, np.column_stack([t, 2 * np.sin(6 * t)]), delimiter=',',
            header='t,roll', comments='')

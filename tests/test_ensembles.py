@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from solver.analysis import classify_regime, ensemble_stats, quasi_periodic, t975
+from solver.post.analysis import classify_regime, ensemble_stats, quasi_periodic, t975
 
 T = 0.9
 

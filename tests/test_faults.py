@@ -17,7 +17,6 @@ import h5py
 import numpy as np
 import pytest
 import yaml
-
 from conftest import assert_same_outputs, make_raw, quiet_env, run_cmd
 
 RAW = make_raw(resolution=4, duration_periods=3, forcing={"amplitude": 0.004, "ramp_periods": 1},
@@ -91,7 +90,7 @@ def test_a_second_run_on_the_same_output_is_refused_and_the_first_completes(refe
 
 def test_the_lock_of_a_killed_run_is_stale(tmp_path):
     """A lock whose holder died (kill -9) is taken by the next run; a live holder is named."""
-    from solver.runlock import LockHeld, OutputLock
+    from solver.runtime.runlock import LockHeld, OutputLock
     out = str(tmp_path / "x.h5")
     holder = subprocess.Popen([sys.executable, "-c", (
         "import sys, time; sys.path.insert(0, sys.argv[1]); from solver.runlock import OutputLock;"
@@ -157,7 +156,7 @@ def test_a_limit_below_the_first_checkpoint_says_there_is_none(reference, tmp_pa
 
 FILL_DISK = """
 import os, sys
-import solver.storage as storage
+import solver.runtime.storage as storage
 from solver.cli import main
 out = sys.argv[2]
 real = os.statvfs
@@ -417,14 +416,14 @@ def test_a_signal_is_acknowledged_at_once_and_a_second_one_exits(reference, tmp_
 
 
 def test_interrupted_without_a_checkpoint_says_so():
-    from solver.simulation import Interrupted
+    from solver.runtime.simulation import Interrupted
     assert "no checkpoint written" in str(Interrupted(2, 0.0, 0, checkpoint=False))
     assert "checkpoint written" in str(Interrupted(2, 0.0, 0))
 
 
 # -- the campaign ------------------------------------------------------------------------------
 def test_the_campaign_sets_an_unreadable_run_file_aside(tmp_path, reference):
-    from solver.campaign import RunFileError, read_run, set_aside_damaged_runs
+    from solver.post.campaign import RunFileError, read_run, set_aside_damaged_runs
     _, ref = reference
     runs = tmp_path / "runs"
     runs.mkdir()
@@ -442,7 +441,7 @@ def test_the_campaign_sets_an_unreadable_run_file_aside(tmp_path, reference):
 
 # -- the threads' wait policy (solver/threads.py) ----------------------------------------------
 def test_the_wait_policy_follows_the_idle_cores_and_the_user():
-    from solver.threads import decide
+    from solver.runtime.threads import decide
     env = {}
     assert "spin" in decide(2, env, idle=1.9) and "OMP_WAIT_POLICY" not in env
     env = {}

@@ -7,17 +7,28 @@ import os
 import numpy as np
 import pandas as pd
 import pytest
-
 from conftest import PAPER_TANK
-from solver import analysis as an
-from solver import support_law as sl
-from solver.campaign import (apply_variant, case_raw_spec, check_config, expand_matrix,
-                             realizations_of, resolutions_of)
+
 from solver.case import CaseError, resolve
+from solver.case import support_law as sl
 from solver.cli import info_text
-from solver.decay import fit_damped, fit_error_law, law_table, stokes_damping, viscous_linear
-from solver.fidelity import (convergence_markdown, convergence_table, recommendations,
-                             settings_table)
+from solver.physics import linear
+from solver.physics.linear import stokes_damping, viscous_linear
+from solver.post.campaign import (
+    apply_variant,
+    case_raw_spec,
+    check_config,
+    expand_matrix,
+    realizations_of,
+    resolutions_of,
+)
+from solver.post.decay import fit_damped, fit_error_law, law_table
+from solver.post.fidelity import (
+    convergence_markdown,
+    convergence_table,
+    recommendations,
+    settings_table,
+)
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DECAY_CSV = os.path.join(ROOT, "reference_results", "decay", "decay.csv")
@@ -39,12 +50,12 @@ def test_damped_fit_recovers_frequency_and_decay_with_noise_and_a_harmonic():
 
 def test_viscous_theory_shifts_the_frequency_by_the_stokes_damping():
     L, W, H, nu = 0.4, 0.2, 0.15, 1.04e-4
-    sigma0 = an.natural_frequency(L, W, H, 1, 0)
+    sigma0 = linear.natural_frequency(L, W, H, 1, 0)
     sig, gam = viscous_linear(L, W, H, nu, no_slip=True)
     gs = stokes_damping(L, W, H, nu, sigma0)
     assert sigma0 - sig == pytest.approx(gs, rel=1e-12)
     # the damping is the one of the solver's linear theory (docs/model.md §10.3)
-    assert gam == pytest.approx(an.linear_damping_rate(L, W, H, nu, True), rel=1e-12)
+    assert gam == pytest.approx(linear.linear_damping_rate(L, W, H, nu, True), rel=1e-12)
     sig_fs, gam_fs = viscous_linear(L, W, H, nu, no_slip=False)
     assert sig_fs == pytest.approx(sigma0) and gam_fs == pytest.approx(2 * nu * (math.pi / L) ** 2)
     # Stokes layers scale as sqrt(nu)

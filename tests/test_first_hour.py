@@ -11,12 +11,12 @@ import numpy as np
 import pandas as pd
 import pytest
 import yaml
-
 from conftest import make_raw
+
 from solver import __version__
-from solver.campaign import case_raw
 from solver.case import resolve
-from solver.cost import estimate
+from solver.post.campaign import case_raw
+from solver.runtime.cost import estimate
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
@@ -144,8 +144,8 @@ def test_progress_after_a_resume_counts_this_process_steps_only():
     import io
     import time as _time
 
-    from solver.integrate import State
-    from solver.simulation import Progress
+    from solver.runtime.simulation import Progress
+    from solver.sph.integrate import State
 
     case = resolve(make_raw(resolution=4, duration_periods=10))
     buf = io.StringIO()

@@ -4,8 +4,13 @@ import math
 import numpy as np
 import pytest
 
-from solver.kernels import (wendland_gradient_factor_array, wendland_pair, wendland_constants,
-                            wendland_w, wendland_w_array)
+from solver.sph.kernels import (
+    wendland_constants,
+    wendland_gradient_factor_array,
+    wendland_pair,
+    wendland_w,
+    wendland_w_array,
+)
 
 
 def test_normalisation_continuum():

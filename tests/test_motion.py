@@ -3,11 +3,11 @@ import math
 
 import numpy as np
 import pytest
-
 from conftest import make_raw
+
 from solver.case import CaseError, resolve
-from solver.integrate import Forcing
-from solver.simulation import run_case
+from solver.physics.motion import Forcing
+from solver.runtime.simulation import run_case
 
 SQUARE = {"length": 0.4, "width": 0.4, "height": 0.3}
 

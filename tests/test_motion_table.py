@@ -1,16 +1,14 @@
 """Tabulated tank motion (translations): the spline, a table that reproduces the
 harmonic forcing, the impulses of a linear table, and the bad inputs."""
-import math
 import os
 
 import numpy as np
 import pytest
-
 from conftest import make_raw as _make_raw
+
 from solver.case import CaseError, load_raw, resolve
-from solver.integrate import Forcing
-from solver.motion import TabulatedMotion, read_table, spline_moments
-from solver.simulation import run_case
+from solver.physics.motion import Forcing, TabulatedMotion, read_table, spline_moments
+from solver.runtime.simulation import run_case
 
 SQUARE = {"length": 0.4, "width": 0.4, "height": 0.3}
 MODEL = {"settling_time": 0, "settling_jitter": 0, "precision": "float64"}
@@ -138,7 +136,7 @@ def test_a_linear_table_kicks_the_liquid_and_the_energy_still_closes(tmp_path):
 
 
 def test_the_motion_path_is_relative_to_the_case_file_and_the_hash_covers_its_content(tmp_path):
-    from solver.checkpoint import case_hash
+    from solver.runtime.checkpoint import case_hash
     sub = tmp_path / "tables"
     sub.mkdir()
     _write(sub / "m.csv", ["t", "x", "y"], [[0, 0, 0], [1, 0.001, 0.0], [2, 0, 0.001]])

@@ -6,7 +6,6 @@ import xml.etree.ElementTree as ET
 import h5py
 import numpy as np
 import yaml
-
 from conftest import make_raw
 
 CONTRACT = ("t", "E_K", "E_P", "E_M", "W_NF", "P_NF", "P_V", "P_V_turb", "P_N", "E_diss",
@@ -73,8 +72,8 @@ def test_unstable_run_exits_3_and_keeps_data(tmp_path):
 
 
 def test_interrupted_run_is_not_marked_complete(tmp_path, monkeypatch):
-    from solver import simulation
     from solver.case import resolve
+    from solver.runtime import simulation
 
     calls = {"n": 0}
 

@@ -5,12 +5,13 @@ N >= 10) are in test_validation_slow.py behind the ``slow`` marker.
 """
 import numpy as np
 import pytest
-
 from conftest import PAPER_TANK, make_raw
-from solver.case import G, resolve
-from solver.initial import hydrostatic_state
-from solver.integrate import Solver, State
-from solver.simulation import run_case
+
+from solver.case import resolve
+from solver.physics.constants import G
+from solver.runtime.simulation import run_case
+from solver.sph.initial import hydrostatic_state
+from solver.sph.integrate import Solver, State
 
 PAPER_FORCING = {"amplitude": 0.0156 * 0.5901, "period": 0.9059, "ramp_periods": 15}
 

@@ -11,10 +11,10 @@ summed in float32) F_x agreed to 1.4e-5 of its scale in the one run made (2026-1
 """
 import numpy as np
 import pytest
-
 from conftest import make_raw
+
 from solver.case import resolve
-from solver.simulation import run_case
+from solver.runtime.simulation import run_case
 
 SERIES = ("E_K", "E_P", "E_C", "F_x", "F_z", "x_cm", "E_diss", "W_NF", "P_V", "E_V", "E_D",
           "E_shift_C")

@@ -3,11 +3,11 @@ import os
 
 import numpy as np
 import pytest
-
 from conftest import SMALL_TANK, make_raw
+
 from solver.case import CaseError, resolve
-from solver.output import read_probes, read_timeseries
-from solver.simulation import Interrupted, run_case
+from solver.runtime.output import read_probes, read_timeseries
+from solver.runtime.simulation import Interrupted, run_case
 
 L, W = SMALL_TANK["length"], SMALL_TANK["width"]
 PROBES = [{"name": "gauge_wall", "type": "elevation", "x": 0.0, "y": W / 2},

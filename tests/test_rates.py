@@ -19,9 +19,25 @@ import math
 import numpy as np
 import pytest
 
-from solver.neighbors import build_neighbour_list_split, compact_neighbour_list
-from solver.rates import (J_GR, J_MT, J_ND, J_P, J_RHO, J_S, J_U, J_UV, J_VOL, J_X, K_VISC, NJ,
-                          loop_a2_shifting, loop_a_gradients, loop_b_rates, loop_constants)
+from solver.sph.neighbors import build_neighbour_list_split, compact_neighbour_list
+from solver.sph.rates import (
+    J_GR,
+    J_MT,
+    J_ND,
+    J_P,
+    J_RHO,
+    J_S,
+    J_U,
+    J_UV,
+    J_VOL,
+    J_X,
+    K_VISC,
+    NJ,
+    loop_a2_shifting,
+    loop_a_gradients,
+    loop_b_rates,
+    loop_constants,
+)
 
 RHO0, C0 = 1000.0, 20.0
 
@@ -57,7 +73,7 @@ def pair_loops(pos, vel, rho, mass, h, mu=0.0, les_coef=0.0, delta_coef=0.0, del
         r[:, J_RHO] -= rho_off
         return r.astype(np.float32)
 
-    from solver.kernels import wendland_w
+    from solver.sph.kernels import wendland_w
     z3 = lambda: np.zeros((nf, 3))
     out = {k: z3() for k in ("normal", "shift_raw", "shift", "acc", "wall_acc")}
     out.update({k: np.zeros(nf) for k in ("lam", "norm_d", "drho", "pv", "pt", "pd", "psc", "psm",

@@ -10,14 +10,12 @@ import os
 import random
 import signal
 import subprocess
-import sys
 import time
 
 import h5py
 import numpy as np
 import pytest
 import yaml
-
 from conftest import assert_same_outputs, make_raw, quiet_env, run_cmd
 
 RAW = make_raw(resolution=4, duration_periods=6, forcing={"amplitude": 0.004, "ramp_periods": 1},

@@ -4,16 +4,17 @@ import math
 
 import numpy as np
 import pytest
-
 from conftest import SMALL_TANK, make_raw
-from solver.case import CaseError, natural_frequency, resolve
-from solver.motion import TabulatedMotion, rotation_matrix
-from solver.simulation import run_case
-from solver.surface import case_height_field
+
+from solver.case import CaseError, resolve
+from solver.physics.linear import natural_frequency
+from solver.physics.motion import TabulatedMotion, rotation_matrix
+from solver.runtime.simulation import run_case
+from solver.sph.surface import case_height_field
 
 L, W = SMALL_TANK["length"], SMALL_TANK["width"]
 H = 0.15
-T1 = 2 * math.pi / natural_frequency(L, W, H, 1, 0)[0]
+T1 = 2 * math.pi / natural_frequency(L, W, H, 1, 0)
 
 
 def _smooth(x):

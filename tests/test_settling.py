@@ -12,12 +12,12 @@ import time
 import numpy as np
 import pytest
 import yaml
-
 from conftest import assert_same_outputs, make_raw
+
 from solver.case import resolve
-from solver.integrate import Solver
-from solver.settle_cache import settle_inputs, settle_key
-from solver.simulation import settle, settling_damping, settling_start, settling_time
+from solver.runtime.settle_cache import settle_inputs, settle_key
+from solver.runtime.simulation import settle, settling_damping, settling_start, settling_time
+from solver.sph.integrate import Solver
 
 # N = 6 in the small tank: 1,152 particles, ~500 settling steps of ~10 ms: a few seconds of
 # settling, long enough to interrupt it, short enough for the default test run.

@@ -3,7 +3,7 @@ import math
 
 import numpy as np
 
-from solver.analysis import transient_stages
+from solver.post.analysis import transient_stages
 
 T = 0.9
 

@@ -5,13 +5,13 @@ import os
 
 import numpy as np
 import pytest
-
 from conftest import make_raw
-from solver import plots
+
 from solver.case import resolve
-from solver.diagnostics import gauge_elevation
-from solver.initial import hydrostatic_state, lattice
-from solver.surface import case_height_field, height_field, lattice_spacings
+from solver.post import plots
+from solver.sph.diagnostics import gauge_elevation
+from solver.sph.initial import hydrostatic_state, lattice
+from solver.sph.surface import case_height_field, height_field, lattice_spacings
 
 
 @pytest.fixture(scope="module")

@@ -12,12 +12,13 @@ import math
 
 import numpy as np
 import pytest
-
 from conftest import PAPER_TANK
-from solver import analysis as an
+
 from solver.case import resolve
-from solver.decay import decay_raw, fit_damped, viscous_linear
-from solver.simulation import run_case
+from solver.physics import linear
+from solver.physics.linear import viscous_linear
+from solver.post.decay import decay_raw, fit_damped
+from solver.runtime.simulation import run_case
 
 pytestmark = pytest.mark.slow
 
@@ -77,7 +78,7 @@ def test_free_decay_no_slip_castor_oil_against_the_viscous_theory(N):
 def test_linear_forced_response_away_from_resonance():
     L = PAPER_TANK["length"]
     H = 0.2998
-    sigma1 = an.natural_frequency(L, L, H, 1, 0)
+    sigma1 = linear.natural_frequency(L, L, H, 1, 0)
     sigma = 0.7 * sigma1
     A = 0.005 * L
     case = resolve({"tank": dict(PAPER_TANK), "fill_height": H, "liquid": "water",
@@ -88,7 +89,7 @@ def test_linear_forced_response_away_from_resonance():
     r = run_case(case)
     s = r["series"]
     t = s["t"]
-    eta_th, f_th = an.linear_forced_response(t, L, L, H, A, sigma, case.rho0)
+    eta_th, f_th = linear.linear_forced_response(t, L, L, H, A, sigma, case.rho0)
     # low-pass the SPH force (acoustic noise, docs/model.md §8): moving average over T1/20
     w = max(1, int(round((2 * math.pi / sigma1 / 20) / (t[1] - t[0]))))
     f_sph = np.convolve(s["F_x"], np.ones(w) / w, mode="same")

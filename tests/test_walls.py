@@ -4,7 +4,7 @@ import itertools
 import numpy as np
 import pytest
 
-from solver.walls import generate_ghosts, update_ghost_fields, update_ghost_state
+from solver.sph.walls import generate_ghosts, update_ghost_fields, update_ghost_state
 
 BOUNDS = np.array([1.0, 0.8, 0.6])
 

@@ -52,7 +52,7 @@ class StopAfter:
 
 def run(backend, out, precision="float32", stop_after=None):
     from solver.case import resolve
-    from solver.simulation import Interrupted, run_case
+    from solver.runtime.simulation import Interrupted, run_case
     stop = StopAfter(int(stop_after)) if stop_after else None
     try:
         r = run_case(resolve(tiny_raw(precision)), out_path=out, backend=backend, stop=stop)
@@ -86,10 +86,10 @@ def compare(a, b):
 def lists():
     """One stage on each backend from the same jittered state of the tiny case (particles near
     every wall: face, edge and corner ghosts); the ghost set and both lists, element by element."""
-    from solver.backends import make_backend
     from solver.case import resolve
-    from solver.discretisation import Discretisation
-    from solver.initial import hydrostatic_state
+    from solver.sph.backends import make_backend
+    from solver.sph.discretisation import Discretisation
+    from solver.sph.initial import hydrostatic_state
     case = resolve(tiny_raw("float64"))
     disc = Discretisation.of(case)
     pos, vel, rho, mass = hydrostatic_state(case)

@@ -16,8 +16,9 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.dirname(HERE))
 
 from conftest import make_raw  # noqa: E402
+
 from solver.case import resolve  # noqa: E402
-from solver.simulation import run_case  # noqa: E402
+from solver.runtime.simulation import run_case  # noqa: E402
 
 CASES = {
     # resonant forcing, viscous no-slip liquid, LES and dynamic density diffusion on

@@ -85,7 +85,7 @@ def scheduler_requests(config, runs):
     """{run: (resolved case, solver.cost.scheduler_request dict)} for every run of a matrix
     (expand_matrix); raises WorkflowError for a case whose memory request does not fit one node."""
     from solver.case import resolve
-    from solver.cost import scheduler_request
+    from solver.runtime.cost import scheduler_request
 
     cluster = config["cluster"]
     node_mb = cluster["node_memory_gb"] * 1000.0

@@ -1,7 +1,7 @@
 # Speed/accuracy study and stability map: `snakemake study --cores 2`.
 import re as _re
 
-from solver.study import stability_matrix, study_matrix
+from solver.post.study import stability_matrix, study_matrix
 
 STUDY = config.get("study") or {}
 for _k in ("tank", "fill_height"):  # the study's tank is the campaign's unless it says otherwise

@@ -8,8 +8,8 @@ sys.path.insert(0, str(Path(sm.scriptdir).resolve().parents[1]))  # this reposit
 
 import pandas as pd  # noqa: E402
 
-from solver import plots  # noqa: E402
-from solver.campaign import PAPER_P_DISS, read_run  # noqa: E402
+from solver.post import plots  # noqa: E402
+from solver.post.campaign import PAPER_P_DISS, read_run  # noqa: E402
 
 runs = {}  # one run per (liquid, N): realization 0 of an ensemble (its name says which)
 for path in sm.input.runs:

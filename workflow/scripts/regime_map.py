@@ -8,6 +8,6 @@ sys.path.insert(0, str(Path(sm.scriptdir).resolve().parents[1]))  # this reposit
 
 import pandas as pd  # noqa: E402
 
-from solver import plots  # noqa: E402
+from solver.post import plots  # noqa: E402
 
 plots.regime_map(pd.read_csv(sm.input[0]), sm.output[0])

@@ -9,7 +9,7 @@ sys.path.insert(0, str(Path(sm.scriptdir).resolve().parents[1]))  # this reposit
 
 import pandas as pd  # noqa: E402
 
-from solver.fidelity import recommendations, settings_markdown, settings_table  # noqa: E402
+from solver.post.fidelity import recommendations, settings_markdown, settings_table  # noqa: E402
 
 table = settings_table(pd.read_csv(sm.input[0]))
 table.to_csv(sm.output.csv, index=False)

@@ -8,7 +8,7 @@ sys.path.insert(0, str(Path(sm.scriptdir).resolve().parents[1]))  # this reposit
 
 import json  # noqa: E402
 
-from solver.study import write_study_reports  # noqa: E402
+from solver.post.study import write_study_reports  # noqa: E402
 
 trade = [json.load(open(p, encoding="utf-8")) for p in sm.input.trade]
 stab = [json.load(open(p, encoding="utf-8")) for p in sm.input.stab]

@@ -6,7 +6,7 @@ sm = snakemake  # noqa: F821
 sys.stdout = sys.stderr = open(sm.log[0], "w", encoding="utf-8", buffering=1)  # into the job's log
 sys.path.insert(0, str(Path(sm.scriptdir).resolve().parents[1]))  # this repository's solver
 
-from solver.campaign import RunFileError, summarise_run, write_json  # noqa: E402
+from solver.post.campaign import RunFileError, summarise_run, write_json  # noqa: E402
 
 a = sm.params.analysis
 spec = dict(sm.params.spec)

@@ -7,7 +7,7 @@ sm = snakemake  # noqa: F821
 sys.stdout = sys.stderr = open(sm.log[0], "w", encoding="utf-8", buffering=1)  # into the job's log
 sys.path.insert(0, str(Path(sm.scriptdir).resolve().parents[1]))  # this repository's solver
 
-from solver import plots  # noqa: E402
+from solver.post import plots  # noqa: E402
 
 panels = {}
 for liquid, path in zip(sm.params.liquids, sm.input):

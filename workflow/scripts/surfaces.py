@@ -11,7 +11,7 @@ import matplotlib  # noqa: E402
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from solver import plots  # noqa: E402
+from solver.post import plots  # noqa: E402
 
 for inst, out in zip(sm.params.instants, sm.output):
     snap = plots.snapshot_at(sm.input[0], inst)

@@ -8,8 +8,13 @@ sys.path.insert(0, str(Path(sm.scriptdir).resolve().parents[1]))  # this reposit
 
 import json  # noqa: E402
 
-from solver.campaign import (cases_table, dissipation_markdown, dissipation_table,  # noqa: E402
-                             realizations_table, regimes_table)
+from solver.post.campaign import (
+    cases_table,
+    dissipation_markdown,
+    dissipation_table,
+    realizations_table,
+    regimes_table,
+)
 
 rows = [json.load(open(p, encoding="utf-8")) for p in sm.input]
 realizations_table(rows).to_csv(sm.output.realizations, index=False)

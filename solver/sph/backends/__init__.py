@@ -15,10 +15,10 @@ class BackendUnavailable(ValueError):
 
 def make_backend(name, disc):
     if name == "cpu":
-        from .cpu import CpuBackend
+        from solver.sph.backends.cpu import CpuBackend
         return CpuBackend(disc)
     if name == "cuda":
-        from .cuda import CudaBackend
+        from solver.sph.backends.cuda import CudaBackend
         return CudaBackend(disc)
     raise BackendUnavailable(f"backend: '{name}' is not one of {', '.join(BACKENDS)}")
 
@@ -28,6 +28,6 @@ def backend_status(name):
     if name == "cpu":
         return True, ""
     if name == "cuda":
-        from .cuda import cuda_status
+        from solver.sph.backends.cuda import cuda_status
         return cuda_status()
     return False, f"unknown backend '{name}' (allowed: {', '.join(BACKENDS)})"

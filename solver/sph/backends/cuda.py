@@ -28,15 +28,38 @@ import os
 
 import numpy as np
 
-from .. import diagnostics as dg
-from ..case import G
-from ..kernels import wendland_w
-from ..neighbors import cell_grid, cell_index, cell_row, compact_row, count_or_fill_row
-from ..rates import (J_GR, J_MT, J_ND, J_P, J_RHO, J_S, J_U, J_UV, J_VOL, J_X, NJ, loop_a_row,
-                     loop_b_row, loop_constants, shifting_row, vicinity_row)
-from ..walls import ghost_count_row, ghost_fill_row
-from .cpu import (accumulate_next_row, accumulate_row, axpy_row, displacement_row, finish_row,
-                  load_row, reflect_row)
+from solver.physics.constants import G
+from solver.sph import diagnostics as dg
+from solver.sph.backends.cpu import (
+    accumulate_next_row,
+    accumulate_row,
+    axpy_row,
+    displacement_row,
+    finish_row,
+    load_row,
+    reflect_row,
+)
+from solver.sph.kernels import wendland_w
+from solver.sph.neighbors import cell_grid, cell_index, cell_row, compact_row, count_or_fill_row
+from solver.sph.rates import (
+    J_GR,
+    J_MT,
+    J_ND,
+    J_P,
+    J_RHO,
+    J_S,
+    J_U,
+    J_UV,
+    J_VOL,
+    J_X,
+    NJ,
+    loop_a_row,
+    loop_b_row,
+    loop_constants,
+    shifting_row,
+    vicinity_row,
+)
+from solver.sph.walls import ghost_count_row, ghost_fill_row
 
 THREADS = 128  # threads per block
 SUM_CHUNKS = 1024  # particle chunks of the stage sums (a fixed order whatever the launch)
@@ -272,7 +295,7 @@ class CudaBackend:
     def __init__(self, disc):
         ok, why = cuda_status()
         if not ok:
-            from . import BackendUnavailable
+            from solver.sph.backends import BackendUnavailable
             raise BackendUnavailable(f"backend cuda: {why}")
         self.K = _kernels()
         self.cuda = self.K["cuda"]

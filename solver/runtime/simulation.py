@@ -14,13 +14,14 @@ import time
 
 import numpy as np
 
-from . import diagnostics as dg
-from .case import G, Case
-from .diagnostics import S
-from .initial import apply_initial_wave, hydrostatic_state
-from .integrate import DT_LIMITS, INTEGRATED, Solver, SolverError, State
-from .output import PROBE_PREFIX, OutputFile, write_xdmf
-from .storage import OutputError
+from solver.case import Case
+from solver.physics.constants import G
+from solver.runtime.output import PROBE_PREFIX, OutputFile, write_xdmf
+from solver.runtime.storage import OutputError
+from solver.sph import diagnostics as dg
+from solver.sph.diagnostics import S
+from solver.sph.initial import apply_initial_wave, hydrostatic_state
+from solver.sph.integrate import DT_LIMITS, INTEGRATED, Solver, SolverError, State
 
 log = logging.getLogger(__name__)
 
@@ -255,7 +256,7 @@ def sample_count(case: Case):
 def snapshot_times(case: Case):
     """(times within [0, end], requested times beyond the end).  The final state is always one.
     Raises CaseError for more than MAX_SNAPSHOTS (an interval far too short)."""
-    from .case import CaseError
+    from solver.case import CaseError
     n = snapshot_count(case)
     if n > MAX_SNAPSHOTS:
         raise CaseError(f"output.snapshot_every_periods = {case.output['snapshot_every_periods']}: "
@@ -431,7 +432,7 @@ class Checkpointer:
         self.last = self.last_flush = time.perf_counter()
 
     def write(self, state, flush=True):
-        from .checkpoint import write_checkpoint
+        from solver.runtime.checkpoint import write_checkpoint
         loop, rec = self.loop, self.rec
         if flush:
             self.out.flush()
@@ -531,8 +532,13 @@ def _open_checkpoint(case, ckpt_path, restart, threads, log_stream=sys.stderr):
     to ``<name>.damaged`` with one line on ``log_stream``, and the previous checkpoint
     (``OUT.h5.ckpt.prev``) is tried next; with neither, the run starts from t = 0 (the settled
     state comes from the cache where it has it)."""
-    from .checkpoint import (CheckpointDamaged, CheckpointFormatError, case_hash, previous_path,
-                             read_checkpoint)
+    from solver.runtime.checkpoint import (
+        CheckpointDamaged,
+        CheckpointFormatError,
+        case_hash,
+        previous_path,
+        read_checkpoint,
+    )
     if ckpt_path is None:
         return None
     candidates = [p for p in (ckpt_path, previous_path(ckpt_path)) if os.path.exists(p)]
@@ -697,7 +703,7 @@ def _settling_phase(case, solver, state, loop, out, stop, threads, settle_cache,
                     progress, log_stream):
     """The settling phase (fresh or resumed), or its result from the settle cache; then the
     initial wave.  Returns the state at t = 0."""
-    from .settle_cache import SettleCache, restore, settle_inputs, settle_key
+    from solver.runtime.settle_cache import SettleCache, restore, settle_inputs, settle_key
     t_kern = time.perf_counter()
     if progress:
         log_stream.write("[sph-slosh] loading the numba kernels (compiled on the first run "
@@ -759,7 +765,7 @@ def _finish(case, solver, state, rec, loop, out, status, reason, wall, resumed, 
             # sidecar first: if it cannot be written, the checkpoint is still there to resume)
             write_xdmf(partial, as_path=final)
             os.replace(partial, final)
-            from .checkpoint import previous_path
+            from solver.runtime.checkpoint import previous_path
             for p in (ckpt_path, previous_path(ckpt_path)):
                 if os.path.exists(p):
                     os.remove(p)

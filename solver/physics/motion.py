@@ -1,4 +1,5 @@
-"""Tabulated rigid tank motion (case-file section ``motion``).
+"""The tank motion laws: the harmonic forcing of the seed paper (:class:`Forcing`) and a tabulated
+rigid motion (:class:`TabulatedMotion`, case-file section ``motion``).
 
 A CSV table with a header row: ``t`` [s] and any of ``x``, ``y``, ``z`` [m] (the displacement of
 the tank's origin) and ``roll``, ``pitch``, ``yaw`` [deg]. The table is interpolated
@@ -21,12 +22,14 @@ axes (docs/model.md, "Tank motion"); they need ``cubic`` and zero angles at t = 
 from __future__ import annotations
 
 import csv
-import io
 import hashlib
+import io
 import math
-import os
 
 import numpy as np
+
+from solver.physics.constants import G
+from solver.util.textfile import InputError, read_text_file
 
 COLUMNS = ("t", "x", "y", "z", "roll", "pitch", "yaw")
 TRANSLATIONS = ("x", "y", "z")
@@ -34,7 +37,7 @@ ROTATIONS = ("roll", "pitch", "yaw")
 INTERPOLATIONS = ("cubic", "linear")
 
 
-class MotionError(ValueError):
+class MotionError(InputError):
     """An invalid motion table (the message names the key and what is allowed)."""
 
 
@@ -42,20 +45,7 @@ def read_table(path, key="motion.file"):
     """{column: float64 array} of a motion CSV; raises MotionError naming ``key`` and the fault
     (missing file, no header, unknown or missing column, a value that is not a number, fewer
     than two rows, t not starting at 0 or not increasing)."""
-    if not os.path.isfile(path):
-        raise MotionError(f"case key '{key}': '{path}' not found")
-    try:
-        with open(path, "rb") as fh:
-            data = fh.read()
-        if b"\x00" in data:
-            raise UnicodeDecodeError("utf-8", data, data.index(b"\x00"), data.index(b"\x00") + 1,
-                                     "NUL byte")
-        text = data.decode("utf-8")
-    except UnicodeDecodeError:
-        raise MotionError(f"case key '{key}': '{path}' is not a UTF-8 text file (binary content "
-                          "or another encoding); allowed: a CSV table in UTF-8") from None
-    except OSError as exc:
-        raise MotionError(f"case key '{key}': '{path}' cannot be read ({exc.strerror})") from None
+    text = read_text_file(path, f"case key '{key}': motion table", MotionError)
     rows = [r for r in csv.reader(io.StringIO(text, newline="")) if r and any(c.strip() for c in r)
             and not r[0].lstrip().startswith("#")]
     if not rows:
@@ -265,7 +255,7 @@ class TabulatedMotion:
         """(roll, pitch, yaw) [rad] at t, or their derivative of ``order``."""
         return self._eval(t, order, cols=self.angles, moments=self.angle_moments)
 
-    def frame(self, t, g=9.81):
+    def frame(self, t, g=G):
         """The tank frame at t: R (tank -> lab axes), omega and alpha (tank axes), the gravity
         g_b = R^T (0, 0, -g) and the pivot's acceleration a_b = R^T X'' in tank axes."""
         ang = self.angles_at(t)
@@ -295,54 +285,69 @@ class TabulatedMotion:
         return float(self.nodes[i]) if i < len(self.nodes) else math.inf
 
 
-def resolve_motion(section, tank, end_time):
-    """The case's ``motion`` section validated: {file (absolute), sha256, columns, interpolation,
-    pivot, t_end}; raises MotionError naming the key."""
-    from .case import _check_mapping  # noqa: PLC0415 (case imports this module lazily)
-    if not isinstance(section, dict):
-        raise MotionError(f"case key 'motion': {section!r} (allowed: a mapping with file, and "
-                          "optional pivot and interpolation)")
-    _check_mapping("motion", section, ("file", "pivot", "interpolation"))
-    if "file" not in section:
-        raise MotionError("case key 'motion.file': missing (required: the motion table, a CSV)")
-    f = section["file"]
-    if not isinstance(f, str) or not f:
-        raise MotionError(f"case key 'motion.file': {f!r} (allowed: a path to a CSV file)")
-    path = os.path.normpath(f)  # case.load_raw made it relative to the case file; else the cwd
-    interp = section.get("interpolation", "cubic")
-    if interp not in INTERPOLATIONS:
-        raise MotionError(f"case key 'motion.interpolation': {interp!r} (allowed: "
-                          + ", ".join(INTERPOLATIONS) + ")")
-    L, W, D = tank
-    pivot = section.get("pivot", [0.5 * L, 0.5 * W, 0.0])
-    if (not isinstance(pivot, list) or len(pivot) != 3
-            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in pivot)):
-        raise MotionError(f"case key 'motion.pivot': {pivot!r} (allowed: [x, y, z] in metres, "
-                          "tank coordinates)")
-    for v, lim, c in zip(pivot, (L, W, D), "xyz"):
-        if not 0.0 <= v <= lim:
-            raise MotionError(f"case key 'motion.pivot': {c} = {v} (allowed: inside the tank, "
-                              f"0 <= {c} <= {lim} m)")
-    table = read_table(path)
-    for c in ROTATIONS:
-        if c in table and table[c][0] != 0.0:
-            raise MotionError(f"case key 'motion.file': column '{c}' of '{path}' starts at "
-                              f"{table[c][0]:g} deg (allowed: 0 at t = 0: the liquid settles in "
-                              "the upright tank)")
-    TabulatedMotion(table, interp)  # the combination is valid (rotations need cubic)
-    t_end = float(table["t"][-1])
-    if end_time > t_end * (1.0 + 1e-12):
-        raise MotionError(f"case key 'motion.file': the table ends at t = {t_end:g} s, before the "
-                          f"end of the run ({end_time:g} s): extend the table or shorten the run")
-    return {"file": path, "sha256": file_sha256(path),
-            "columns": [c for c in COLUMNS if c in table and c != "t"],
-            "interpolation": interp, "pivot": [float(v) for v in pivot], "t_end": t_end}
+class Forcing:
+    """Tank motion X(t) = A erf(2t/tau) sin(sigma t + phase) e along the horizontal direction
+    e = (cos theta, sin theta, 0) (seed paper eq. 8 for phase 0, theta 0), exact derivatives.
+
+    A symmetry-breaking transverse motion eps A sin(sigma t) along e_perp = (-sin theta, cos theta,
+    0) for t < perturbation time (docs/model.md §6.3) can be added.
+    """
+
+    def __init__(self, amplitude, period, ramp_periods=0.0, eps=0.0, eps_periods=0.0, phase=0.0,
+                 direction_deg=0.0):
+        self.A = amplitude
+        self.sigma = 2.0 * math.pi / period
+        self.tau = ramp_periods * period
+        self.eps = eps if amplitude > 0 else 0.0
+        self.t_eps = eps_periods * period
+        self.phase = phase
+        self.along_x = direction_deg == 0.0  # the seed paper's case: the original expressions
+        th = math.radians(direction_deg)
+        self.e = (math.cos(th), math.sin(th))
+
+    def ramp(self, t):
+        """A(t), dA/dt, d2A/dt2."""
+        if self.tau <= 0.0:
+            return self.A, 0.0, 0.0
+        a = self.A * math.erf(2.0 * t / self.tau)
+        da = self.A * 4.0 / (math.sqrt(math.pi) * self.tau) * math.exp(-(2.0 * t / self.tau) ** 2)
+        dda = -da * 8.0 * t / self.tau ** 2
+        return a, da, dda
+
+    def _place(self, along, across):
+        """(x, y, 0) of a motion ``along`` the forcing direction and ``across`` it."""
+        if self.along_x:
+            return np.array([along, across, 0.0])
+        c, s = self.e
+        return np.array([c * along - s * across, s * along + c * across, 0.0])
+
+    def position(self, t):
+        a, _, _ = self.ramp(t)
+        y = self.eps * self.A * math.sin(self.sigma * t) if t < self.t_eps else 0.0
+        return self._place(a * math.sin(self.sigma * t + self.phase), y)
+
+    def acceleration(self, t):
+        """Tank acceleration a_tank(t) = X''(t) [m/s^2]; the fluid feels f_NF = -a_tank."""
+        if self.A == 0.0:
+            return np.zeros(3)
+        a, da, dda = self.ramp(t)
+        arg = self.sigma * t + self.phase
+        s, c = math.sin(arg), math.cos(arg)
+        ax = dda * s + 2.0 * da * self.sigma * c - a * self.sigma ** 2 * s
+        st = math.sin(self.sigma * t)
+        ay = -self.eps * self.A * self.sigma ** 2 * st if t < self.t_eps else 0.0
+        return self._place(ax, ay)
+
 
 
 def motion_of(case):
-    """The TabulatedMotion of a resolved case with a ``motion`` section (the file is read again
-    and must still have the content it had when the case was resolved)."""
+    """The motion law of a resolved case: the harmonic :class:`Forcing`, or the
+    :class:`TabulatedMotion` of its ``motion`` section (the file is read again and must still
+    have the content it had when the case was resolved)."""
     m = case.motion
+    if m is None:
+        return Forcing(case.amplitude, case.period, case.ramp_periods, case.transverse_seed,
+                       case.perturbation_periods, case.forcing_phase, case.forcing_direction)
     if file_sha256(m["file"]) != m["sha256"]:
         raise MotionError(f"case key 'motion.file': '{m['file']}' changed since the case was "
                           "resolved")

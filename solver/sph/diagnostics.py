@@ -15,7 +15,7 @@ import math
 import numba as nb
 import numpy as np
 
-from .walls import frame_acceleration
+from solver.sph.walls import frame_acceleration
 
 SUMS = ("E_K", "E_P", "E_C", "P_NF", "P_V", "P_V_turb", "P_D", "P_shift_C", "P_shift_M",
         "P_shift_g", "P_wall", "dE_K", "dE_P", "dE_C", "F_x", "F_y", "F_z", "Fg_x", "Fg_y", "Fg_z",
@@ -240,7 +240,7 @@ def gauge_elevation(pos, case, x, y):
     the highest fluid particle within one spacing of the point along x and along y, + dz/2
     (resolution: dz vertically, 2 dx horizontally).  nan where the column is dry.  The rule is
     solver.surface.height_field's, at one node."""
-    from .surface import height_field
+    from solver.sph.surface import height_field
     return float(height_field(pos, case.length, case.width, case.dx_h, case.dy_h, case.dz,
                               [x], [y])[0, 0])
 

@@ -12,9 +12,9 @@ import math
 
 import numpy as np
 
-from . import analysis as an
-from .campaign import read_run, summarise_run
-from .case import resolve
+from solver.case import resolve
+from solver.post import analysis as an
+from solver.post.campaign import read_run, summarise_run
 
 # What each knob means, for the summary.
 KNOB_DOC = {
@@ -140,7 +140,10 @@ def convergence(df, study):
 
 
 def pareto_figure(df, path, metric="err_P_diss_W"):
-    from .plots import finish_log_panel, plt  # matplotlib (Agg) only when a figure is drawn
+    from solver.post.plots import (  # matplotlib (Agg) only when a figure is drawn
+        finish_log_panel,
+        plt,
+    )
     d = df[df["status"] == "complete"].copy()
     d = d[d["name"] != d["reference"]]
     fig, ax = plt.subplots(figsize=(7, 4.8))
@@ -178,7 +181,7 @@ def stability_table(rows):
 
 
 def write_study_reports(trade_rows, stab_rows, study, csv_path, fig_path, stab_path, md_path):
-    from .campaign import markdown_table
+    from solver.post.campaign import markdown_table
     df = tradeoff_table(trade_rows, study)
     df.to_csv(csv_path, index=False)
     pareto_figure(df, fig_path)

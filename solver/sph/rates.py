@@ -22,7 +22,7 @@ import math
 import numba as nb
 import numpy as np
 
-from .kernels import wendland_constants, wendland_pair
+from solver.sph.kernels import wendland_constants, wendland_pair
 
 K_VISC = 10.0  # 2 (d + 2) for d = 3 (docs/model.md §4.4)
 SHIFT_R = 0.2  # anti-clumping coefficient R (docs/model.md §3.1)

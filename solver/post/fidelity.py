@@ -19,8 +19,8 @@ import math
 import numpy as np
 import pandas as pd
 
-from . import analysis as an
-from .campaign import PAPER_P_DISS, markdown_table
+from solver.post import analysis as an
+from solver.post.campaign import PAPER_P_DISS, markdown_table
 
 REFERENCE_N = 80  # the paper's finest resolution: the reference of every comparison here
 # the regime of the paper's runs in their quasi-periodic window (its Sec. III-B: the swirl of
@@ -231,7 +231,7 @@ def convergence_markdown(table, wall_note=""):
 
 
 def convergence_figure(table, path):
-    from .plots import plt
+    from solver.post.plots import plt
     fig, ax = plt.subplots(figsize=(7.5, 4.8))
     for i, (liquid, g) in enumerate(table.groupby("liquid", sort=False)):
         c = f"C{i}"

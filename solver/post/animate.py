@@ -62,8 +62,8 @@ def animate(path, out, fps=4.0, view="iso", dpi=80):
     import matplotlib.pyplot as plt
     from matplotlib import animation
 
-    from .plots import _frame, draw_height_surface
-    from .surface import case_height_field
+    from solver.post.plots import _frame, draw_height_surface
+    from solver.sph.surface import case_height_field
     case, snaps, (tt, xt, yt) = read_frames(path)
     fields = [case_height_field(pos, case) for _, pos in snaps]
     lim = 1e-6

@@ -15,9 +15,11 @@ import h5py
 import numpy as np
 import yaml
 
-from . import analysis as an
-from .case import G, resolve
-from .liquids import LIQUIDS, PAPER_REYNOLDS
+from solver.case import resolve
+from solver.physics import linear
+from solver.physics.constants import G
+from solver.physics.liquids import LIQUIDS, PAPER_REYNOLDS
+from solver.post import analysis as an
 
 # Seed paper, Table II: P_diss [W] in the quasi-periodic regime, by liquid and N = H/dx.
 PAPER_P_DISS = {
@@ -121,8 +123,8 @@ def case_raw_spec(config, spec):
         apply_variant(raw, (config.get("variants") or {})[spec["variant"]], spec["variant"])
     forcing = raw["forcing"]
     if spec.get("frequency_ratio") is not None:
-        from .case import natural_frequency
-        sigma1, _ = natural_frequency(raw["tank"]["length"], raw["tank"]["width"],
+        from solver.physics.linear import natural_frequency
+        sigma1 = natural_frequency(raw["tank"]["length"], raw["tank"]["width"],
                                       raw["fill_height"], 1, 0)
         forcing["period"] = 2 * math.pi / (sigma1 * float(spec["frequency_ratio"]))
     if spec.get("amplitude_ratio") is not None:
@@ -281,7 +283,7 @@ def summarise_run(path, liquid, n, window_periods=20.0, swirl_ratio=0.3, swirl_p
     status = str(attrs.get("status", "unknown"))
     if len(t) < 3:  # failed at once: nothing to analyse
         row.update(status=status, note=str(attrs.get("reason", status)),
-                   Re=an.reynolds(float(case["depth"]), float(case["nu"])),
+                   Re=linear.reynolds(float(case["depth"]), float(case["nu"])),
                    t_end_T=float(t[-1] / period) if len(t) else 0.0,
                    wall_seconds=float(attrs.get("wall_seconds", math.nan)))
         return row
@@ -324,7 +326,7 @@ def summarise_run(path, liquid, n, window_periods=20.0, swirl_ratio=0.3, swirl_p
         "status": status,
         "t_end_T": float(t[-1] / period) if len(t) else 0.0,
         "window_T": window_periods,
-        "Re": an.reynolds(depth, nu),
+        "Re": linear.reynolds(depth, nu),
         "Re_paper_printed": PAPER_REYNOLDS.get(liquid, math.nan),
         "P_diss_W": p_diss,
         "P_diss_balance_W": p_bal,
@@ -387,7 +389,7 @@ def probe_columns(path, t, window):
     """Per probe of the run (output.probes): probe_<name>_max (the largest value over the run:
     the highest surface or the peak pressure) and probe_<name>_amp (half the peak-to-peak value
     over the analysis window), nan-aware (a dry gauge or a probe out of the liquid is nan)."""
-    from .output import read_probes
+    from solver.runtime.output import read_probes
     row = {}
     m = np.asarray(t) >= t[-1] - window - 1e-12
     for name, v in read_probes(path).items():

@@ -8,7 +8,7 @@ re-deriving h, 2h or a time step from the case; a second backend reads the same 
 cannot disagree with the CPU one about the physics of a stage.
 
 The model *choices* (kernel support, wall condition, LES, shifting, diffusion cap...) are made
-when the case is resolved (solver/case.py, with their reasons in ``case.decisions``); this module
+when the case is resolved (solver/case/decisions.py, with their reasons in ``case.decisions``); this module
 turns them into the coefficients of the equations.
 """
 from __future__ import annotations
@@ -19,7 +19,8 @@ from dataclasses import dataclass
 import numpy as np
 
 SETTLING_DELTA = 0.1  # constant delta-SPH coefficient of the settling phase (docs/model.md 6.3)
-SETTLING_MACH = 0.1  # shifting strength of the settling phase: U_max = c0/10 (resonant scene)
+RESONANT_SPEED_DIVISOR = 10.0  # U_max = c0/10: the shifting strength of a resonant scene and of
+# the settling phase (written as a division: c0 / 10 and 0.1 c0 differ in the last bit)
 
 
 def neighbour_reach(two_h, skin_fraction):
@@ -128,6 +129,8 @@ class Discretisation:
         two_h = 2.0 * h
         skin = m["neighbour_skin"] * two_h
         inner_skin = m["neighbour_inner_skin"] * two_h
+        reach = neighbour_reach(two_h, m["neighbour_skin"])
+        inner_cut = neighbour_reach(two_h, m["neighbour_inner_skin"])
         c0, rho0 = case.c0, case.rho0
         mu = rho0 * case.nu
         single = m["precision"] == "float32"
@@ -149,13 +152,13 @@ class Discretisation:
         # strength U_max = c0/10 whatever the scene, no viscous or eddy-viscosity term, free-slip
         # walls, no tank acceleration: the settled state depends neither on the forcing nor on the
         # viscosity or the wall condition, so runs of one density share it
-        u_settle = c0 / 10.0
+        u_settle = c0 / RESONANT_SPEED_DIVISOR
         settling = StageModel("settling", False, False, 0.0, 0.0, ftype(mu) * 0,
                               SETTLING_DELTA * h * c0, 0.0, u_settle * shift_len,
-                              0.5 * c0 / 10.0)
+                              0.5 * c0 / RESONANT_SPEED_DIVISOR)
         return cls(
             dx=case.dx, h=h, two_h=two_h, skin=skin, inner_skin=inner_skin,
-            reach=two_h + skin, inner_cut=two_h + inner_skin,
+            reach=reach, inner_cut=inner_cut,
             bounds=(case.length, case.width, case.height), c0=c0, rho0=rho0, nu=case.nu, mu=mu,
             cfl=m["cfl"], dt_viscous_factor=m["dt_viscous_factor"],
             dt_force_factor=m["dt_force_factor"], dt_acoustic=m["cfl"] * two_h / c0,
@@ -163,3 +166,35 @@ class Discretisation:
             nu_delta_cap=case.nu_delta_cap, shifting=case.shifting,
             vicinity=m["shifting_free_surface"] == "vicinity",
             lambda_normal=m["shifting_normal"] == "lambda", run=run, settling=settling)
+
+
+def lattice(length, width, depth, resolution):
+    """The fluid lattice of N = resolution layers over the depth (docs/model.md §6.3):
+    (nx, ny, nz, dx_h, dy_h, dz, dx) with dx the cube root of the cell volume."""
+    nz = resolution
+    dz = depth / nz
+    nx, ny = int(round(length / dz)), int(round(width / dz))
+    dx_h, dy_h = length / nx, width / ny
+    dx = (dx_h * dy_h * dz) ** (1.0 / 3.0)
+    return nx, ny, nz, dx_h, dy_h, dz, dx
+
+
+def smoothing_length(kernel_support, dx):
+    """h = (2h/dx) dx / 2 from the kernel support 2h/dx."""
+    return 0.5 * kernel_support * dx
+
+
+def flow_speed_cap(depth, g):
+    """sqrt(2 g H): the fastest flow the sound speed is sized for (run-up to 2H)."""
+    return math.sqrt(2 * g * depth)
+
+
+def auto_sound_speed(u_lin, u_cap):
+    """c0 = 10 max(sqrt(2 g H), min(u_lin, sqrt(2 g H))) (docs/model.md §6.2): a Mach number of
+    at most 0.1 for every flow speed up to the cap."""
+    return 10.0 * max(u_cap, min(u_lin, u_cap))
+
+
+def diffusion_cap(delta_max, h, c0):
+    """The nu_delta cap delta_max h c0 of a user's model.delta_max."""
+    return delta_max * h * c0

@@ -29,8 +29,8 @@ import os
 import h5py
 import numpy as np
 
-from . import __version__
-from .storage import OutputError, arrays_bytes, ensure_room
+from solver.util.version import __version__
+from solver.runtime.storage import OutputError, arrays_bytes, ensure_room
 
 FORMAT = 2  # 2: the inner neighbour list (inner_ref, n_inner_rebuilds)
 

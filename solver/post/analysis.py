@@ -8,8 +8,6 @@ import math
 
 import numpy as np
 
-from .case import G
-
 
 def zero_crossings(t, x):
     """Times of the upward zero crossings of x(t) (linear interpolation)."""
@@ -45,45 +43,6 @@ def envelope_decay_rate(t, x):
         return math.nan
     slope = np.polyfit(np.asarray(times), np.log(np.asarray(amps)), 1)[0]
     return float(-slope)
-
-
-def natural_frequency(length, width, depth, m, n, g=G):
-    k = math.pi * math.sqrt((m / length) ** 2 + (n / width) ** 2)
-    return math.sqrt(g * k * math.tanh(k * depth))
-
-
-def linear_damping_rate(length, width, depth, nu, no_slip, g=G):
-    """Amplitude decay rate of mode (1,0) (docs/model.md §10.3): bulk, plus Stokes layers if no-slip."""
-    k = math.pi / length
-    sigma = natural_frequency(length, width, depth, 1, 0, g)
-    gamma = 2 * nu * k * k
-    if no_slip:
-        gamma += math.sqrt(nu * sigma / 2) * (1 / length + 1 / width
-                                              + k * (1 - 2 * depth / length) / math.sinh(2 * k * depth))
-    return gamma
-
-
-def linear_forced_response(t, length, width, depth, amplitude, sigma, rho, n_modes=25, g=G):
-    """Linear potential-flow response to X = A sin(sigma t) from rest (docs/model.md §10.5).
-
-    Returns (eta at x = 0, F_x on the tank) as arrays over t.  F includes the frozen-liquid
-    inertia -M X''.
-    """
-    t = np.asarray(t, dtype=float)
-    eta = np.zeros_like(t)
-    f_slosh = np.zeros_like(t)
-    for n in range(1, 2 * n_modes, 2):
-        kn = n * math.pi / length
-        sn = math.sqrt(g * kn * math.tanh(kn * depth))
-        den = sn ** 2 - sigma ** 2
-        eta += (sn ** 2 * np.sin(sigma * t) - sigma * sn * np.sin(sn * t)) / (n * n * den)
-        adot = (4 * length * amplitude * sigma ** 3 / (n * n * math.pi ** 2)
-                * (sigma * np.sin(sigma * t) - sn * np.sin(sn * t)) / den)
-        f_slosh += 2 * rho * width * math.tanh(kn * depth) / kn * adot
-    eta *= -4 * length * amplitude * sigma ** 2 / (g * math.pi ** 2)
-    mass = rho * length * width * depth
-    xdd = -amplitude * sigma ** 2 * np.sin(sigma * t)
-    return eta, -mass * xdd + f_slosh
 
 
 # ----------------------------------------------------------------------------------------------
@@ -196,12 +155,6 @@ def rotation_direction(fx, fy, t=None, t_from=None, min_fraction=0.05):
     if abs(area) < min_fraction * ref:
         return "none"
     return "anticlockwise" if area > 0 else "clockwise"
-
-
-def reynolds(depth, nu, g=G):
-    """Re = sqrt(g H) H / nu (the paper's stated definition; its printed values are half of this,
-    docs/model.md §9.4)."""
-    return math.sqrt(g * depth) * depth / nu
 
 
 # ----------------------------------------------------------------------------------------------

@@ -11,11 +11,11 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
-from matplotlib.collections import LineCollection  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.collections import LineCollection  # noqa: E402
 
-from . import analysis as an  # noqa: E402
-from .case import G  # noqa: E402
+from solver.physics.constants import G  # noqa: E402
+from solver.post import analysis as an  # noqa: E402
 
 LABEL = {"water": "water", "sunflower_oil": "sunflower oil", "castor_oil": "castor oil",
          "glycerin": "glycerin"}
@@ -330,7 +330,7 @@ def draw_height_surface(ax, pos, case, vmax=None, field=None):
     drawn at the floor. Returns (elevation limit used, heights)."""
     from matplotlib.colors import LightSource
 
-    from .surface import case_height_field
+    from solver.sph.surface import case_height_field
     xs, ys, hf = field if field is not None else case_height_field(pos, case)
     z = np.where(np.isfinite(hf), hf, 0.0)
     eta = z - case["depth"]
@@ -369,7 +369,7 @@ def free_surface_panels(panels, instants, liquids, path):
     """Fig. 3 layout: one row per instant (in periods), one column per liquid, the reconstructed
     free surface in each (``panels[(instant, liquid)]`` = (pos, case, title) or None: 'not
     reached'); one colour scale for the whole figure (the largest elevation drawn)."""
-    from .surface import case_height_field
+    from solver.sph.surface import case_height_field
     fields = {k: case_height_field(v[0], v[1]) for k, v in panels.items() if v is not None}
     lim = 1e-6
     for k, (_, _, hf) in fields.items():

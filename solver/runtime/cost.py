@@ -92,8 +92,8 @@ SERIES_VALUE_BYTES = 40.0
 
 def memory_mb(case):
     """Peak memory [MB] of a run, from the case alone (nothing allocated)."""
-    from .discretisation import Discretisation
-    from .simulation import sample_count
+    from solver.runtime.simulation import sample_count
+    from solver.sph.discretisation import Discretisation
     d = Discretisation.of(case)
     particles = MEMORY_PER_PARTICLE_MB * case.n_fluid * support_factor(
         case.model["kernel_support"], MEMORY_NEIGHBOUR_SHARE)
@@ -169,8 +169,8 @@ def thread_speedup(threads):
 
 def step_counts(case):
     """(settling steps, run steps) the time loop will take (at the t = 0 limits)."""
-    from .discretisation import Discretisation
-    from .simulation import settling_time
+    from solver.runtime.simulation import settling_time
+    from solver.sph.discretisation import Discretisation
     d = Discretisation.of(case)
     dt_ac = d.dt_acoustic
     dt_diff = d.dt_diffusion(d.settling.delta_const)  # the settling phase's constant delta
@@ -301,8 +301,8 @@ def measure_speed(seconds_simulated=0.2):
 
     import numba
 
-    from .case import resolve
-    from .simulation import run_case
+    from solver.case import resolve
+    from solver.runtime.simulation import run_case
 
     raw = {"tank": {"length": 0.5901, "width": 0.5901, "height": 0.6}, "fill_height": 0.2998,
            "liquid": "water", "resolution": 10,

@@ -3,10 +3,11 @@ import math
 
 import numpy as np
 
-from .case import G, Case, natural_frequency
+from solver.physics.constants import G
+from solver.physics.linear import wavenumber
 
 
-def lattice(case: Case):
+def lattice(case):
     """Cubic-like lattice that fits the tank: n_x x n_y x N, first layer half a spacing from walls.
 
     Returns positions (n, 3) and the particle volume V0 = dx_h dy_h dz.
@@ -19,12 +20,12 @@ def lattice(case: Case):
     return np.ascontiguousarray(pos), case.dx_h * case.dy_h * case.dz
 
 
-def hydrostatic_density(case: Case, z):
+def hydrostatic_density(case, z):
     """rho = rho0 exp(g (H - z) / c0^2): hydrostatics with the linear EOS p = c0^2 (rho - rho0)."""
     return case.rho0 * np.exp(G * (case.depth - z) / case.c0 ** 2)
 
 
-def hydrostatic_state(case: Case):
+def hydrostatic_state(case):
     """Lattice positions, zero velocity, hydrostatic density, masses m = rho V0."""
     pos, v0 = lattice(case)
     rho = hydrostatic_density(case, pos[:, 2])
@@ -33,13 +34,13 @@ def hydrostatic_state(case: Case):
     return pos, vel, rho, mass
 
 
-def wave_shape(case: Case, x, y):
+def wave_shape(case, x, y):
     m, n = case.initial_wave["mode"]
     a = case.initial_wave["amplitude"]
     return a * np.cos(m * math.pi * x / case.length) * np.cos(n * math.pi * y / case.width)
 
 
-def apply_initial_wave(case: Case, pos, rho, mass):
+def apply_initial_wave(case, pos, rho, mass):
     """Linear standing wave of docs/model.md §6.3, applied to a (settled) flat state.
 
     Each column is stretched, z <- z (1 + eta(x, y)/H); the density gets the hydrostatic change of
@@ -47,7 +48,7 @@ def apply_initial_wave(case: Case, pos, rho, mass):
     follow from m = rho V with the stretched volume.  Velocity stays zero.
     """
     m, n = case.initial_wave["mode"]
-    _, k = natural_frequency(case.length, case.width, case.depth, m, n)
+    k = wavenumber(case.length, case.width, m, n)
     eta = wave_shape(case, pos[:, 0], pos[:, 1])
     z_old = pos[:, 2].copy()
     z_new = z_old * (1.0 + eta / case.depth)

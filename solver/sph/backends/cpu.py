@@ -16,14 +16,35 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from .. import diagnostics as dg
-from ..case import G
-from ..kernels import wendland_w
-from ..neighbors import build_neighbour_list_split, compact_neighbour_list
-from ..rates import (J_GR, J_MT, J_ND, J_P, J_RHO, J_S, J_U, J_UV, J_VOL, J_X, NJ, loop_a2_shifting,
-                     loop_a_gradients, loop_b_rates, loop_constants, mark_surface_vicinity)
-from ..walls import (copy_ghost_lambda, frame_acceleration, generate_ghosts, ghost_fields_row,
-                     ghost_state_row)
+from solver.physics.constants import G
+from solver.sph import diagnostics as dg
+from solver.sph.kernels import wendland_w
+from solver.sph.neighbors import build_neighbour_list_split, compact_neighbour_list
+from solver.sph.rates import (
+    J_GR,
+    J_MT,
+    J_ND,
+    J_P,
+    J_RHO,
+    J_S,
+    J_U,
+    J_UV,
+    J_VOL,
+    J_X,
+    NJ,
+    loop_a2_shifting,
+    loop_a_gradients,
+    loop_b_rates,
+    loop_constants,
+    mark_surface_vicinity,
+)
+from solver.sph.walls import (
+    copy_ghost_lambda,
+    frame_acceleration,
+    generate_ghosts,
+    ghost_fields_row,
+    ghost_state_row,
+)
 
 
 @nb.njit(cache=True, inline="always")

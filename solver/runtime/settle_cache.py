@@ -47,14 +47,16 @@ def default_dir():
 
 # the modules the settling phase runs (a change to any of them invalidates every cached state;
 # the CLI, the cost model, the analysis, plots, campaign and output code do not enter it)
-SETTLE_SOURCES = ("case.py", "liquids.py", "initial.py", "kernels.py", "neighbors.py", "walls.py",
-                  "rates.py", "diagnostics.py", "integrate.py", "simulation.py", "settle_cache.py",
-                  "discretisation.py", "backends/__init__.py", "backends/cpu.py")
+SETTLE_SOURCES = ("case/schema.py", "case/record.py", "case/resolver.py", "case/decisions.py",
+                  "physics/liquids.py", "physics/constants.py", "sph/initial.py", "sph/kernels.py",
+                  "sph/neighbors.py", "sph/walls.py", "sph/rates.py", "sph/diagnostics.py",
+                  "sph/integrate.py", "sph/discretisation.py", "sph/backends/__init__.py",
+                  "sph/backends/cpu.py", "runtime/simulation.py", "runtime/settle_cache.py")
 
 
 def _source_hash():
     """SHA-256 of the sources of the modules the settling runs."""
-    here = os.path.dirname(os.path.abspath(__file__))
+    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))  # solver/
     h = hashlib.sha256()
     for name in SETTLE_SOURCES:
         with open(os.path.join(here, name), "rb") as fh:
@@ -64,7 +66,7 @@ def _source_hash():
 
 def settle_inputs(case, threads, duration, damping_time):
     """The inputs of the settling phase, as a plain dict (what :func:`settle_key` hashes)."""
-    from .case import G
+    from solver.physics.constants import G
     m = case.model
     return {
         "format": FORMAT, "source": _source_hash(), "threads": int(threads), "g": G,
@@ -119,7 +121,7 @@ class SettleCache:
         import h5py
         import yaml
         os.makedirs(self.folder, exist_ok=True)
-        from .storage import arrays_bytes, ensure_room
+        from solver.runtime.storage import arrays_bytes, ensure_room
         p = self.path(key)
         tmp = f"{p}.{os.getpid()}.tmp"
         # (an OutputError is an OSError: the caller warns and the run goes on without the cache)

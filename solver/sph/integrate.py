@@ -1,4 +1,5 @@
-"""Classical RK4 driver, time-step control and the tank forcing law (docs/model.md §0.1, §6, §9.3).
+"""Classical RK4 driver and time-step control (docs/model.md §0.1, §6); the tank motion laws are
+in :mod:`solver.physics.motion`.
 
 The integrator state (``State``) is everything the next step depends on: positions, velocities,
 densities, masses, time, step count and the accumulated works.  ``Solver.rates`` evaluates one RK
@@ -12,65 +13,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import diagnostics as dg
-from .case import G, Case
-from .diagnostics import S
-from .discretisation import Discretisation
-
-
-# ----------------------------------------------------------------------------------------------
-class Forcing:
-    """Tank motion X(t) = A erf(2t/tau) sin(sigma t + phase) e along the horizontal direction
-    e = (cos theta, sin theta, 0) (seed paper eq. 8 for phase 0, theta 0), exact derivatives.
-
-    A symmetry-breaking transverse motion eps A sin(sigma t) along e_perp = (-sin theta, cos theta,
-    0) for t < perturbation time (docs/model.md §6.3) can be added.
-    """
-
-    def __init__(self, amplitude, period, ramp_periods=0.0, eps=0.0, eps_periods=0.0, phase=0.0,
-                 direction_deg=0.0):
-        self.A = amplitude
-        self.sigma = 2.0 * math.pi / period
-        self.tau = ramp_periods * period
-        self.eps = eps if amplitude > 0 else 0.0
-        self.t_eps = eps_periods * period
-        self.phase = phase
-        self.along_x = direction_deg == 0.0  # the seed paper's case: the original expressions
-        th = math.radians(direction_deg)
-        self.e = (math.cos(th), math.sin(th))
-
-    def ramp(self, t):
-        """A(t), dA/dt, d2A/dt2."""
-        if self.tau <= 0.0:
-            return self.A, 0.0, 0.0
-        a = self.A * math.erf(2.0 * t / self.tau)
-        da = self.A * 4.0 / (math.sqrt(math.pi) * self.tau) * math.exp(-(2.0 * t / self.tau) ** 2)
-        dda = -da * 8.0 * t / self.tau ** 2
-        return a, da, dda
-
-    def _place(self, along, across):
-        """(x, y, 0) of a motion ``along`` the forcing direction and ``across`` it."""
-        if self.along_x:
-            return np.array([along, across, 0.0])
-        c, s = self.e
-        return np.array([c * along - s * across, s * along + c * across, 0.0])
-
-    def position(self, t):
-        a, _, _ = self.ramp(t)
-        y = self.eps * self.A * math.sin(self.sigma * t) if t < self.t_eps else 0.0
-        return self._place(a * math.sin(self.sigma * t + self.phase), y)
-
-    def acceleration(self, t):
-        """Tank acceleration a_tank(t) = X''(t) [m/s^2]; the fluid feels f_NF = -a_tank."""
-        if self.A == 0.0:
-            return np.zeros(3)
-        a, da, dda = self.ramp(t)
-        arg = self.sigma * t + self.phase
-        s, c = math.sin(arg), math.cos(arg)
-        ax = dda * s + 2.0 * da * self.sigma * c - a * self.sigma ** 2 * s
-        st = math.sin(self.sigma * t)
-        ay = -self.eps * self.A * self.sigma ** 2 * st if t < self.t_eps else 0.0
-        return self._place(ax, ay)
+from solver.physics.constants import G
+from solver.physics.motion import motion_of
+from solver.sph import diagnostics as dg
+from solver.sph.diagnostics import S
+from solver.sph.discretisation import Discretisation
 
 
 # ----------------------------------------------------------------------------------------------
@@ -112,26 +59,20 @@ class Solver:
     """RK4 stepping and the time-step control of one case; the stages are evaluated by a backend
     (solver/backends) with the coefficients of the case's Discretisation."""
 
-    def __init__(self, case: Case, backend="cpu"):
-        from .backends import make_backend
+    def __init__(self, case, backend="cpu"):
+        from solver.sph.backends import make_backend
         self.case = case
         self.disc = Discretisation.of(case)
         self.backend = make_backend(backend, self.disc)
         self.two_h = self.disc.two_h
-        if case.motion is not None:  # a tabulated motion (solver/motion.py) replaces the forcing
-            from .motion import motion_of
-            self.forcing = motion_of(case)
-        else:
-            self.forcing = Forcing(case.amplitude, case.period, case.ramp_periods,
-                                   case.transverse_seed, case.perturbation_periods,
-                                   case.forcing_phase, case.forcing_direction)
+        self.forcing = motion_of(case)  # the harmonic forcing or the case's motion table
         self.g_vec = np.array([0.0, 0.0, -G])
         # the point the moments M_* are taken about: motion.pivot, else the bottom centre
         self.pivot = (np.array(case.motion["pivot"]) if case.motion is not None else
                       np.array([0.5 * case.length, 0.5 * case.width, 0.0]))
         self.rotating = bool(getattr(self.forcing, "rotating", False))
         if self.rotating and self.backend.name != "cpu":
-            from .backends import BackendUnavailable
+            from solver.sph.backends import BackendUnavailable
             raise BackendUnavailable(f"backend: '{self.backend.name}' cannot run a rotating tank "
                                      "yet (motion.file with roll, pitch or yaw): use the cpu "
                                      "backend")

@@ -1,0 +1,179 @@
+"""From a raw case mapping to a complete :class:`~solver.case.record.Case`: validation, the
+defaults, the derived numbers and the ``auto`` decisions (docs/case-file.md)."""
+from __future__ import annotations
+
+import math
+
+from solver.case.motion_table import resolve_motion
+from solver.case.record import Case, is_disturbed
+from solver.case import decisions
+from solver.case.schema import (
+    FORCING_SCHEMA,
+    LIQUID_INLINE_KEYS,
+    MODEL_SCHEMA,
+    OUTPUT_SCHEMA,
+    TANK_KEYS,
+    TOP_KEYS,
+    WAVE_KEYS,
+    CaseError,
+    apply_schema,
+    case_name,
+    check_mapping,
+    check_value,
+    fail,
+    validate_probes,
+)
+from solver.case.support_law import expected_period_error
+from solver.physics.linear import natural_frequency
+from solver.physics.liquids import LIQUIDS
+from solver.physics.motion import MotionError
+from solver.sph.discretisation import lattice, smoothing_length
+
+
+def _tank(raw):
+    for k in ("tank", "fill_height", "liquid", "resolution"):
+        if k not in raw:
+            raise CaseError(f"case key '{k}': missing (required)")
+    tank = raw["tank"]
+    check_mapping("tank", tank, TANK_KEYS)
+    for k in TANK_KEYS:
+        if k not in tank:
+            raise CaseError(f"case key 'tank.{k}': missing (required)")
+        check_value(f"tank.{k}", tank[k], "number", ">0")
+    L, W, D = float(tank["length"]), float(tank["width"]), float(tank["height"])
+    H = check_value("fill_height", raw["fill_height"], "number", ">0")
+    if H >= D:
+        fail("fill_height", H, f"allowed: 0 < fill_height < tank.height = {D}")
+    return L, W, D, float(H)
+
+
+def _liquid(liquid):
+    """(name, rho0, nu) of a liquid name or an inline liquid."""
+    if isinstance(liquid, str):
+        if liquid not in LIQUIDS:
+            fail("liquid", liquid, "allowed: " + ", ".join(sorted(LIQUIDS))
+                 + " or a mapping {density, kinematic_viscosity}")
+        return liquid, LIQUIDS[liquid]["density"], LIQUIDS[liquid]["kinematic_viscosity"]
+    if isinstance(liquid, dict):
+        check_mapping("liquid", liquid, LIQUID_INLINE_KEYS)
+        for k in ("density", "kinematic_viscosity"):
+            if k not in liquid:
+                raise CaseError(f"case key 'liquid.{k}': missing (required for an inline liquid)")
+            check_value(f"liquid.{k}", liquid[k], "number", ">0")
+        return (str(liquid.get("name", "custom")), float(liquid["density"]),
+                float(liquid["kinematic_viscosity"]))
+    fail("liquid", liquid, "allowed: a liquid name or a mapping {density, kinematic_viscosity}")
+
+
+def _forcing(raw):
+    forcing = apply_schema("forcing", raw.get("forcing") or {}, FORCING_SCHEMA)
+    if forcing["realization"] > 0 and not (forcing["transverse_perturbation"] > 0
+                                           and forcing["perturbation_periods"] > 0
+                                           and forcing["amplitude"] > 0):
+        fail("forcing.realization", forcing["realization"],
+             "allowed: 0 unless the case has a transverse seed (forcing.amplitude, "
+             "forcing.transverse_perturbation and forcing.perturbation_periods > 0): "
+             "realizations differ only in it")
+    return forcing
+
+
+def _resolution(raw, L, W, H):
+    N = check_value("resolution", raw["resolution"], "int", ">0")
+    dz = H / N
+    nx, ny = int(round(L / dz)), int(round(W / dz))
+    if N < 2 or nx < 2 or ny < 2:
+        fail("resolution", N, f"allowed: a resolution that gives at least 2 particle layers in "
+             f"every direction (this gives {nx} x {ny} x {N})")
+    return N
+
+
+def _end_time(raw, period):
+    has_p, has_t = "duration_periods" in raw, "end_time" in raw
+    if has_p == has_t:
+        raise CaseError("case key 'duration_periods' / 'end_time': give exactly one of the two")
+    if has_p:
+        return check_value("duration_periods", raw["duration_periods"], "number", ">0") * period
+    return float(check_value("end_time", raw["end_time"], "number", ">0"))
+
+
+def _initial_wave(wave, H):
+    if wave is None:
+        return None
+    check_mapping("initial_wave", wave, WAVE_KEYS)
+    mode = wave.get("mode", [1, 0])
+    if (not isinstance(mode, list) or len(mode) != 2
+            or not all(isinstance(m, int) and not isinstance(m, bool) and m >= 0 for m in mode)
+            or mode == [0, 0]):
+        fail("initial_wave.mode", mode, "allowed: [m, n] with integers m, n >= 0, not both 0")
+    a = check_value("initial_wave.amplitude", wave.get("amplitude", 0.0), "number", ">=0")
+    if a >= 0.5 * H:
+        fail("initial_wave.amplitude", a, f"allowed: 0 <= amplitude < fill_height/2 = {H / 2}")
+    return {"mode": [int(mode[0]), int(mode[1])], "amplitude": float(a)}
+
+
+def _motion(raw, forcing, tank, end_time):
+    if raw.get("motion") is None:
+        return None
+    if forcing["amplitude"] > 0:
+        fail("forcing.amplitude", forcing["amplitude"], "allowed: 0 (or absent) with a "
+             "motion table: the table replaces the harmonic forcing")
+    try:
+        return resolve_motion(raw["motion"], tank, end_time)
+    except MotionError as exc:
+        raise CaseError(str(exc)) from None
+
+
+def resolve(raw: dict) -> Case:
+    """Validate a raw case mapping and derive everything the solver needs (raises CaseError)."""
+    check_mapping("", raw, TOP_KEYS)
+    L, W, D, H = _tank(raw)
+    liquid_name, rho0, nu = _liquid(raw["liquid"])
+    forcing = _forcing(raw)
+    sigma1 = natural_frequency(L, W, H, 1, 0)
+    T1 = 2 * math.pi / sigma1
+    period = T1 if forcing["period"] == "auto" else float(forcing["period"])
+    N = _resolution(raw, L, W, H)
+    end_time = _end_time(raw, period)
+    wave = _initial_wave(raw.get("initial_wave"), H)
+    model = apply_schema("model", raw.get("model") or {}, MODEL_SCHEMA)
+    output = apply_schema("output", raw.get("output") or {}, OUTPUT_SCHEMA)
+    output["probes"] = validate_probes(output["probes"], L, W, D)
+    motion = _motion(raw, forcing, (L, W, D), end_time)
+    amplitude = float(forcing["amplitude"])
+
+    nx, ny, nz, dx_h, dy_h, dz, dx = lattice(L, W, H, N)
+    if model["neighbour_inner_skin"] > model["neighbour_skin"]:
+        fail("model.neighbour_inner_skin", model["neighbour_inner_skin"],
+             f"allowed: 0 <= neighbour_inner_skin <= neighbour_skin ({model['neighbour_skin']})")
+    dec = {}
+    # the resolved support replaces "auto" in the model mapping: downstream sees 2h/dx
+    model["kernel_support"], dec["kernel_support"] = decisions.kernel_support(
+        model["kernel_support"], N)
+    h = smoothing_length(model["kernel_support"], dx)
+    period_error = expected_period_error(N, model["kernel_support"])
+    u_lin = decisions.linear_flow_speed(L, W, H, amplitude, period, wave, motion)
+    c0, dec["sound_speed"] = decisions.sound_speed(model["sound_speed"], u_lin, H)
+    u_max, dec["shifting_u_max"] = decisions.shifting_speed(model["shifting_u_max"], u_lin, c0, H,
+                                                            motion)
+    boundary, dec["boundary"] = decisions.wall_condition(model["boundary"], L, W, H, nu, sigma1, dx)
+    turbulence, dec["turbulence"] = decisions.turbulence(
+        model["turbulence"], model["smagorinsky_constant"], H, nu)
+    disturbed = is_disturbed(amplitude, wave, motion)
+    dec["roof"] = decisions.roof_note(H, D, u_max, disturbed, h, model["neighbour_skin"])
+    cap, dec["delta_max"] = decisions.diffusion_limit(model["delta_max"], h, c0, model["cfl"],
+                                                      model["dt_viscous_factor"])
+    shifting, dec["shifting"] = decisions.shifting(model["shifting"], disturbed)
+
+    return Case(
+        name=case_name(raw.get("name", liquid_name)), length=L, width=W, height=D, depth=H,
+        liquid_name=liquid_name, rho0=float(rho0), nu=float(nu), amplitude=amplitude,
+        period=float(period), ramp_periods=float(forcing["ramp_periods"]),
+        transverse_perturbation=float(forcing["transverse_perturbation"]),
+        perturbation_periods=float(forcing["perturbation_periods"]),
+        resolution=int(N), end_time=float(end_time), initial_wave=wave, model=model, output=output,
+        realization=int(forcing["realization"]), forcing_phase=float(forcing["phase"]),
+        forcing_direction={"x": 0.0, "y": 90.0}.get(forcing["direction"], forcing["direction"]),
+        motion=motion, nx=nx, ny=ny, nz=nz, dx_h=dx_h, dy_h=dy_h, dz=dz, dx=dx, h=h,
+        sigma1=sigma1, T1=T1, sigma1_numerical=sigma1 / (1.0 + period_error),
+        period_error_expected=period_error, c0=c0, u_max=u_max, boundary=boundary,
+        shifting=shifting, nu_delta_cap=cap, turbulence=turbulence, decisions=dec)

@@ -1,0 +1,94 @@
+"""The package's shape (docs/architecture.md): the layers contract, no import circle, modules of
+a readable size, no history in the code, one version number."""
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tomllib
+
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+PACKAGE = os.path.join(ROOT, "solver")
+MAX_LINES = 450
+# the modules allowed past MAX_LINES: the equations and the kernels that must stay together
+LONG_MODULES = {}
+
+
+def _modules():
+    for dirpath, _, files in os.walk(PACKAGE):
+        for f in files:
+            if f.endswith(".py"):
+                yield os.path.join(dirpath, f)
+
+
+def test_lint_imports_keeps_the_layers_contract():
+    exe = shutil.which("lint-imports") or os.path.join(os.path.dirname(sys.executable), "lint-imports")
+    if not os.path.exists(exe):
+        pytest.fail("lint-imports not installed: pip install -e '.[test]'")
+    r = subprocess.run([exe], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0 and "0 broken" in r.stdout, r.stdout[-3000:] + r.stderr[-2000:]
+
+
+def test_no_import_circle():
+    grimp = pytest.importorskip("grimp")
+    graph = grimp.build_graph("solver", include_external_packages=False)
+    mods = sorted(graph.modules)
+    # Tarjan's strongly connected components over "imports" (lazy imports inside functions count)
+    index, low, stack, on, cycles = {}, {}, [], set(), []
+    sys.setrecursionlimit(10000)
+
+    def visit(v):
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on.add(v)
+        for w in graph.find_modules_directly_imported_by(v):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                cycles.append(sorted(comp))
+
+    for m in mods:
+        if m not in index:
+            visit(m)
+    assert not cycles, f"import circles: {cycles}"
+
+
+def test_modules_are_of_a_readable_size():
+    long = {}
+    for p in _modules():
+        rel = os.path.relpath(p, ROOT)
+        with open(p) as fh:
+            n = sum(1 for _ in fh)
+        if n > MAX_LINES and rel not in LONG_MODULES:
+            long[rel] = n
+    assert not long, f"modules over {MAX_LINES} lines (split them, or name them in LONG_MODULES with the reason): {long}"
+
+
+def test_no_code_line_names_an_issue():
+    pat = re.compile(r"\bissues?\s*#?\d+", re.I)
+    hits = []
+    for p in list(_modules()) + [os.path.join(ROOT, "Snakefile")]:
+        with open(p) as fh:
+            for k, line in enumerate(fh, 1):
+                if pat.search(line):
+                    hits.append(f"{os.path.relpath(p, ROOT)}:{k}: {line.strip()}")
+    assert not hits, "\n".join(hits)
+
+
+def test_one_version_number():
+    from solver.util.version import __version__
+    with open(os.path.join(ROOT, "pyproject.toml"), "rb") as fh:
+        assert tomllib.load(fh)["project"]["version"] == __version__
