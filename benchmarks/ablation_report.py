@@ -16,8 +16,8 @@ import sys
 import pandas as pd
 
 from solver.api import load
-from solver.post.analysis import dissipation_rate
-from solver.post.campaign import dissipation_split
+from solver.post.energy import dissipation_rate
+from solver.post.summary import dissipation_split
 
 
 def rows(folder):

@@ -72,7 +72,8 @@ def run(case, output=None, threads=None, overrides=(), progress=False, restart=F
 
     from solver import cli
     from solver.case import resolve
-    from solver.runtime.simulation import _root_attrs, run_case
+    from solver.runtime.observers import root_attrs
+    from solver.runtime.simulation import run_case
     c = resolve(_raw_case(case, overrides))
     if backend is not None:
         c.model["backend"] = backend
@@ -81,8 +82,8 @@ def run(case, output=None, threads=None, overrides=(), progress=False, restart=F
     if output is None:
         r = run_case(c, progress=progress, threads=n, settle_cache=settle_cache)
         st = r["stats"]
-        # the root attributes an output file would have (simulation._root_attrs), and its stats
-        attrs = dict(_root_attrs(c, r["state"], st["settling_steps"], r["solver"].backend.name),
+        # the root attributes an output file would have (simulation.root_attrs), and its stats
+        attrs = dict(root_attrs(c, r["state"], st["settling_steps"], r["solver"].backend.name),
                      status="complete", solver_version=_version(), steps=st["steps"],
                      wall_seconds=st["wall_seconds"], n_rebuilds=st["n_rebuilds"],
                      n_inner_rebuilds=st["n_inner_rebuilds"], n_reflections=st["n_reflections"])

@@ -15,9 +15,9 @@ import math
 import os
 import sys
 
-from solver.util.version import __version__
 from solver.case import CaseError, load_raw, resolve
 from solver.physics.linear import natural_frequency
+from solver.util.version import __version__
 
 DESCRIPTION = ("sph-slosh: 3-D delta-LES-SPH simulation of sloshing in box tanks. 'sph-slosh run "
                "CASE.yaml -o OUT.h5' runs one case, 'sph-slosh info CASE.yaml' shows what a run "
@@ -171,7 +171,7 @@ def _check_output_path(path, case=None, overwrite=False):
 
 def estimated_output_bytes(case):
     """Rough size of the output file plus two checkpoints [bytes] (counted, nothing listed)."""
-    from solver.runtime.simulation import sample_count, snapshot_count
+    from solver.runtime.schedule import sample_count, snapshot_count
     n = case.n_fluid
     series = 80 * 8 * sample_count(case)
     return int(3 * series + snapshot_count(case) * n * 9 * 8 + 2 * n * 11 * 8 + 1e6)
@@ -213,14 +213,10 @@ def _set_threads(threads):
 def info_text(case, threads=1, jobs=1):
     import numpy as np
 
+    from solver.runtime.checks import case_warnings
     from solver.runtime.cost import estimate, format_seconds
-    from solver.runtime.simulation import (
-        case_warnings,
-        sample_count,
-        settling_time,
-        snapshot_cadence,
-        snapshot_count,
-    )
+    from solver.runtime.schedule import sample_count, snapshot_cadence, snapshot_count
+    from solver.runtime.settling import settling_time
     from solver.sph.discretisation import Discretisation
     from solver.sph.initial import lattice
     from solver.sph.walls import generate_ghosts
@@ -381,14 +377,16 @@ def main(argv=None):
 
 
 def _run(args, case, threads, lock, wait=None):
+    from solver.runtime.checks import case_warnings
     from solver.runtime.settle_cache import default_dir
-    from solver.runtime.simulation import case_warnings
     for w in case_warnings(case):
         sys.stderr.write(f"sph-slosh: warning: {w}\n")
     settle_cache = None if args.no_settle_cache else (args.settle_cache or default_dir())
     import signal
 
-    from solver.runtime.simulation import Interrupted, ResumeError, StopRequest, run_case
+    from solver.runtime.resume import ResumeError
+    from solver.runtime.simulation import run_case
+    from solver.runtime.stop import Interrupted, StopRequest
     from solver.sph.integrate import SolverError
 
     stop = StopRequest(stream=sys.stderr)

@@ -5,15 +5,19 @@ import re
 import shutil
 import subprocess
 import sys
-import tomllib
 
 import pytest
+import tomllib
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PACKAGE = os.path.join(ROOT, "solver")
 MAX_LINES = 450
 # the modules allowed past MAX_LINES: the equations and the kernels that must stay together
-LONG_MODULES = {}
+LONG_MODULES = {
+    # the pair-loop equations (loop A, shifting, loop B) with their row layout: one file, so that
+    # each term can be read beside the others it is fused with
+    "solver/sph/rates.py",
+}
 
 
 def _modules():

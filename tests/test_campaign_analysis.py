@@ -5,14 +5,10 @@ import numpy as np
 import pytest
 
 from solver.physics import linear
-from solver.post import analysis as an
-from solver.post.campaign import (
-    PAPER_P_DISS,
-    case_raw,
-    check_config,
-    dissipation_table,
-    markdown_table,
-)
+from solver.post import energy, swirl
+from solver.post.matrix import case_raw, check_config
+from solver.post.paper import PAPER_P_DISS
+from solver.post.tables import dissipation_table, markdown_table
 
 T = 0.9
 
@@ -25,18 +21,18 @@ def test_dissipation_rate_recovers_slope_of_the_window_only():
     t = _t(40)
     # slope 3 W before 20 T, 7.5 W after, plus a periodic part that a window of whole periods averages out
     e = np.where(t < 20 * T, 3.0 * t, 3.0 * 20 * T + 7.5 * (t - 20 * T)) + 0.4 * np.sin(2 * math.pi * t / T)
-    assert an.dissipation_rate(t, e, 20 * T) == pytest.approx(7.5, rel=2e-3)
-    assert an.dissipation_rate(t, e, 10 * T) == pytest.approx(7.5, rel=5e-3)
+    assert energy.dissipation_rate(t, e, 20 * T) == pytest.approx(7.5, rel=2e-3)
+    assert energy.dissipation_rate(t, e, 10 * T) == pytest.approx(7.5, rel=5e-3)
     # a window reaching into the first regime gives a smaller slope: the function sees it
-    assert an.dissipation_rate(t, e, 40 * T) < 6.5
-    assert math.isnan(an.dissipation_rate(t[:2], e[:2], 20 * T))
+    assert energy.dissipation_rate(t, e, 40 * T) < 6.5
+    assert math.isnan(energy.dissipation_rate(t[:2], e[:2], 20 * T))
 
 
 def test_mean_input_power_and_closure_error():
     t = _t(30)
     w = 5.0 * t + 0.2 * np.sin(2 * math.pi * t / T)
-    assert an.mean_input_power(t, w, 20 * T) == pytest.approx(5.0, rel=1e-9)
-    assert an.closure_error(np.array([0, 10.0]), np.array([0, 10.1])) == pytest.approx(0.01)
+    assert energy.mean_input_power(t, w, 20 * T) == pytest.approx(5.0, rel=1e-9)
+    assert energy.closure_error(np.array([0, 10.0]), np.array([0, 10.1])) == pytest.approx(0.01)
 
 
 def _swirl_signal(onset_T, direction=+1, periods=40, growth=0.5):
@@ -52,25 +48,25 @@ def _swirl_signal(onset_T, direction=+1, periods=40, growth=0.5):
 
 def test_swirl_onset_and_direction_from_synthetic_orbits():
     t, fx, fy = _swirl_signal(25.0)
-    onset = an.swirl_onset(t, fx, fy, T, ratio=0.3, persist=3)
+    onset = swirl.swirl_onset(t, fx, fy, T, ratio=0.3, persist=3)
     # amp ratio crosses 0.3 when 1e-4 exp(0.5 * 2 pi k / (2 pi)) = 0.3 -> k = 16.0 periods after start
     expected = (25.0 - 18.3) + 2 * math.log(0.3 / 1e-4)
     assert onset == pytest.approx(math.floor(expected) + 1, abs=1.0)
     # x = cos, y = +sin: anticlockwise seen from above; y = -sin: clockwise
-    assert an.rotation_direction(fx, fy, t, onset * T) == "anticlockwise"
+    assert swirl.rotation_direction(fx, fy, t, onset * T) == "anticlockwise"
     t, fx, fy = _swirl_signal(25.0, direction=-1)
-    assert an.rotation_direction(fx, fy, t, an.swirl_onset(t, fx, fy, T) * T) == "clockwise"
+    assert swirl.rotation_direction(fx, fy, t, swirl.swirl_onset(t, fx, fy, T) * T) == "clockwise"
 
 
 def test_planar_flow_has_no_swirl():
     t = _t(40)
     fx = 100.0 * np.sin(2 * math.pi * t / T)
     fy = 0.5 * np.sin(2 * math.pi * t / T + 0.3)  # tiny, nearly in-phase transverse force
-    assert an.swirl_onset(t, fx, fy, T) is None
-    assert an.rotation_direction(fx, fy) == "none"
+    assert swirl.swirl_onset(t, fx, fy, T) is None
+    assert swirl.rotation_direction(fx, fy) == "none"
     # a transient burst of F_y shorter than `persist` periods is not an onset
     fy2 = np.where((t > 10 * T) & (t < 12 * T), 60.0 * np.sin(2 * math.pi * t / T), fy)
-    assert an.swirl_onset(t, fx, fy2, T, persist=3) is None
+    assert swirl.swirl_onset(t, fx, fy2, T, persist=3) is None
 
 
 def test_reynolds_number_definition():

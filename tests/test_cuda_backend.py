@@ -141,7 +141,7 @@ import sys
 sys.path.insert(0, {HERE!r})
 import numpy as np
 from conftest import make_raw
-from solver.sph.backends import BackendUnavailable
+from solver.sph.backends.base import BackendUnavailable
 from solver.case import resolve
 from solver.sph.integrate import Solver
 t = np.linspace(0.0, 1.0, 11)

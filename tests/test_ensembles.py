@@ -4,7 +4,9 @@ import math
 import numpy as np
 import pytest
 
-from solver.post.analysis import classify_regime, ensemble_stats, quasi_periodic, t975
+from solver.post.energy import quasi_periodic
+from solver.post.ensembles import ensemble_stats, t975
+from solver.post.swirl import classify_regime
 
 T = 0.9
 

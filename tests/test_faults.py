@@ -416,14 +416,14 @@ def test_a_signal_is_acknowledged_at_once_and_a_second_one_exits(reference, tmp_
 
 
 def test_interrupted_without_a_checkpoint_says_so():
-    from solver.runtime.simulation import Interrupted
+    from solver.runtime.stop import Interrupted
     assert "no checkpoint written" in str(Interrupted(2, 0.0, 0, checkpoint=False))
     assert "checkpoint written" in str(Interrupted(2, 0.0, 0))
 
 
 # -- the campaign ------------------------------------------------------------------------------
 def test_the_campaign_sets_an_unreadable_run_file_aside(tmp_path, reference):
-    from solver.post.campaign import RunFileError, read_run, set_aside_damaged_runs
+    from solver.post.runs import RunFileError, read_run, set_aside_damaged_runs
     _, ref = reference
     runs = tmp_path / "runs"
     runs.mkdir()

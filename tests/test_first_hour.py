@@ -15,7 +15,7 @@ from conftest import make_raw
 
 from solver import __version__
 from solver.case import resolve
-from solver.post.campaign import case_raw
+from solver.post.matrix import case_raw
 from solver.runtime.cost import estimate
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -144,7 +144,7 @@ def test_progress_after_a_resume_counts_this_process_steps_only():
     import io
     import time as _time
 
-    from solver.runtime.simulation import Progress
+    from solver.runtime.observers import Progress
     from solver.sph.integrate import State
 
     case = resolve(make_raw(resolution=4, duration_periods=10))

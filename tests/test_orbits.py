@@ -5,12 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from solver.post.analysis import (
-    LEAN_CLOCKWISE,
-    orbit_geometry,
-    rotation_direction,
-    swirl_growth_rate,
-)
+from solver.post.orbits import LEAN_CLOCKWISE, orbit_geometry, swirl_growth_rate
+from solver.post.swirl import rotation_direction
 
 T = 0.9
 A, B = 0.3, 0.2  # longitudinal and transverse force amplitudes (units of m g)

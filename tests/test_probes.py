@@ -7,7 +7,8 @@ from conftest import SMALL_TANK, make_raw
 
 from solver.case import CaseError, resolve
 from solver.runtime.output import read_probes, read_timeseries
-from solver.runtime.simulation import Interrupted, run_case
+from solver.runtime.simulation import run_case
+from solver.runtime.stop import Interrupted
 
 L, W = SMALL_TANK["length"], SMALL_TANK["width"]
 PROBES = [{"name": "gauge_wall", "type": "elevation", "x": 0.0, "y": W / 2},

@@ -16,7 +16,7 @@ from conftest import assert_same_outputs, make_raw
 
 from solver.case import resolve
 from solver.runtime.settle_cache import settle_inputs, settle_key
-from solver.runtime.simulation import settle, settling_damping, settling_start, settling_time
+from solver.runtime.settling import settle, settling_damping, settling_start, settling_time
 from solver.sph.integrate import Solver
 
 # N = 6 in the small tank: 1,152 particles, ~500 settling steps of ~10 ms: a few seconds of

@@ -3,7 +3,7 @@ import math
 
 import numpy as np
 
-from solver.post.analysis import transient_stages
+from solver.post.stages import transient_stages
 
 T = 0.9
 

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import math
 
+from solver.case import decisions
 from solver.case.motion_table import resolve_motion
 from solver.case.record import Case, is_disturbed
-from solver.case import decisions
 from solver.case.schema import (
     FORCING_SCHEMA,
     LIQUID_INLINE_KEYS,

@@ -22,7 +22,7 @@ from concurrent.futures import ThreadPoolExecutor, as_completed
 import numpy as np
 
 from solver.physics.linear import viscous_linear
-from solver.post import analysis as an
+from solver.post.signals import envelope_decay_rate, oscillation_period
 
 # The two tanks of the table: the seed paper's (square base, H/L = 0.508) and a non-square one
 # (L/W = 2, H/L = 0.375, the validation tank of tests/test_validation_slow.py).
@@ -56,11 +56,11 @@ def fit_damped(t, x, t_from=0.0):
     x = np.asarray(x, dtype=float)
     keep = t >= t_from
     t, x = t[keep], x[keep]
-    period = an.oscillation_period(t, x)
+    period = oscillation_period(t, x)
     if not period == period:
         raise ValueError("fit_damped: fewer than two upward zero crossings")
     omega = 2 * math.pi / period
-    gamma = an.envelope_decay_rate(t, x)
+    gamma = envelope_decay_rate(t, x)
     gamma = 0.0 if not gamma == gamma else gamma
     # linear least squares for (c, A cos phi, A sin phi) at the start (omega, gamma)
     tt = t - t[0]
@@ -295,7 +295,7 @@ def report(outdir):
 def decay_markdown(df, fits):
     """decay.md: period error and damping per tank, scene, N and support, and the fitted laws."""
     from solver.case.support_law import FIT_RANGE
-    from solver.post.campaign import markdown_table
+    from solver.post.tables import markdown_table
     lines = ["# Free decay of mode (1,0): numerical period and damping", "",
              "Period error = T_SPH / T_theory - 1 (theory: the inviscid sigma1 for free-slip water, "
              "the viscous sigma1 - gamma_s for no-slip castor oil, docs/model.md §10.3), from a "

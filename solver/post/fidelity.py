@@ -1,6 +1,6 @@
 """Fidelity at coarse resolution: the settings comparison and the convergence campaign.
 
-Both are campaign matrices (solver/campaign.py) with their own reports:
+Both are campaign matrices (solver/post/matrix.py) with their own reports:
 
 * **settings** (``snakemake settings``): every liquid at one coarse N, run with model variants; each
   variant's P_diss (mean of K realizations, 95 % confidence interval) is compared with the seed
@@ -19,8 +19,9 @@ import math
 import numpy as np
 import pandas as pd
 
-from solver.post import analysis as an
-from solver.post.campaign import PAPER_P_DISS, markdown_table
+from solver.post.convergence import richardson
+from solver.post.paper import PAPER_P_DISS
+from solver.post.tables import markdown_table
 
 REFERENCE_N = 80  # the paper's finest resolution: the reference of every comparison here
 # the regime of the paper's runs in their quasi-periodic window (its Sec. III-B: the swirl of
@@ -158,7 +159,7 @@ def convergence_table(dissipation):
                     if "kernel_support" in done else pd.Series(dtype=float))
         mixed = supports.nunique() > 1
         if len(done) >= 3 and not mixed:
-            rich = an.richardson(1.0 / done["N"].values, done["P_diss_W"].values)
+            rich = richardson(1.0 / done["N"].values, done["P_diss_W"].values)
         else:
             rich = {"p": math.nan, "f_extrapolated": math.nan, "gci_fine": math.nan,
                     "oscillatory": False}

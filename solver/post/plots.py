@@ -1,7 +1,7 @@
 """Campaign figures: the seed paper's Figs. 2-7 from our runs.
 
 Every function takes already-read runs: ``runs`` maps (liquid, N) to (series, case dict) as
-returned by :func:`solver.campaign.read_run`; figures are written with the Agg backend.
+returned by :func:`solver.post.runs.read_run`; figures are written with the Agg backend.
 """
 from __future__ import annotations
 
@@ -15,7 +15,8 @@ import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 
 from solver.physics.constants import G  # noqa: E402
-from solver.post import analysis as an  # noqa: E402
+from solver.post.orbits import ORBIT_QUANTILE, orbit_geometry  # noqa: E402
+from solver.post.stages import transient_stages  # noqa: E402
 
 LABEL = {"water": "water", "sunflower_oil": "sunflower oil", "castor_oil": "castor oil",
          "glycerin": "glycerin"}
@@ -93,13 +94,13 @@ STAGE_NAMES = ("I", "II", "III", "IV")
 
 
 def run_stages(s, case):
-    """analysis.transient_stages of one run's series (the criteria's defaults)."""
-    return an.transient_stages(s["t"], s["E_M"], s["W_NF"], s["F_x"], s["F_y"], case["period"])
+    """stages.transient_stages of one run's series (the criteria's defaults)."""
+    return transient_stages(s["t"], s["E_M"], s["W_NF"], s["F_x"], s["F_y"], case["period"])
 
 
 def energy_histories(runs, path):
     """Fig. 2 analogue: E_M(t)/Delta E per liquid, one line per resolution, and the ends of the
-    transient's stages I-IV (analysis.transient_stages) of the finest resolution as dotted lines."""
+    transient's stages I-IV (stages.transient_stages) of the finest resolution as dotted lines."""
     def draw(fig, ax, liquid):
         ns = sorted(n for (l_, n) in runs if l_ == liquid)
         for n in ns:
@@ -138,8 +139,8 @@ def force_histories(runs, path):
     _per_liquid(runs, path, draw)
 
 
-def parallelogram_corners(geom, fx, fy, window_mask, quantile=an.ORBIT_QUANTILE):
-    """The four corners (5 x 2, closed) of the orbit's parallelogram (analysis.orbit_geometry)
+def parallelogram_corners(geom, fx, fy, window_mask, quantile=ORBIT_QUANTILE):
+    """The four corners (5 x 2, closed) of the orbit's parallelogram (orbits.orbit_geometry)
     from the window's samples, or None for a planar orbit (no lean)."""
     lean = geom["lean_deg"]
     if lean != lean:
@@ -170,7 +171,7 @@ def sense_arrow(ax, fx, fy, window_mask):
 
 def force_orbits(runs, path, window_periods=20.0):
     """Fig. 5 analogue: (F_x, F_y)/(m g) orbits coloured by t/T, finest resolution; the
-    parallelogram of the last ``window_periods`` (analysis.orbit_geometry, dashed), an arrow in
+    parallelogram of the last ``window_periods`` (orbits.orbit_geometry, dashed), an arrow in
     the sense of rotation (the signed-area measure) and the orbit measures in the title."""
     def draw(fig, ax, liquid):
         n, s, case, tt = _finest_run(runs, liquid)
@@ -181,7 +182,7 @@ def force_orbits(runs, path, window_periods=20.0):
         ax.add_collection(lc)
         ax.autoscale()
         fig.colorbar(lc, ax=ax, label="t / T")
-        geom = an.orbit_geometry(s["t"], fx, fy, case["period"], window_periods)
+        geom = orbit_geometry(s["t"], fx, fy, case["period"], window_periods)
         win = tt >= tt[-1] - window_periods
         corners = parallelogram_corners(geom, fx, fy, win)
         if corners is not None:

@@ -13,8 +13,10 @@ import math
 import numpy as np
 
 from solver.case import resolve
-from solver.post import analysis as an
-from solver.post.campaign import read_run, summarise_run
+from solver.post.convergence import pareto_front, richardson
+from solver.post.runs import read_run
+from solver.post.signals import window_mask
+from solver.post.summary import summarise_run
 
 # What each knob means, for the summary.
 KNOB_DOC = {
@@ -91,7 +93,7 @@ def run_row(path, name, knobs, study, benchmark=None):
     try:
         s, attrs, case = read_run(path)
         t = s["t"]
-        m = an.window_mask(t, t[-1], study["window_periods"] * case["period"])
+        m = window_mask(t, t[-1], study["window_periods"] * case["period"])
         row["F_x_amplitude_N"] = float(0.5 * (s["F_x"][m].max() - s["F_x"][m].min())) if m.sum() else math.nan
         row["dt_s"] = float(np.median(s["dt"])) if len(s["dt"]) else math.nan
     except (OSError, KeyError, ValueError):
@@ -134,16 +136,14 @@ def convergence(df, study):
     if len(h) < 3:
         return {"p": math.nan, "f_extrapolated": math.nan, "gci_fine": math.nan,
                 "e_approx": math.nan, "oscillatory": False, "n_used": list(np.asarray(ns)[ok])}
-    r = an.richardson(h, f)
+    r = richardson(h, f)
     r["n_used"] = [int(round(1 / x)) for x in np.sort(h)[:3]]
     return r
 
 
 def pareto_figure(df, path, metric="err_P_diss_W"):
-    from solver.post.plots import (  # matplotlib (Agg) only when a figure is drawn
-        finish_log_panel,
-        plt,
-    )
+    # matplotlib (Agg) only when a figure is drawn
+    from solver.post.plots import finish_log_panel, plt
     d = df[df["status"] == "complete"].copy()
     d = d[d["name"] != d["reference"]]
     fig, ax = plt.subplots(figsize=(7, 4.8))
@@ -152,7 +152,7 @@ def pareto_figure(df, path, metric="err_P_diss_W"):
     for _, r in d.iterrows():
         ax.annotate(r["name"], (r["wall_seconds"], max(r[metric], 1e-4)), fontsize=7,
                     xytext=(3, 3), textcoords="offset points")
-    front = an.pareto_front(d["wall_seconds"].values, err.values)
+    front = pareto_front(d["wall_seconds"].values, err.values)
     if front:
         fx = d["wall_seconds"].values[front]
         fy = err.values[front]
@@ -181,7 +181,7 @@ def stability_table(rows):
 
 
 def write_study_reports(trade_rows, stab_rows, study, csv_path, fig_path, stab_path, md_path):
-    from solver.post.campaign import markdown_table
+    from solver.post.tables import markdown_table
     df = tradeoff_table(trade_rows, study)
     df.to_csv(csv_path, index=False)
     pareto_figure(df, fig_path)
@@ -222,7 +222,7 @@ def write_study_reports(trade_rows, stab_rows, study, csv_path, fig_path, stab_p
                      "can land close to it by chance when the convergence is not monotone).")
     lines += ["", "## What a user gets for the time (this machine)", ""]
     d = df[(df["status"] == "complete") & (df["name"] != ref)].sort_values("wall_seconds")
-    front = set(an.pareto_front(d["wall_seconds"].values, d["err_P_diss_W"].values))
+    front = set(pareto_front(d["wall_seconds"].values, d["err_P_diss_W"].values))
     for k, (_, r) in enumerate(d.iterrows()):
         tag = " (on the Pareto front)" if k in front else ""
         own = ""

@@ -29,8 +29,8 @@ import os
 import h5py
 import numpy as np
 
-from solver.util.version import __version__
 from solver.runtime.storage import OutputError, arrays_bytes, ensure_room
+from solver.util.version import __version__
 
 FORMAT = 2  # 2: the inner neighbour list (inner_ref, n_inner_rebuilds)
 

@@ -92,7 +92,7 @@ SERIES_VALUE_BYTES = 40.0
 
 def memory_mb(case):
     """Peak memory [MB] of a run, from the case alone (nothing allocated)."""
-    from solver.runtime.simulation import sample_count
+    from solver.runtime.schedule import sample_count
     from solver.sph.discretisation import Discretisation
     d = Discretisation.of(case)
     particles = MEMORY_PER_PARTICLE_MB * case.n_fluid * support_factor(
@@ -169,7 +169,7 @@ def thread_speedup(threads):
 
 def step_counts(case):
     """(settling steps, run steps) the time loop will take (at the t = 0 limits)."""
-    from solver.runtime.simulation import settling_time
+    from solver.runtime.settling import settling_time
     from solver.sph.discretisation import Discretisation
     d = Discretisation.of(case)
     dt_ac = d.dt_acoustic

@@ -12,7 +12,6 @@ import os
 import h5py
 import numpy as np
 
-from solver.util.version import __version__
 from solver.runtime.storage import (
     SERIES_CHUNK,
     OutputError,
@@ -20,6 +19,7 @@ from solver.runtime.storage import (
     ensure_room,
     series_bytes,
 )
+from solver.util.version import __version__
 
 SNAPSHOT_FIELDS = ("position", "velocity", "pressure", "density")
 

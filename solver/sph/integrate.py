@@ -72,7 +72,7 @@ class Solver:
                       np.array([0.5 * case.length, 0.5 * case.width, 0.0]))
         self.rotating = bool(getattr(self.forcing, "rotating", False))
         if self.rotating and self.backend.name != "cpu":
-            from solver.sph.backends import BackendUnavailable
+            from solver.sph.backends.base import BackendUnavailable
             raise BackendUnavailable(f"backend: '{self.backend.name}' cannot run a rotating tank "
                                      "yet (motion.file with roll, pitch or yaw): use the cpu "
                                      "backend")

@@ -67,7 +67,7 @@ def compile_all(path, cc=(9, 0)):
     from numba import cuda, types
     from numba.np.numpy_support import from_dtype
 
-    from solver.sph.backends import cuda as cb
+    from solver.sph.backends import cuda_kernels as cb
     K = cb._kernels()
     with open(path) as fh:
         sigs = json.load(fh)

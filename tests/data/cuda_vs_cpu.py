@@ -52,7 +52,8 @@ class StopAfter:
 
 def run(backend, out, precision="float32", stop_after=None):
     from solver.case import resolve
-    from solver.runtime.simulation import Interrupted, run_case
+    from solver.runtime.simulation import run_case
+    from solver.runtime.stop import Interrupted
     stop = StopAfter(int(stop_after)) if stop_after else None
     try:
         r = run_case(resolve(tiny_raw(precision)), out_path=out, backend=backend, stop=stop)

@@ -1,16 +1,13 @@
 """Backends that evaluate the RK stages of a run (docs/backends.md).
 
-``cpu``: numba kernels on the host (solver/backends/cpu.py), the reference; ``cuda``: one NVIDIA
-GPU through numba.cuda (solver/backends/cuda.py), the same per-row functions as kernels.  A backend gets the
-case's ``Discretisation`` and nothing else, and implements the small interface of ``CpuBackend``
-(rates, rk_stage_input, rk_finish, stage_nonfinite, reflect_inside, restore_neighbour_list,
-the list references and counters, lam).
+``cpu``: numba kernels on the host (cpu.py), the reference; ``cuda``: one NVIDIA GPU through
+numba.cuda (cuda.py), with the same per-row functions (rows.py) as kernels. A backend gets the
+case's ``Discretisation`` and nothing else; the stage sequence is written once
+(base.StageBackend.rates) and each backend fills in its steps.
 """
-BACKENDS = ("cpu", "cuda")
+from solver.sph.backends.base import BACKENDS, BackendUnavailable
 
-
-class BackendUnavailable(ValueError):
-    """The backend cannot run here (exit code 2 with what is missing)."""
+__all__ = ["BACKENDS", "BackendUnavailable", "backend_status", "make_backend"]
 
 
 def make_backend(name, disc):
@@ -28,6 +25,6 @@ def backend_status(name):
     if name == "cpu":
         return True, ""
     if name == "cuda":
-        from solver.sph.backends.cuda import cuda_status
+        from solver.sph.backends.cuda_kernels import cuda_status
         return cuda_status()
     return False, f"unknown backend '{name}' (allowed: {', '.join(BACKENDS)})"

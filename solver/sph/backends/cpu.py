@@ -18,7 +18,16 @@ import numpy as np
 
 from solver.physics.constants import G
 from solver.sph import diagnostics as dg
-from solver.sph.kernels import wendland_w
+from solver.sph.backends.base import StageBackend
+from solver.sph.backends.rows import (
+    accumulate_next_row,
+    accumulate_row,
+    axpy_row,
+    displacement_row,
+    finish_row,
+    load_row,
+    reflect_row,
+)
 from solver.sph.neighbors import build_neighbour_list_split, compact_neighbour_list
 from solver.sph.rates import (
     J_GR,
@@ -35,55 +44,9 @@ from solver.sph.rates import (
     loop_a2_shifting,
     loop_a_gradients,
     loop_b_rates,
-    loop_constants,
     mark_surface_vicinity,
 )
-from solver.sph.walls import (
-    copy_ghost_lambda,
-    frame_acceleration,
-    generate_ghosts,
-    ghost_fields_row,
-    ghost_state_row,
-)
-
-
-@nb.njit(cache=True, inline="always")
-def _pack_row(jd, k, c0, c1, x_off, rho_off, out):
-    """out[k, c0:c1] = jd[k, c0:c1] in out's precision (model.precision = float32), positions
-    relative to x_off (the tank centre) and density as rho - rho_off: the pair loops use only
-    differences of positions, and rho_j - rho_i (~1e-3 rho) keeps its digits."""
-    for c in range(c0, c1):
-        v = jd[k, c]
-        if c < J_X + 3:
-            v -= x_off[c]
-        elif c == J_RHO:
-            v -= rho_off
-        out[k, c] = v
-
-
-@nb.njit(cache=True, inline="always")
-def load_row(k, nf, pos, vel, rho, mass, c2, inv_c2, rho0, parent, code, bounds, g_eff, no_slip,
-             clone, pos_all, u_fs, u_vis, rho_all, p_all, vol_all, jd, single, x_off, jd32):
-    """Row k of the stage state: a fluid row from (pos, vel, rho, mass) with the EOS pressure, or
-    a ghost row from its parent (walls.ghost_state_row, docs/model.md §5.2-5.3); with ``single``
-    also its float32 copy of the columns known before loop A (all but J_S..J_MT)."""
-    if k < nf:
-        for a in range(3):
-            pos_all[k, a] = pos[k, a]
-            u_fs[k, a] = vel[k, a]
-            u_vis[k, a] = vel[k, a]
-        rho_all[k] = rho[k]
-        p_all[k] = c2 * (rho[k] - rho0)
-        vol_all[k] = mass[k] / rho[k]
-    else:
-        g = k - nf
-        i = parent[g]
-        ghost_state_row(g, k, i, code, bounds, g_eff, inv_c2, rho0, no_slip, clone, pos, vel,
-                        c2 * (rho[i] - rho0), rho[i], mass[i] / rho[i], pos_all, u_fs, u_vis,
-                        rho_all, p_all, vol_all)
-    if single:
-        _pack_row(jd, k, J_X, J_P + 1, x_off, rho0, jd32)
-        _pack_row(jd, k, J_UV, NJ, x_off, rho0, jd32)
+from solver.sph.walls import copy_ghost_lambda, frame_acceleration, generate_ghosts
 
 
 @nb.njit(cache=True, parallel=True)
@@ -100,18 +63,6 @@ def _load_stage(pos, vel, rho, mass, c0, rho0, parent, code, bounds, g_eff, no_s
                  jd32)
 
 
-@nb.njit(cache=True, inline="always")
-def finish_row(k, nf, parent, code, g_eff, inv_c2, clone, rho_all, shift, grad_rho, nu_delta,
-               mu_t, jd, single, x_off, rho0, jd32):
-    """Row k after loop A: a ghost's loop-A fields (walls.ghost_fields_row); with ``single`` the
-    float32 copy of those columns (J_S..J_MT)."""
-    if k >= nf:
-        ghost_fields_row(k - nf, k, parent[k - nf], code, g_eff, inv_c2, clone, rho_all,
-                         shift, grad_rho, nu_delta, mu_t)
-    if single:
-        _pack_row(jd, k, J_S, J_MT + 1, x_off, rho0, jd32)
-
-
 @nb.njit(cache=True, parallel=True)
 def _finish_rows(nf, parent, code, g_eff, c0, clone, rho_all, shift, grad_rho, nu_delta, mu_t,
                  jd, single, x_off, rho0, jd32):
@@ -120,18 +71,6 @@ def _finish_rows(nf, parent, code, g_eff, c0, clone, rho_all, shift, grad_rho, n
     for k in nb.prange(nf + parent.shape[0]):
         finish_row(k, nf, parent, code, g_eff, inv_c2, clone, rho_all, shift, grad_rho, nu_delta,
                    mu_t, jd, single, x_off, rho0, jd32)
-
-
-@nb.njit(cache=True, inline="always")
-def displacement_row(i, pos, ref, ref2):
-    """Squared displacements of particle i from ref and from ref2."""
-    d = d2 = 0.0
-    for a in range(3):
-        e = pos[i, a] - ref[i, a]
-        e2 = pos[i, a] - ref2[i, a]
-        d += e * e
-        d2 += e2 * e2
-    return d, d2
 
 
 @nb.njit(cache=True)
@@ -146,15 +85,6 @@ def _max_displacements2(pos, ref, ref2):
     return m1, m2
 
 
-@nb.njit(cache=True, inline="always")
-def axpy_row(i, pos0, vel0, rho0_, c, dpos, dvel, drho, pos, vel, rho):
-    """Row i of y = y0 + c k."""
-    for a in range(3):
-        pos[i, a] = pos0[i, a] + c * dpos[i, a]
-        vel[i, a] = vel0[i, a] + c * dvel[i, a]
-    rho[i] = rho0_[i] + c * drho[i]
-
-
 @nb.njit(cache=True, parallel=True)
 def _axpy_state(pos0, vel0, rho0_, c, dpos, dvel, drho, pos, vel, rho):
     """Stage state y = y0 + c k."""
@@ -162,41 +92,11 @@ def _axpy_state(pos0, vel0, rho0_, c, dpos, dvel, drho, pos, vel, rho):
         axpy_row(i, pos0, vel0, rho0_, c, dpos, dvel, drho, pos, vel, rho)
 
 
-@nb.njit(cache=True, inline="always")
-def accumulate_row(i, w, reset, vel, shift, acc, drho, kpos, kvel, krho):
-    """Row i of k_sum (+)= w k for the RK4 combination; position rate is u + du."""
-    for a in range(3):
-        vp = w * (vel[i, a] + shift[i, a])
-        va = w * acc[i, a]
-        if reset:
-            kpos[i, a] = vp
-            kvel[i, a] = va
-        else:
-            kpos[i, a] += vp
-            kvel[i, a] += va
-    if reset:
-        krho[i] = w * drho[i]
-    else:
-        krho[i] += w * drho[i]
-
-
 @nb.njit(cache=True, parallel=True)
 def _accumulate(w, vel, shift, acc, drho, kpos, kvel, krho, reset):
     """k_sum (+)= w k for the RK4 combination (the last stage of a step)."""
     for i in nb.prange(vel.shape[0]):
         accumulate_row(i, w, reset, vel, shift, acc, drho, kpos, kvel, krho)
-
-
-@nb.njit(cache=True, inline="always")
-def accumulate_next_row(i, w, reset, vel, shift, acc, drho, kpos, kvel, krho, c, pos0, vel0,
-                        rho0_, ypos, yvel, yrho):
-    """Row i of accumulate and of the next stage state y = y0 + c k (k = (u + du, du/dt,
-    drho/dt)).  vel may be yvel: each element is read before it is overwritten."""
-    accumulate_row(i, w, reset, vel, shift, acc, drho, kpos, kvel, krho)
-    for a in range(3):
-        ypos[i, a] = pos0[i, a] + c * (vel[i, a] + shift[i, a])
-        yvel[i, a] = vel0[i, a] + c * acc[i, a]
-    yrho[i] = rho0_[i] + c * drho[i]
 
 
 @nb.njit(cache=True, parallel=True)
@@ -208,23 +108,6 @@ def _accumulate_next(w, reset, vel, shift, acc, drho, kpos, kvel, krho, c, pos0,
                             rho0_, ypos, yvel, yrho)
 
 
-@nb.njit(cache=True, inline="always")
-def reflect_row(i, pos, vel, bounds):
-    """Safety net (docs/model.md §5.1): reflect particle i back inside the box if it is outside;
-    returns 1 if it was."""
-    hit = 0
-    for a in range(3):
-        if pos[i, a] < 0.0:
-            pos[i, a] = -pos[i, a]
-            vel[i, a] = -vel[i, a]
-            hit = 1
-        elif pos[i, a] > bounds[a]:
-            pos[i, a] = 2.0 * bounds[a] - pos[i, a]
-            vel[i, a] = -vel[i, a]
-            hit = 1
-    return hit
-
-
 @nb.njit(cache=True)
 def _reflect_inside(pos, vel, bounds):
     """reflect_row for every particle; the number reflected."""
@@ -234,31 +117,17 @@ def _reflect_inside(pos, vel, bounds):
     return n
 
 
-class CpuBackend:
+class CpuBackend(StageBackend):
     """Stage evaluation and RK4 stage sums on the CPU (numba, ``numba.set_num_threads`` threads)."""
 
     name = "cpu"
 
     def __init__(self, disc):
-        self.disc = disc
-        self.h = disc.h
-        self.two_h = disc.two_h
-        self.skin, self.inner_skin = disc.skin, disc.inner_skin
+        super().__init__(disc)
         self.bounds = np.array(disc.bounds)
-        self.c0, self.rho0 = disc.c0, disc.rho0
-        self.nu_delta_cap = disc.nu_delta_cap
-        self.w_dx = wendland_w(disc.dx, disc.h)
-        # model.precision: the pair loops run on self.jd (float64) or on a float32 copy of it
-        self.single = disc.single
-        ftype = disc.ftype
-        self.kc = loop_constants(self.h, ftype)
-        self.w_dx_c = ftype(self.w_dx)
-        self.rho_off = ftype(self.rho0 if self.single else 0.0)
         self.x_off = 0.5 * self.bounds
         self.ref_pos = None
         self.inner_ref = None
-        self.n_rebuilds = 0
-        self.n_inner_rebuilds = 0
 
     # -- workspace ---------------------------------------------------------------------------
     def _allocate(self, nf, ng):
@@ -309,7 +178,10 @@ class CpuBackend:
         """Fluid and ghost positions (and a state at rest) for the list builds of a restore."""
         self._load(pos, np.zeros_like(pos), rho, mass, body, self.disc.settling)
 
-    def _load(self, pos, vel, rho, mass, body, stage):
+    def _load(self, pos, vel, rho, mass, body, stage, rotation=None):
+        # a rotating tank: the ghosts' pressure extrapolation gets the frame's terms too
+        if rotation is not None:
+            body = np.concatenate([body, rotation[0], rotation[1], rotation[2]])
         _load_stage(pos, vel, rho, mass, self.c0, self.rho0, self.parent, self.code, self.bounds,
                     body, stage.no_slip, False, self.pos_all, self.u_fs, self.u_vis, self.rho_all,
                     self.p_all, self.vol_all, self.jd, self.single, self.x_off, self.jd_loops)
@@ -331,58 +203,63 @@ class CpuBackend:
         self.cgstart = np.empty(self.nf, np.int64)
         self.cend = np.empty(self.nf, np.int64)
 
-    # -- one stage ---------------------------------------------------------------------------
-    def rates(self, t, pos, vel, rho, mass, body, a_tank, stage, full=True, rotation=None):
-        """One RK stage of the ``stage`` model (Discretisation.run or .settling) with the body
-        force ``body`` = g - a_tank: fills self.acc, self.drho, self.shift[:nf]; returns the stage
-        sums (with ``full=False`` only the powers and the finiteness flag: diagnostics.stage_sums)."""
-        # Two lists: the Verlet list (2h + skin, cell-list build, with the ghost set) and
-        # the inner list the pair loops use (2h + inner skin, compacted from the Verlet list);
-        # when each is due: Discretisation.list_refresh.
+    # -- the steps of one stage (StageBackend.rates) ------------------------------------------
+    def _stage_state(self, pos, vel, rho, mass, rotation):
+        return pos, vel, rho, mass
+
+    def _displacements(self, pos):
         stale = (self.ref_pos is None or self.ref_pos.shape != pos.shape
                  or self.inner_ref is None)
-        d_outer, d_inner = (0.0, 0.0) if stale else _max_displacements2(pos, self.ref_pos,
-                                                                        self.inner_ref)
-        rebuild, inner = self.disc.list_refresh(stale, d_outer, d_inner)
-        if rebuild:
-            self._rebuild(pos)
-        nf = self.nf
-        clone = False
-        # a rotating tank: the ghosts' pressure extrapolation gets the frame's terms too
-        self._load(pos, vel, rho, mass, body if rotation is None else
-                   np.concatenate([body, rotation[0], rotation[1], rotation[2]]), stage)
-        if rebuild:
-            self._build_list()
-        if inner:
-            self._compact_list(pos)
+        if stale:
+            return True, 0.0, 0.0
+        return (False, *_max_displacements2(pos, self.ref_pos, self.inner_ref))
+
+    def _body(self, body):
+        return body
+
+    def _loop_a(self, stage):
+        self._jflat = self.jd_loops.reshape(-1)
+        loop_a_gradients(self.nf, self.start, self.cend, self.cidx, self._jflat, self.kc,
+                         self.w_dx_c, stage.les_coef, stage.delta_coef, stage.delta_const,
+                         self.nu_delta_cap, stage.shift_coef, self.lam, self.lmat, self.normal,
+                         self.shift_raw, self.grad_rho, self.norm_d, self.nu_delta, self.mu_t,
+                         self.n_neigh)
+
+    def _ghost_lambda(self):
+        copy_ghost_lambda(self.nf, self.parent, self.lam)
+
+    def _mark_vicinity(self):
+        mark_surface_vicinity(self.nf, self.start, self.cend, self.cidx, self._jflat, self.kc,
+                              self.lam, self.parent, self.near_surface)
+
+    def _shifting(self, stage):
         disc = self.disc
-        jflat = self.jd_loops.reshape(-1)
-        loop_a_gradients(nf, self.start, self.cend, self.cidx, jflat, self.kc, self.w_dx_c,
-                         stage.les_coef, stage.delta_coef, stage.delta_const, self.nu_delta_cap,
-                         stage.shift_coef, self.lam, self.lmat, self.normal, self.shift_raw,
-                         self.grad_rho, self.norm_d, self.nu_delta, self.mu_t, self.n_neigh)
-        copy_ghost_lambda(nf, self.parent, self.lam)
-        if disc.vicinity and disc.shifting:
-            mark_surface_vicinity(nf, self.start, self.cend, self.cidx, jflat, self.kc, self.lam,
-                                  self.parent, self.near_surface)
-        loop_a2_shifting(nf, self.start, self.cend, self.cidx, jflat, self.kc,
+        loop_a2_shifting(self.nf, self.start, self.cend, self.cidx, self._jflat, self.kc,
                          self.lam, self.lmat, self.normal, self.shift_raw, self.n_neigh,
                          stage.u_cap, disc.vicinity, self.near_surface, disc.lambda_normal,
                          disc.shifting, self.shift)
-        _finish_rows(nf, self.parent, self.code, body, self.c0, clone, self.rho_all, self.shift,
-                     self.grad_rho, self.nu_delta, self.mu_t, self.jd, self.single, self.x_off,
-                     self.rho0, self.jd_loops)
+
+    def _finish_rows(self, body):
+        _finish_rows(self.nf, self.parent, self.code, body, self.c0, False, self.rho_all,
+                     self.shift, self.grad_rho, self.nu_delta, self.mu_t, self.jd, self.single,
+                     self.x_off, self.rho0, self.jd_loops)
+
+    def _loop_b(self, stage, body):
         pv, pt, pd, psc, psm, pw = self.powers
-        loop_b_rates(nf, self.start, self.cgstart, self.cend, self.cidx, jflat, self.kc,
-                     stage.mu_loops, self.rho_off, body, self.drho, self.acc, self.wall_acc, pv,
-                     pt, pd, psc, psm, pw)
+        loop_b_rates(self.nf, self.start, self.cgstart, self.cend, self.cidx, self._jflat,
+                     self.kc, stage.mu_loops, self.rho_off, body, self.drho, self.acc,
+                     self.wall_acc, pv, pt, pd, psc, psm, pw)
+
+    def _sums(self, pos, vel, rho, mass, body, a_tank, stage, full, rotation):
         if rotation is not None:  # a rotating tank: the per-particle frame terms
             omega, alpha, pivot = rotation
             part = np.zeros((dg.N_BLOCKS, 4))
-            frame_rotation_terms(nf, pos, vel, mass, omega, alpha, pivot, self.acc, part)
+            frame_rotation_terms(self.nf, pos, vel, mass, omega, alpha, pivot, self.acc, part)
+        pv, pt, pd, psc, psm, pw = self.powers
+        wall_band = self.two_h  # the wall-dissipation band: particles within 2h of a wall
         sums = dg.stage_sums(pos, vel, rho, mass, self.shift, self.acc, self.wall_acc, self.drho,
                              self.mu_t, self.nu_delta, pv, pt, pd, psc, psm, pw, body, a_tank, G,
-                             self.c0, self.rho0, stage.mu, self.two_h, self.bounds, self.two_h,
+                             self.c0, self.rho0, stage.mu, self.two_h, self.bounds, wall_band,
                              full)
         if rotation is not None:
             tot = np.zeros(4)

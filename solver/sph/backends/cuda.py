@@ -24,270 +24,17 @@ kernels are interpreted), for tests on a few hundred particles.
 """
 from __future__ import annotations
 
-import os
-
 import numpy as np
 
 from solver.physics.constants import G
 from solver.sph import diagnostics as dg
-from solver.sph.backends.cpu import (
-    accumulate_next_row,
-    accumulate_row,
-    axpy_row,
-    displacement_row,
-    finish_row,
-    load_row,
-    reflect_row,
-)
-from solver.sph.kernels import wendland_w
-from solver.sph.neighbors import cell_grid, cell_index, cell_row, compact_row, count_or_fill_row
-from solver.sph.rates import (
-    J_GR,
-    J_MT,
-    J_ND,
-    J_P,
-    J_RHO,
-    J_S,
-    J_U,
-    J_UV,
-    J_VOL,
-    J_X,
-    NJ,
-    loop_a_row,
-    loop_b_row,
-    loop_constants,
-    shifting_row,
-    vicinity_row,
-)
-from solver.sph.walls import ghost_count_row, ghost_fill_row
-
-THREADS = 128  # threads per block
-SUM_CHUNKS = 1024  # particle chunks of the stage sums (a fixed order whatever the launch)
+from solver.sph.backends.base import BackendUnavailable, StageBackend
+from solver.sph.backends.cuda_kernels import SUM_CHUNKS, _grid, _kernels, cuda_status
+from solver.sph.neighbors import cell_grid
+from solver.sph.rates import J_GR, J_MT, J_ND, J_P, J_RHO, J_S, J_U, J_UV, J_VOL, J_X, NJ
 
 
-def cuda_status():
-    """(True, "") if the cuda backend can run here, else (False, what is missing)."""
-    try:
-        from numba import cuda
-    except Exception as exc:  # numba without its CUDA target
-        return False, (f"numba.cuda cannot be imported ({exc}); install the GPU extra: "
-                       "pip install -e '.[gpu]'")
-    if os.environ.get("NUMBA_ENABLE_CUDASIM") == "1":
-        if os.environ.get("NUMBA_DISABLE_JIT") != "1":
-            # the simulator runs the kernels as Python and calls the shared row functions, which
-            # are numba-compiled CPU functions: it fails inside a kernel ("can't unbox array")
-            return False, ("NUMBA_ENABLE_CUDASIM=1 (numba's CUDA simulator) also needs "
-                           "NUMBA_DISABLE_JIT=1: set both to simulate the GPU on the CPU (slow, "
-                           "for tests), or unset NUMBA_ENABLE_CUDASIM to use a real GPU")
-        return True, ""
-    try:
-        ok = cuda.is_available()
-    except Exception as exc:  # a broken driver or toolkit
-        return False, f"CUDA is not usable here ({type(exc).__name__}: {exc})"
-    if not ok:
-        return False, ("no usable CUDA GPU here (no NVIDIA driver or device found by numba.cuda); "
-                       "run on a machine with an NVIDIA GPU and numba-cuda "
-                       "(pip install -e '.[gpu]'), or set NUMBA_ENABLE_CUDASIM=1 for the "
-                       "(slow) simulator")
-    return True, ""
-
-
-_KERNELS = None
-cuda = None  # numba.cuda, imported by _kernels (a module global: the simulator swaps it)
-
-
-def _kernels():
-    """The CUDA kernels, compiled on first use (importing this module needs no GPU)."""
-    global _KERNELS, cuda
-    if _KERNELS is not None:
-        return _KERNELS
-    from numba import cuda as _cuda
-    cuda = _cuda
-
-    @cuda.jit(cache=True)
-    def k_load(nt, nf, pos, vel, rho, mass, c2, inv_c2, rho0, parent, code, bounds, g_eff,
-               no_slip, clone, pos_all, u_fs, u_vis, rho_all, p_all, vol_all, jd, single, x_off,
-               jd32):
-        k = cuda.grid(1)
-        if k < nt:
-            load_row(k, nf, pos, vel, rho, mass, c2, inv_c2, rho0, parent, code, bounds, g_eff,
-                     no_slip, clone, pos_all, u_fs, u_vis, rho_all, p_all, vol_all, jd, single,
-                     x_off, jd32)
-
-    @cuda.jit(fastmath=True, cache=True)
-    def k_loop_a(nf, start, end, idx, jd, kc, w_dx, les_coef, delta_coef, delta_const,
-                 nu_delta_cap, shift_coef, lam, lmat, normal, shift_raw, grad_rho, norm_d,
-                 nu_delta, mu_t, n_neigh):
-        i = cuda.grid(1)
-        if i < nf:
-            loop_a_row(i, start, end, idx, jd, kc, w_dx, les_coef, delta_coef, delta_const,
-                       nu_delta_cap, shift_coef, lam, lmat, normal, shift_raw, grad_rho, norm_d,
-                       nu_delta, mu_t, n_neigh)
-
-    @cuda.jit(cache=True)
-    def k_ghost_lambda(nf, ng, parent, lam):
-        g = cuda.grid(1)
-        if g < ng:
-            lam[nf + g] = lam[parent[g]]
-
-    @cuda.jit(cache=True)
-    def k_clear(n, flags):
-        i = cuda.grid(1)
-        if i < n:
-            flags[i] = False
-
-    @cuda.jit(fastmath=True, cache=True)
-    def k_vicinity(nf, start, end, idx, jd, kc, lam, parent, near):
-        p = cuda.grid(1)
-        if p < nf:
-            vicinity_row(p, nf, start, end, idx, jd, kc, lam, parent, near)
-
-    @cuda.jit(fastmath=True, cache=True)
-    def k_shifting(nf, start, end, idx, jd, kc, lam, lmat, normal, shift_raw, n_neigh, u_cap,
-                   vicinity, near_surface, lambda_normal, enabled, shift):
-        i = cuda.grid(1)
-        if i < nf:
-            shifting_row(i, start, end, idx, jd, kc, lam, lmat, normal, shift_raw, n_neigh, u_cap,
-                         vicinity, near_surface, lambda_normal, enabled, shift)
-
-    @cuda.jit(cache=True)
-    def k_finish(nt, nf, parent, code, g_eff, inv_c2, clone, rho_all, shift, grad_rho, nu_delta,
-                 mu_t, jd, single, x_off, rho0, jd32):
-        k = cuda.grid(1)
-        if k < nt:
-            finish_row(k, nf, parent, code, g_eff, inv_c2, clone, rho_all, shift, grad_rho,
-                       nu_delta, mu_t, jd, single, x_off, rho0, jd32)
-
-    @cuda.jit(fastmath=True, cache=True)
-    def k_loop_b(nf, start, gstart, end, idx, jd, kc, mu, rho_off, body, drho_dt, acc, wall_acc,
-                 pv, pt, pd, psc, psm, pw):
-        i = cuda.grid(1)
-        if i < nf:
-            loop_b_row(i, start, gstart, end, idx, jd, kc, mu, rho_off, body, drho_dt, acc,
-                       wall_acc, pv, pt, pd, psc, psm, pw)
-
-    @cuda.jit(cache=True)
-    def k_block_sums(nchunks, nf, pos, vel, rho, mass, shift, acc, wall_acc, drho_dt, mu_t,
-                     nu_delta, pv, pt, pd, psc, psm, pw, body, g, c0, rho0, mu, two_h, bounds,
-                     tol, full, part):
-        c = cuda.grid(1)
-        if c < nchunks:
-            dg._block_sums(c * nf // nchunks, (c + 1) * nf // nchunks, pos, vel, rho, mass, shift,
-                           acc, wall_acc, drho_dt, mu_t, nu_delta, pv, pt, pd, psc, psm, pw, body,
-                           g, c0, rho0, mu, two_h, bounds, tol, full, part[c])
-
-    @cuda.jit(cache=True)
-    def k_combine(part, a_tank, out):
-        if cuda.grid(1) == 0:  # one thread: the chunks in their order
-            dg.combine_blocks(part, a_tank, out)
-
-    @cuda.jit(cache=True)
-    def k_displacements(nchunks, nf, pos, ref, ref2, out):
-        c = cuda.grid(1)
-        if c < nchunks:
-            m1 = m2 = 0.0
-            for i in range(c * nf // nchunks, (c + 1) * nf // nchunks):
-                d, d2 = displacement_row(i, pos, ref, ref2)
-                m1 = max(m1, d)
-                m2 = max(m2, d2)
-            out[c, 0] = m1
-            out[c, 1] = m2
-
-    @cuda.jit(cache=True)
-    def k_compact(nf, start, gstart, idx, pos, cut2, cidx, cgstart, cend):
-        i = cuda.grid(1)
-        if i < nf:
-            compact_row(i, start, gstart, idx, pos, cut2, cidx, cgstart, cend)
-
-    @cuda.jit(cache=True)
-    def k_accumulate_next(nf, w, reset, vel, shift, acc, drho, kpos, kvel, krho, c, pos0, vel0,
-                          rho0_, ypos, yvel, yrho):
-        i = cuda.grid(1)
-        if i < nf:
-            accumulate_next_row(i, w, reset, vel, shift, acc, drho, kpos, kvel, krho, c, pos0,
-                                vel0, rho0_, ypos, yvel, yrho)
-
-    @cuda.jit(cache=True)
-    def k_finish_step(nf, vel, shift, acc, drho, kpos, kvel, krho, dt6, pos0, vel0, rho0_,
-                      bounds, hits):
-        i = cuda.grid(1)
-        if i < nf:
-            accumulate_row(i, 1.0, False, vel, shift, acc, drho, kpos, kvel, krho)
-            axpy_row(i, pos0, vel0, rho0_, dt6, kpos, kvel, krho, pos0, vel0, rho0_)
-            hits[i] = reflect_row(i, pos0, vel0, bounds)
-
-    # -- ghosts and the Verlet list on the device ---------------------------------------------
-    @cuda.jit(cache=True)
-    def k_ghost_count(nf, pos, bounds, reach, counts):
-        i = cuda.grid(1)
-        if i < nf:
-            counts[i] = ghost_count_row(i, pos, bounds, reach)
-
-    @cuda.jit(cache=True)
-    def k_ghost_fill(nf, pos, bounds, reach, offsets, parent, code):
-        i = cuda.grid(1)
-        if i < nf:
-            ghost_fill_row(i, offsets[i], pos, bounds, reach, parent, code)
-
-    @cuda.jit(cache=True)
-    def k_cells(nt, pos, lo, inv_cell, ncell, cc, cell_of, cell_count):
-        p = cuda.grid(1)
-        if p < nt:
-            cell_row(p, pos, lo, inv_cell, ncell, cc)
-            c = cell_index(p, cc, ncell)
-            cell_of[p] = c
-            cuda.atomic.add(cell_count, c, 1)  # a per-cell counter, not particle data
-
-    @cuda.jit(cache=True)
-    def k_cell_fill(nt, cell_of, fill, order):
-        p = cuda.grid(1)
-        if p < nt:
-            order[cuda.atomic.add(fill, cell_of[p], 1)] = p
-
-    @cuda.jit(cache=True)
-    def k_cell_sort(ncells, cell_start, order):
-        """Each cell's particles in index order (the fill above is in arrival order): the same
-        order as the CPU's counting sort, so the lists are those of the CPU backend."""
-        c = cuda.grid(1)
-        if c < ncells:
-            for a in range(cell_start[c] + 1, cell_start[c + 1]):
-                v = order[a]
-                b = a - 1
-                while b >= cell_start[c] and order[b] > v:
-                    order[b + 1] = order[b]
-                    b -= 1
-                order[b + 1] = v
-
-    @cuda.jit(cache=True)
-    def k_sorted(nt, pos, order, ps):
-        s = cuda.grid(1)
-        if s < nt:
-            p = order[s]
-            ps[s, 0] = pos[p, 0]
-            ps[s, 1] = pos[p, 1]
-            ps[s, 2] = pos[p, 2]
-
-    @cuda.jit(cache=True)
-    def k_neigh(nf, pos, ps, order, cc, ncell, cell_start, cut2, start, n_fluid, idx, fill_pass,
-                counts, fluid):
-        i = cuda.grid(1)
-        if i < nf:
-            c, f = count_or_fill_row(i, pos, ps, order, nf, cc, ncell, cell_start, cut2, start,
-                                     n_fluid, idx, fill_pass)
-            if not fill_pass:
-                counts[i] = c
-                fluid[i] = f
-
-    _KERNELS = {k: v for k, v in locals().items() if k.startswith("k_")}
-    _KERNELS["cuda"] = _cuda
-    return _KERNELS
-
-
-def _grid(n):
-    return (max(1, (n + THREADS - 1) // THREADS), THREADS)
-
-
-class CudaBackend:
+class CudaBackend(StageBackend):
     """Stage evaluation and RK4 stage sums on one NVIDIA GPU (the interface of CpuBackend)."""
 
     name = "cuda"
@@ -295,28 +42,17 @@ class CudaBackend:
     def __init__(self, disc):
         ok, why = cuda_status()
         if not ok:
-            from solver.sph.backends import BackendUnavailable
             raise BackendUnavailable(f"backend cuda: {why}")
+        super().__init__(disc)
         self.K = _kernels()
         self.cuda = self.K["cuda"]
-        self.disc = disc
-        self.h, self.two_h = disc.h, disc.two_h
-        self.skin, self.inner_skin = disc.skin, disc.inner_skin
         self.bounds = np.array(disc.bounds)
-        self.c0, self.rho0 = disc.c0, disc.rho0
-        self.single = disc.single
-        ftype = disc.ftype
-        self.kc = loop_constants(self.h, ftype)
-        self.w_dx_c = ftype(wendland_w(disc.dx, disc.h))
-        self.rho_off = ftype(self.rho0 if self.single else 0.0)
         self.x_off = 0.5 * self.bounds
         cu = self.cuda
         self.d_kc, self.d_bounds, self.d_x_off = (cu.to_device(self.kc), cu.to_device(self.bounds),
                                                   cu.to_device(self.x_off))
         self.d_ref = None  # the list reference positions (device; ref_pos / inner_ref: host copies)
         self.d_inner = None
-        self.n_rebuilds = 0
-        self.n_inner_rebuilds = 0
         self.nf = -1
         self._reflections = 0
 
@@ -479,7 +215,7 @@ class CudaBackend:
         self._compact_list(d_inner)
         self.n_inner_rebuilds -= 1
 
-    def _load(self, pos, vel, rho, mass, body, stage):
+    def _load(self, pos, vel, rho, mass, body, stage, rotation=None):
         c2 = self.c0 * self.c0
         self.K["k_load"][_grid(self.nt)](
             self.nt, self.nf, pos, vel, rho, mass, c2, 1.0 / c2, self.rho0, self.parent,
@@ -502,60 +238,72 @@ class CudaBackend:
             mass = self.s_mass
         return pos, vel, rho, mass
 
-    # -- one stage ---------------------------------------------------------------------------
-    def rates(self, t, pos, vel, rho, mass, body, a_tank, stage, full=True, rotation=None):
-        """One RK stage (see CpuBackend.rates); returns the stage sums (host array). A rotating
-        tank (``rotation``) is not implemented here: Solver refuses it before the first stage."""
+    # -- the steps of one stage (StageBackend.rates) ------------------------------------------
+    def _stage_state(self, pos, vel, rho, mass, rotation):
+        # a rotating tank is refused by Solver before the first stage
         assert rotation is None, "the cuda backend has no rotating-frame terms"
-        K, cu = self.K, self.cuda
-        pos, vel, rho, mass = self._device_state(pos, vel, rho, mass)
+        return self._device_state(pos, vel, rho, mass)
+
+    def _displacements(self, pos):
         nf = pos.shape[0]
-        stale = self.d_ref is None or self.d_ref.shape[0] != nf or self.d_inner is None
-        d_outer = d_inner = 0.0
-        if not stale:
-            K["k_displacements"][_grid(self.nchunks)](self.nchunks, nf, pos, self.d_ref,
-                                                      self.d_inner, self.disp)
-            d = self.disp.copy_to_host()
-            d_outer, d_inner = float(d[:, 0].max()), float(d[:, 1].max())
-        rebuild, inner = self.disc.list_refresh(stale, d_outer, d_inner)
-        d_body = cu.to_device(np.ascontiguousarray(body, dtype=np.float64))
-        if rebuild:
-            self._rebuild(pos)
-        self._load(pos, vel, rho, mass, d_body, stage)
-        if rebuild:
-            self._build_list()
-        if inner:
-            self._compact_list(pos)
-        disc = self.disc
-        jflat = self.jd_loops.reshape(self.nt * NJ)
-        gf, gt = _grid(nf), _grid(self.nt)
-        K["k_loop_a"][gf](nf, self.start, self.cend, self.cidx, jflat, self.d_kc, self.w_dx_c,
-                          stage.les_coef, stage.delta_coef, stage.delta_const, disc.nu_delta_cap,
-                          stage.shift_coef, self.d_lam, self.lmat, self.normal, self.shift_raw,
-                          self.grad_rho, self.norm_d, self.nu_delta, self.mu_t, self.n_neigh)
+        if self.d_ref is None or self.d_ref.shape[0] != nf or self.d_inner is None:
+            return True, 0.0, 0.0
+        self.K["k_displacements"][_grid(self.nchunks)](self.nchunks, nf, pos, self.d_ref,
+                                                       self.d_inner, self.disp)
+        d = self.disp.copy_to_host()
+        return False, float(d[:, 0].max()), float(d[:, 1].max())
+
+    def _body(self, body):
+        return self.cuda.to_device(np.ascontiguousarray(body, dtype=np.float64))
+
+    def _loop_a(self, stage):
+        nf = self.nf
+        self._jflat = self.jd_loops.reshape(self.nt * NJ)
+        self.K["k_loop_a"][_grid(nf)](
+            nf, self.start, self.cend, self.cidx, self._jflat, self.d_kc, self.w_dx_c,
+            stage.les_coef, stage.delta_coef, stage.delta_const, self.nu_delta_cap,
+            stage.shift_coef, self.d_lam, self.lmat, self.normal, self.shift_raw, self.grad_rho,
+            self.norm_d, self.nu_delta, self.mu_t, self.n_neigh)
+
+    def _ghost_lambda(self):
         if self.ng:
-            K["k_ghost_lambda"][_grid(self.ng)](nf, self.ng, self.parent, self.d_lam)
-        if disc.vicinity and disc.shifting:
-            K["k_clear"][gf](nf, self.near_surface)
-            K["k_vicinity"][gf](nf, self.start, self.cend, self.cidx, jflat, self.d_kc, self.d_lam,
-                                self.parent, self.near_surface)
-        K["k_shifting"][gf](nf, self.start, self.cend, self.cidx, jflat, self.d_kc, self.d_lam,
-                            self.lmat, self.normal, self.shift_raw, self.n_neigh, stage.u_cap,
-                            disc.vicinity, self.near_surface, disc.lambda_normal, disc.shifting,
-                            self.shift)
-        K["k_finish"][gt](self.nt, nf, self.parent, self.code, d_body, 1.0 / (self.c0 * self.c0),
-                          False, self.rho_all, self.shift, self.grad_rho, self.nu_delta, self.mu_t,
-                          self.jd, self.single, self.d_x_off, self.rho0, self.jd_loops)
+            self.K["k_ghost_lambda"][_grid(self.ng)](self.nf, self.ng, self.parent, self.d_lam)
+
+    def _mark_vicinity(self):
+        gf = _grid(self.nf)
+        self.K["k_clear"][gf](self.nf, self.near_surface)
+        self.K["k_vicinity"][gf](self.nf, self.start, self.cend, self.cidx, self._jflat,
+                                 self.d_kc, self.d_lam, self.parent, self.near_surface)
+
+    def _shifting(self, stage):
+        disc = self.disc
+        self.K["k_shifting"][_grid(self.nf)](
+            self.nf, self.start, self.cend, self.cidx, self._jflat, self.d_kc, self.d_lam,
+            self.lmat, self.normal, self.shift_raw, self.n_neigh, stage.u_cap, disc.vicinity,
+            self.near_surface, disc.lambda_normal, disc.shifting, self.shift)
+
+    def _finish_rows(self, body):
+        self.K["k_finish"][_grid(self.nt)](
+            self.nt, self.nf, self.parent, self.code, body, 1.0 / (self.c0 * self.c0), False,
+            self.rho_all, self.shift, self.grad_rho, self.nu_delta, self.mu_t, self.jd,
+            self.single, self.d_x_off, self.rho0, self.jd_loops)
+
+    def _loop_b(self, stage, body):
         pv, pt, pd, psc, psm, pw = self.powers
-        K["k_loop_b"][gf](nf, self.start, self.cgstart, self.cend, self.cidx, jflat, self.d_kc,
-                          stage.mu_loops, self.rho_off, d_body, self.drho, self.acc,
-                          self.wall_acc, pv, pt, pd, psc, psm, pw)
-        K["k_block_sums"][_grid(self.nchunks)](
-            self.nchunks, nf, pos, vel, rho, mass, self.shift, self.acc, self.wall_acc,
-            self.drho, self.mu_t, self.nu_delta, pv, pt, pd, psc, psm, pw, d_body, G, self.c0,
-            self.rho0, stage.mu, self.two_h, self.d_bounds, self.two_h, full, self.part)
-        K["k_combine"][1, 1](self.part, cu.to_device(np.ascontiguousarray(a_tank, np.float64)),
-                             self.sums)
+        self.K["k_loop_b"][_grid(self.nf)](
+            self.nf, self.start, self.cgstart, self.cend, self.cidx, self._jflat, self.d_kc,
+            stage.mu_loops, self.rho_off, body, self.drho, self.acc, self.wall_acc, pv, pt, pd,
+            psc, psm, pw)
+
+    def _sums(self, pos, vel, rho, mass, body, a_tank, stage, full, rotation):
+        pv, pt, pd, psc, psm, pw = self.powers
+        wall_band = self.two_h  # the wall-dissipation band: particles within 2h of a wall
+        self.K["k_block_sums"][_grid(self.nchunks)](
+            self.nchunks, self.nf, pos, vel, rho, mass, self.shift, self.acc, self.wall_acc,
+            self.drho, self.mu_t, self.nu_delta, pv, pt, pd, psc, psm, pw, body, G, self.c0,
+            self.rho0, stage.mu, self.two_h, self.d_bounds, wall_band, full, self.part)
+        self.K["k_combine"][1, 1](self.part, self.cuda.to_device(
+            np.ascontiguousarray(a_tank, np.float64)), self.sums)
         return self.sums.copy_to_host()
 
     # -- RK4 combination ---------------------------------------------------------------------

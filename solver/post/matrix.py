@@ -1,0 +1,181 @@
+"""The campaign matrix: run and case names, the runs of a campaign config (liquids x resolutions
+x variants x sweep x realizations), and the case file of each run.
+
+The Snakemake workflow (Snakefile, workflow/) calls these through thin scripts; they are plain
+functions of dicts so that they can be unit tested without Snakemake.
+"""
+from __future__ import annotations
+
+import copy
+import math
+import re
+
+import yaml
+
+from solver.case import resolve
+from solver.physics.liquids import LIQUIDS
+
+
+def run_name(liquid, n, frequency_ratio=None, amplitude_ratio=None, realization=None,
+             variant=None):
+    """{liquid}_N{N}[_v-{variant}][_f{ratio}][_a{ratio}][_r{k}]: the name of one run (and of its
+    case)."""
+    name = f"{liquid}_N{n}"
+    if variant is not None:
+        name += f"_v-{variant}"
+    if frequency_ratio is not None:
+        name += f"_f{frequency_ratio:g}"
+    if amplitude_ratio is not None:
+        name += f"_a{amplitude_ratio:g}"
+    if realization is not None:
+        name += f"_r{realization}"
+    return name
+
+
+def case_name(spec):
+    """The case a run belongs to (its realizations pooled): the run name without _r{k}."""
+    return run_name(spec["liquid"], spec["N"], spec.get("frequency_ratio"),
+                    spec.get("amplitude_ratio"), variant=spec.get("variant"))
+
+
+def realizations_of(config, liquid, n=None):
+    """K for one liquid at resolution n: realizations_per_liquid[liquid], else
+    realizations_per_resolution[n], else realizations (default 1)."""
+    per = config.get("realizations_per_liquid") or {}
+    if liquid in per:
+        return int(per[liquid])
+    per_n = {int(k): v for k, v in (config.get("realizations_per_resolution") or {}).items()}
+    if n is not None and int(n) in per_n:
+        return int(per_n[int(n)])
+    return int(config.get("realizations", 1) or 1)
+
+
+def resolutions_of(config, liquid):
+    """The resolutions of one liquid: resolutions_per_liquid[liquid], else resolutions."""
+    per = config.get("resolutions_per_liquid") or {}
+    return list(per.get(liquid, config.get("resolutions") or []))
+
+
+def expand_matrix(config):
+    """Every run of a campaign config: {run name: spec} with spec = dict(liquid, N, variant (None
+    without `variants`), frequency_ratio, amplitude_ratio (None without a sweep), realization
+    (None when K = 1))."""
+    sweep = config.get("sweep") or {}
+    fr = sweep.get("frequency_ratios") or [None]
+    ar = sweep.get("amplitude_ratios") or [None]
+    variants = list(config.get("variants") or {}) or [None]
+    runs = {}
+    for liquid in config.get("liquids") or []:
+        for n in resolutions_of(config, liquid):
+            k_max = realizations_of(config, liquid, n)
+            for v in variants:
+                for f in fr:
+                    for a in ar:
+                        for k in (range(k_max) if k_max > 1 else [None]):
+                            spec = {"liquid": liquid, "N": int(n), "frequency_ratio": f,
+                                    "amplitude_ratio": a, "realization": k}
+                            if v is not None:
+                                spec["variant"] = v
+                            runs[run_name(liquid, n, f, a, k, v)] = spec
+    return runs
+
+
+def representative_runs(runs):
+    """One run per (liquid, N) for the figures that show single runs: realization 0 of the first
+    sweep point.  {(liquid, N): run name}."""
+    out = {}
+    for name, s in runs.items():
+        out.setdefault((s["liquid"], s["N"]), name)
+    return out
+
+
+def case_raw_spec(config, spec):
+    """The case mapping of one run of expand_matrix: the campaign's case, with the sweep's
+    forcing (period T1 / frequency_ratio, amplitude amplitude_ratio x L) and the realization."""
+    raw = case_raw(config, spec["liquid"], spec["N"])
+    raw["name"] = run_name(spec["liquid"], spec["N"], spec.get("frequency_ratio"),
+                           spec.get("amplitude_ratio"), spec.get("realization"),
+                           spec.get("variant"))
+    if spec.get("variant") is not None:
+        apply_variant(raw, (config.get("variants") or {})[spec["variant"]], spec["variant"])
+    forcing = raw["forcing"]
+    if spec.get("frequency_ratio") is not None:
+        from solver.physics.linear import natural_frequency
+        sigma1 = natural_frequency(raw["tank"]["length"], raw["tank"]["width"],
+                                      raw["fill_height"], 1, 0)
+        forcing["period"] = 2 * math.pi / (sigma1 * float(spec["frequency_ratio"]))
+    if spec.get("amplitude_ratio") is not None:
+        forcing["amplitude"] = float(spec["amplitude_ratio"]) * raw["tank"]["length"]
+    if spec.get("realization"):
+        forcing["realization"] = int(spec["realization"])
+    return raw
+
+
+def case_raw(config, liquid, n):
+    """The case mapping (docs/case-file.md) of one campaign job."""
+    model = copy.deepcopy(config.get("model", {}))
+    model.update(copy.deepcopy(config.get("model_per_liquid", {}).get(liquid, {})))
+    output = copy.deepcopy(config.get("output", {}))
+    raw = {
+        "name": run_name(liquid, n),
+        "tank": dict(config["tank"]),
+        "fill_height": config["fill_height"],
+        "liquid": liquid,
+        "resolution": int(n),
+        "forcing": dict(config["forcing"]),
+        "duration_periods": config["duration_periods"],
+        "model": model,
+        "output": output,
+    }
+    return raw
+
+
+def apply_variant(raw, knobs, name="?"):
+    """Apply a campaign variant (a mapping of model keys) to a case mapping, in place.  The key
+    sound_speed_factor means c0 = factor x the auto value 10 sqrt(2 g H)."""
+    knobs = dict(knobs or {})
+    factor = knobs.pop("sound_speed_factor", None)
+    raw["model"].update(copy.deepcopy(knobs))
+    if factor is not None:
+        if isinstance(factor, bool) or not isinstance(factor, (int, float)) or not factor > 0:
+            raise ValueError(f"campaign key 'variants.{name}.sound_speed_factor': "
+                             f"got {factor!r}; allowed: a number > 0 (c0 as a multiple of the "
+                             "automatic value)")
+        probe = copy.deepcopy(raw)
+        probe["model"]["sound_speed"] = "auto"
+        raw["model"]["sound_speed"] = float(factor) * resolve(probe).c0
+    return raw
+
+
+def check_config(config):
+    """Resolve every case of the matrix once (raises CaseError naming the key) before any job."""
+    liquids = config.get("liquids") or []
+    resolutions = config.get("resolutions") or []
+    if not liquids or not resolutions:
+        raise ValueError("campaign key 'liquids'/'resolutions': the matrix is empty; "
+                         "give at least one liquid and one resolution")
+    for liquid in liquids:
+        if liquid not in LIQUIDS:
+            raise ValueError(f"campaign key 'liquids': unknown liquid {liquid!r}; allowed: "
+                             + ", ".join(sorted(LIQUIDS)))
+    for key in ("realizations_per_liquid", "resolutions_per_liquid"):
+        for liquid in config.get(key) or {}:
+            if liquid not in liquids:
+                raise ValueError(f"campaign key '{key}.{liquid}': not one of the campaign's "
+                                 "liquids (" + ", ".join(liquids) + ")")
+    for name, knobs in (config.get("variants") or {}).items():
+        if not re.fullmatch(r"[A-Za-z0-9_.+-]+", str(name)):
+            raise ValueError(f"campaign key 'variants.{name}': not a valid variant name; allowed: "
+                             "letters, digits and _ . + - (it becomes part of file names)")
+        if not isinstance(knobs, dict):
+            raise ValueError(f"campaign key 'variants.{name}': got {knobs!r}; allowed: a mapping "
+                             "of model keys (and sound_speed_factor)")
+    for spec in expand_matrix(config).values():
+        resolve(case_raw_spec(config, spec))
+
+
+def write_case(config, liquid, n, path):
+    raw = case_raw(config, liquid, n)
+    resolve(raw)
+    with open(path, "w", encoding="utf-8") as fh:
+        yaml.safe_dump(raw, fh, sort_keys=False)
