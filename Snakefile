@@ -5,16 +5,6 @@
 # Everything is written under config["results"] (default results/, git-ignored); the committed
 # reference run is in reference_results/. The top-level Snakefile is the real one (an
 # include-only stub would run nothing).
-import sys
-
-from snakemake.utils import validate
-
-import re
-
-from solver import __version__ as SOLVER_VERSION
-from solver.post.campaign import (case_raw, case_raw_spec, check_config, expand_matrix, representative_runs, run_name, set_aside_damaged_runs)
-
-
 include: "workflow/rules/common.smk"
 
 
@@ -27,13 +17,9 @@ check_yaml_syntax([DEFAULT_CONFIG, *workflow.overwrite_configfiles])
 configfile: DEFAULT_CONFIG
 
 
-validate(config, "workflow/schemas/config.schema.yaml")
-check_windows(config)  # the analysis window inside the run, after the ramp: before any job
-try:
-    check_config(config)  # every case of the matrix resolves: fail before any job starts
-except ValueError as exc:
-    raise WorkflowError(f"invalid campaign config: {exc}")
-
+# The campaign's matrix and the matrices of its sections (workflow/rules/common.smk), checked
+# before any job starts.
+check_campaign_config(config)
 R = config["results"]
 LIQUIDS = config["liquids"]
 NS = config["resolutions"]
@@ -44,49 +30,20 @@ REP_RUNS = list(REP.values())
 # Matrices of their own, each under <results>/<name>: the regime map (snakemake regimes), the
 # settings comparison (snakemake settings) and the convergence campaign (snakemake convergence).
 RR, SETR, CR = f"{R}/regimes", f"{R}/settings", f"{R}/convergence"
-MATRICES = {R: (config, RUNSPEC)}
-SUBCONFIGS = {
-    RR: section_config(config, "regimes"),
-    SETR: section_config(config, "settings"),
-    CR: section_config(config, "convergence", convergence_section(config, workflow.basedir)),
-}
-for _prefix, _cfg in SUBCONFIGS.items():
-    if _cfg is None:
-        continue
-    validate(_cfg, "workflow/schemas/config.schema.yaml")  # a section's values, e.g. convergence.yaml
-    check_windows(_cfg)
-    try:
-        check_config(_cfg)
-    except ValueError as exc:
-        _name = _prefix.rsplit("/", 1)[-1]
-        raise WorkflowError(f"invalid campaign config ({_name} section): {exc}")
-    MATRICES[_prefix] = (_cfg, expand_matrix(_cfg))
-for _msg in set_aside_damaged_runs(MATRICES):  # a truncated run file is redone, not summarised
-    print(f"sph-slosh campaign: {_msg}", file=sys.stderr)
+SUBCONFIGS = section_configs(config, workflow.basedir)  # {prefix: config or None}
+MATRICES = campaign_matrices(config, RUNSPEC, SUBCONFIGS)  # {prefix: (config, {run: spec})}
+set_aside_damaged(MATRICES)  # a truncated run file is redone, not summarised
 RCONFIG = SUBCONFIGS[RR]
-INSTANTS = [x for x in config["analysis"]["surface_instants"] if x <= config["duration_periods"]]
+INSTANTS = paper_instants(config)  # also the default of output.snapshot_periods
 PY = job_python(workflow)  # the shell jobs' interpreter
 SRC = workflow.basedir  # the repository root: the jobs import the solver package from here
 SETTLE = settle_cache_option(config, R)  # --settle-cache DIR / --no-settle-cache
-
-# The paper instants are stored as snapshots in every run.
-config["output"].setdefault("snapshot_periods", INSTANTS)
-
-# Cluster requests of every run (runtime per submission, submissions, memory), once at parse
-# time; printed once per invocation (not again by the job-level Snakemake on a cluster node).
-_REQUESTS = scheduler_requests(config, RUNSPEC)  # {run: (case, request, spec)}
-REQ = {(R, run): req for run, (_case, req, _spec) in _REQUESTS.items()}
-for _prefix, (_cfg, _runs) in MATRICES.items():
-    if _prefix != R:
-        REQ.update({(_prefix, run): req for run, (_c, req, _s)
-                    in scheduler_requests(_cfg, _runs).items()})
-if workflow.exec_mode.name == "DEFAULT":
-    print(requests_table(_REQUESTS, config["threads_per_run"]), file=sys.stderr)
+REQ = cluster_requests(config, RUNSPEC, MATRICES, workflow)  # {(prefix, run): request}
 
 
 wildcard_constraints:
-    prefix="|".join(re.escape(p) for p in MATRICES),
-    run="|".join(re.escape(r) for _, runs in MATRICES.values() for r in runs),
+    prefix=alternatives(MATRICES),
+    run=alternatives(r for _, runs in MATRICES.values() for r in runs),
 
 
 FIGURES = ["energy_histories", "force_histories", "force_orbits", "energy_budget",
@@ -129,18 +86,10 @@ rule regimes:
 rule settings:
     # the settings comparison of the `settings:` section (under <results>/settings)
     input:
-        lambda wc: section_target(MATRICES, SETR,
-                                  [f"{SETR}/tables/settings.csv", f"{SETR}/tables/settings.md"],
-                                  "snakemake settings: the config has no `settings:` section "
-                                  "(docs/campaign.md, 'Settings and convergence toward Table II')"),
+        settings_targets,
 
 
 rule convergence:
     # the convergence campaign of config/convergence.yaml (under <results>/convergence)
     input:
-        lambda wc: section_target(MATRICES, CR,
-                                  [f"{CR}/convergence.csv", f"{CR}/convergence.md",
-                                   f"{CR}/figures/convergence.png"],
-                                  f"snakemake convergence: no convergence config (config key "
-                                  f"convergence_config = {config.get('convergence_config')!r}: "
-                                  "file not found)"),
+        convergence_targets,

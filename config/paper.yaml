@@ -18,7 +18,7 @@ threads_per_run: 16
 # the budget allows (the runs of a case share the settled state and run in parallel).
 realizations: 1
 results: results/paper
-# What run_case asks SLURM for (solver.cost; `snakemake -n ...` prints the table): the cost model's
+# What run_case asks SLURM for (solver.runtime.cost; `snakemake -n ...` prints the table): the cost model's
 # wall time and peak memory times the safety factors; a run longer than the partition's longest
 # job is split into submissions that resume from the checkpoint; no run may need more than a node.
 cluster: {runtime_safety: 2.0, memory_safety: 1.5, max_runtime_hours: 72, node_memory_gb: 64}

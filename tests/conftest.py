@@ -1,7 +1,7 @@
 import os
 
 os.environ.setdefault("OMP_WAIT_POLICY", "passive")
-# the tests' own cache of settled states (solver.settle_cache), never the user's
+# the tests' own cache of settled states (solver.runtime.settle_cache), never the user's
 import tempfile  # noqa: E402
 
 os.environ.setdefault("SPH_SLOSH_SETTLE_CACHE", tempfile.mkdtemp(prefix="sph-slosh-test-settled-"))

@@ -93,7 +93,7 @@ def test_the_lock_of_a_killed_run_is_stale(tmp_path):
     from solver.runtime.runlock import LockHeld, OutputLock
     out = str(tmp_path / "x.h5")
     holder = subprocess.Popen([sys.executable, "-c", (
-        "import sys, time; sys.path.insert(0, sys.argv[1]); from solver.runlock import OutputLock;"
+        "import sys, time; sys.path.insert(0, sys.argv[1]); from solver.runtime.runlock import OutputLock;"
         " l = OutputLock(sys.argv[2]).acquire(); print('held', flush=True); time.sleep(60)"),
         os.path.dirname(os.path.dirname(os.path.abspath(__file__))), out],
         stdout=subprocess.PIPE, text=True)
@@ -380,7 +380,7 @@ def test_a_folder_or_a_binary_motion_table_is_one_line_exit_2(tmp_path):
     case.write_text(yaml.safe_dump(make_raw(motion={"file": "m.csv"})))
     r = subprocess.run([sys.executable, "-m", "solver", "info", str(case)], capture_output=True,
                        text=True, timeout=120, env=_env())
-    assert r.returncode == 2 and "not a UTF-8 text file" in r.stderr, r.stderr
+    assert r.returncode == 2 and "binary content" in r.stderr and "motion table" in r.stderr, r.stderr
     assert r.stderr.count("\n") == 1
 
 

@@ -1,4 +1,4 @@
-"""The pair loops of solver.rates tested directly, against properties they must have exactly or
+"""The pair loops of solver.sph.rates tested directly, against properties they must have exactly or
 against analytical operators.
 
 The harness below builds the particle rows (columns rates.J_*) and the neighbour lists of a free

@@ -2,7 +2,7 @@
 
 `snakemake -n --configfile config/paper.yaml --profile profiles/slurm` needs the slurm executor
 plugin (the [test] extra) but no cluster: nothing is submitted. The Snakefile prints the table of
-requests (solver.cost.scheduler_request) and every run_case job lists its resources; both are
+requests (solver.runtime.cost.scheduler_request) and every run_case job lists its resources; both are
 parsed here. `requested_resources()` is the hook for a numeric check of the cost model.
 """
 import os

@@ -15,6 +15,7 @@ from solver.runtime.output import PROBE_PREFIX, OutputFile
 from solver.runtime.stop import Interrupted
 from solver.sph import diagnostics as dg
 from solver.sph.diagnostics import S
+from solver.sph.eos import pressure
 from solver.sph.integrate import DT_LIMITS, INTEGRATED, Solver, State
 
 log = logging.getLogger(__name__)
@@ -218,7 +219,7 @@ class Snapshots:
 
 def write_snapshot(out, case, solver, state):
     nf = state.pos.shape[0]
-    p = case.c0 ** 2 * (state.rho - case.rho0)
+    p = pressure(case.c0 * case.c0, state.rho, case.rho0)
     out.add_snapshot(state.t, state.pos, state.vel, p, state.rho,
                      extra={"lambda": solver.lam[:nf].copy()})
 

@@ -98,10 +98,13 @@ def apply_wave(case: Case, solver: Solver, state: State):
         solver.invalidate_lists()  # positions jumped: rebuild ghosts and neighbour lists
 
 
-def settling_phase(case, solver, state, loop, out, stop, threads, settle_cache, prog, after_step,
-                    progress, log_stream):
+def settling_phase(ctx, state, after_step):
     """The settling phase (fresh or resumed), or its result from the settle cache; then the
-    initial wave.  Returns the state at t = 0."""
+    initial wave.  Returns the state at t = 0. ``ctx``: the run's RunContext
+    (solver.runtime.simulation)."""
+    case, solver, loop, out, stop = ctx.case, ctx.solver, ctx.loop, ctx.out, ctx.stop
+    threads, settle_cache, prog = ctx.threads, ctx.settle_cache, ctx.prog
+    progress, log_stream = ctx.progress, ctx.log_stream
     from solver.runtime.settle_cache import SettleCache, restore, settle_inputs, settle_key
     t_kern = time.perf_counter()
     if progress:

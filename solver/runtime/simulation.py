@@ -4,14 +4,13 @@ Observers (the recorder, the snapshot writer, the progress line) watch the loop;
 ``integrate.Solver``.  Steps are shortened so that they land exactly on sample and snapshot times,
 so the time series are uniformly sampled.
 """
-
-
 from __future__ import annotations
 
 import logging
 import math
 import os
 import sys
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -42,6 +41,28 @@ def output_paths(out_path):
     return out_path, out_path + ".partial", out_path + ".ckpt"
 
 
+@dataclass
+class RunContext:
+    """Everything one run's loop and its observers share (built by :func:`run_case`)."""
+
+    case: Case
+    solver: Solver
+    state: object
+    loop: LoopCounters
+    out: OutputFile | None
+    paths: tuple  # (final, partial, checkpoint), or (None, None, None) without an output file
+    resumed: bool
+    stop: object
+    threads: int
+    settle_cache: str | None
+    progress: bool
+    log_stream: object
+    rec: Recorder = None
+    prog: Progress = None
+    snaps: Snapshots = None
+    ckpt: Checkpointer = None
+
+
 def run_case(case: Case, out_path=None, progress=False, snapshot_extra=False, restart=False,
              stop=None, threads=1, log_stream=sys.stderr, settle_cache=None, backend=None):
     """Run one case.  Returns a dict: series (numpy arrays), state, solver, stats.
@@ -51,83 +72,20 @@ def run_case(case: Case, out_path=None, progress=False, snapshot_extra=False, re
     ``OUT.h5.ckpt`` is written every ``output.checkpoint_every_seconds`` of wall time (and
     ``checkpoint_every_periods`` of simulated time), in the settling phase as in the run, and when
     ``stop`` is set (a signal); if one exists when the run starts, the run resumes from it unless
-    ``restart``.  ``settle_cache``: a folder of settled states (solver.settle_cache), or None.
-    Raises SolverError when the run goes unstable, Interrupted after a stop request, ResumeError
-    for a checkpoint of another case.  ``backend``: "cpu" or "cuda" (default: model.backend).
+    ``restart``.  ``settle_cache``: a folder of settled states (solver.runtime.settle_cache), or
+    None. Raises SolverError when the run goes unstable, Interrupted after a stop request,
+    ResumeError for a checkpoint of another case.  ``backend``: "cpu" or "cuda" (default:
+    model.backend). ``snapshot_extra`` is accepted for compatibility and unused.
 
     The loop itself only steps; what happens around the steps is done by observers: ``Progress``
     (the progress line), ``Checkpointer`` (checkpoints, flushes, stop requests), ``Recorder`` (the
     samples), ``Snapshots``, and the instability checks (``check_step``, ``check_budget``).
     """
-    solver = Solver(case, backend or case.model["backend"])
-    final = partial = ckpt_path = None
-    if out_path is not None:
-        final, partial, ckpt_path = output_paths(out_path)
-    ck = open_checkpoint(case, ckpt_path, restart, threads, log_stream)
-    if ck is None:
-        loop = LoopCounters()
-        state = settling_start(case)
-        out = (OutputFile(partial, case, root_attrs(case, state, 0, solver.backend.name))
-               if out_path is not None else None)
-    else:
-        state, out, loop = resume(case, solver, ck, partial, log_stream)
-    rec = Recorder(case, out)
-    if ck is not None and loop.phase == "run":
-        rec.series = {k: list(v) for k, v in ck["series"].items()}
-        rec.E_M0 = ck["loop"]["E_M0"]
-    prog = Progress(case, case.output["progress_every_seconds"], stream=log_stream, enabled=progress)
-    sample_dt = case.output["sample_every_periods"] * case.period
-    eps = 1e-9 * case.period
-    # snapshots still to write (one at exactly the checkpoint time is written after resuming)
-    snaps = Snapshots(case, out, solver, [t for t in snapshot_times(case)[0]
-                                          if ck is None or loop.phase == "settling"
-                                          or t > state.t - eps])
-    ckpt = Checkpointer(case, out, ckpt_path, solver, rec, loop, stop, threads, state.t)
-    observers = (prog, ckpt)
-
-    if stop is not None:
-        stop.compiling = True  # until the first step has run (StopRequest's message)
-
-    def after_step(st):
-        if stop is not None:
-            stop.compiling = False
-        for obs in observers:
-            obs(st)
-
+    ctx = _start(case, out_path, restart, stop, threads, log_stream, settle_cache, progress,
+                 backend)
     status, reason = "failed", "interrupted"
     try:
-        if loop.phase == "settling":
-            state = settling_phase(case, solver, state, loop, out, stop, threads, settle_cache,
-                                    prog, after_step, progress, log_stream)
-        prog.start(state.t, case.end_time, state.step)
-        sums = solver.rates(state.t, state.pos, state.vel, state.rho, state.mass)
-        while True:
-            dt_lim, limit = solver.time_step(sums)
-            check_step(case, solver, sums, dt_lim, state)
-            if abs(state.t - loop.next_sample) < eps:
-                rec.sample(solver, state, sums, dt_lim, limit)
-                check_budget(case, rec, state)
-                loop.next_sample += sample_dt
-            snaps.at(state)
-            if state.t >= case.end_time - eps:
-                if rec.series["t"][-1] < state.t - eps:  # the series always ends at the end
-                    rec.sample(solver, state, sums, dt_lim, limit)
-                    check_budget(case, rec, state)
-                break
-            # land on the next sample time or the end; a snapshot in between shortens the step,
-            # one within eps of them is taken there (so snapshots never change the sampled steps)
-            target = snaps.target(min(loop.next_sample, case.end_time))
-            kick_at = solver.next_kick(state.t, eps)  # a linear motion table's next row
-            if kick_at < target - eps:
-                target = kick_at
-            n = max(1, math.ceil((target - state.t) / dt_lim - 1e-9))
-            dt = (target - state.t) / n
-            solver.dt_limit_counts[limit] += 1
-            solver.step(state, dt, sums)
-            if n == 1 and abs(state.t - kick_at) < eps:
-                solver.kick(state)
-            sums = solver.rates(state.t, state.pos, state.vel, state.rho, state.mass)
-            after_step(state)
+        _steps(ctx)
         status, reason = "complete", ""
     except SolverError as exc:
         status, reason = "failed", str(exc)
@@ -137,30 +95,111 @@ def run_case(case: Case, out_path=None, progress=False, snapshot_extra=False, re
         raise
     except OutputError as exc:
         status, reason = "interrupted", f"I/O error: {exc}"
-        if out is not None and exc.path != ckpt_path + ".tmp":
+        if ctx.out is not None and exc.path != ctx.paths[2] + ".tmp":
             # the partial file failed: a checkpoint (another file) may still fit and keeps the
             # progress; where it does not, the previous checkpoint stays
             try:
-                ckpt.write(state, flush=False)
+                ctx.ckpt.write(ctx.state, flush=False)
             except OutputError:
                 pass
         raise
     except BaseException as exc:  # KeyboardInterrupt, MemoryError, OSError...: never complete
         status = "interrupted"
-        reason = f"interrupted at t = {state.t:.6g} s (step {state.step}): {type(exc).__name__}: {exc}"
+        st = ctx.state
+        reason = f"interrupted at t = {st.t:.6g} s (step {st.step}): {type(exc).__name__}: {exc}"
         raise
     finally:
-        wall = loop.wall()
-        prog(state, force=True)
-        stats = _finish(case, solver, state, rec, loop, out, status, reason, wall, ck is not None,
-                        partial, final, ckpt_path)
-    return {"series": rec.arrays(), "state": state, "solver": solver, "stats": stats}
+        wall = ctx.loop.wall()
+        ctx.prog(ctx.state, force=True)
+        stats = _finish(ctx, status, reason, wall)
+    return {"series": ctx.rec.arrays(), "state": ctx.state, "solver": ctx.solver, "stats": stats}
 
 
-def _finish(case, solver, state, rec, loop, out, status, reason, wall, resumed, partial, final,
-            ckpt_path):
+def _start(case, out_path, restart, stop, threads, log_stream, settle_cache, progress, backend):
+    """The run's context: a fresh start or a resume from the checkpoint, with its observers."""
+    solver = Solver(case, backend or case.model["backend"])
+    paths = output_paths(out_path) if out_path is not None else (None, None, None)
+    ck = open_checkpoint(case, paths[2], restart, threads, log_stream)
+    if ck is None:
+        loop = LoopCounters()
+        state = settling_start(case)
+        out = (OutputFile(paths[1], case, root_attrs(case, state, 0, solver.backend.name))
+               if out_path is not None else None)
+    else:
+        state, out, loop = resume(case, solver, ck, paths[1], log_stream)
+    ctx = RunContext(case, solver, state, loop, out, paths, ck is not None, stop, threads,
+                     settle_cache, progress, log_stream)
+    ctx.rec = Recorder(case, out)
+    if ck is not None and loop.phase == "run":
+        ctx.rec.series = {k: list(v) for k, v in ck["series"].items()}
+        ctx.rec.E_M0 = ck["loop"]["E_M0"]
+    ctx.prog = Progress(case, case.output["progress_every_seconds"], stream=log_stream,
+                        enabled=progress)
+    eps = 1e-9 * case.period
+    # snapshots still to write (one at exactly the checkpoint time is written after resuming)
+    ctx.snaps = Snapshots(case, out, solver, [t for t in snapshot_times(case)[0]
+                                              if ck is None or loop.phase == "settling"
+                                              or t > state.t - eps])
+    ctx.ckpt = Checkpointer(case, out, paths[2], solver, ctx.rec, loop, stop, threads, state.t)
+    return ctx
+
+
+def _steps(ctx):
+    """The settling phase (unless done) and the RK4 steps to the end time, landing on every
+    sample time; ``ctx.state`` is the state throughout."""
+    case, solver, loop, rec, snaps = ctx.case, ctx.solver, ctx.loop, ctx.rec, ctx.snaps
+    stop, observers = ctx.stop, (ctx.prog, ctx.ckpt)
+    sample_dt = case.output["sample_every_periods"] * case.period
+    eps = 1e-9 * case.period
+    if stop is not None:
+        stop.compiling = True  # until the first step has run (StopRequest's message)
+
+    def after_step(st):
+        if stop is not None:
+            stop.compiling = False
+        for obs in observers:
+            obs(st)
+
+    if loop.phase == "settling":
+        ctx.state = settling_phase(ctx, ctx.state, after_step)
+    state = ctx.state
+    ctx.prog.start(state.t, case.end_time, state.step)
+    sums = solver.rates(state.t, state.pos, state.vel, state.rho, state.mass)
+    while True:
+        dt_lim, limit = solver.time_step(sums)
+        check_step(case, solver, sums, dt_lim, state)
+        if abs(state.t - loop.next_sample) < eps:
+            rec.sample(solver, state, sums, dt_lim, limit)
+            check_budget(case, rec, state)
+            loop.next_sample += sample_dt
+        snaps.at(state)
+        if state.t >= case.end_time - eps:
+            if rec.series["t"][-1] < state.t - eps:  # the series always ends at the end
+                rec.sample(solver, state, sums, dt_lim, limit)
+                check_budget(case, rec, state)
+            return
+        # land on the next sample time or the end; a snapshot in between shortens the step,
+        # one within eps of them is taken there (so snapshots never change the sampled steps)
+        target = snaps.target(min(loop.next_sample, case.end_time))
+        kick_at = solver.next_kick(state.t, eps)  # a linear motion table's next row
+        if kick_at < target - eps:
+            target = kick_at
+        n = max(1, math.ceil((target - state.t) / dt_lim - 1e-9))
+        dt = (target - state.t) / n
+        solver.dt_limit_counts[limit] += 1
+        solver.step(state, dt, sums)
+        if n == 1 and abs(state.t - kick_at) < eps:
+            solver.kick(state)
+        sums = solver.rates(state.t, state.pos, state.vel, state.rho, state.mass)
+        after_step(state)
+
+
+def _finish(ctx, status, reason, wall):
     """The run's statistics; with an output file: close it with its status and, when the run has
     ended (complete or failed), rename it into place and drop the checkpoint."""
+    solver, state, rec, loop, out = ctx.solver, ctx.state, ctx.rec, ctx.loop, ctx.out
+    final, partial, ckpt_path = ctx.paths
+    resumed = ctx.resumed
     z_max = rec.series.get("z_max", [np.nan])
     stats = {"steps": state.step, "wall_seconds": wall, "n_rebuilds": solver.n_rebuilds,
              "n_inner_rebuilds": solver.n_inner_rebuilds,

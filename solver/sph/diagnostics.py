@@ -15,7 +15,9 @@ import math
 import numba as nb
 import numpy as np
 
-from solver.sph.walls import frame_acceleration
+from solver.sph.eos import pressure
+from solver.sph.kernels import wendland_w_array
+from solver.sph.walls import add_coriolis, frame_acceleration
 
 SUMS = ("E_K", "E_P", "E_C", "P_NF", "P_V", "P_V_turb", "P_D", "P_shift_C", "P_shift_M",
         "P_shift_g", "P_wall", "dE_K", "dE_P", "dE_C", "F_x", "F_y", "F_z", "Fg_x", "Fg_y", "Fg_z",
@@ -121,7 +123,7 @@ def _block_sums(lo, hi, pos, vel, rho, mass, shift, acc, wall_acc, drho_dt, mu_t
         p_w += pow_wall[i]
         de_k += m * (ux * acc[i, 0] + uy * acc[i, 1] + uz * acc[i, 2])
         de_p += m * g * (uz + shift[i, 2])
-        p = c2 * (r - rho0)
+        p = pressure(c2, r, rho0)
         de_c += m / r * p / r * drho_dt[i]
         if not (math.isfinite(u2) and math.isfinite(r) and math.isfinite(pos[i, 0])
                 and math.isfinite(pos[i, 1]) and math.isfinite(pos[i, 2])
@@ -193,9 +195,7 @@ def rotation_accelerations(pos, vel, omega, alpha, pivot):
                                         pos[i, 2] - pivot[2], wx, wy, wz, alpha[0], alpha[1],
                                         alpha[2])
         ux, uy, uz = vel[i, 0], vel[i, 1], vel[i, 2]
-        out[i, 0] = fx - 2.0 * (wy * uz - wz * uy)
-        out[i, 1] = fy - 2.0 * (wz * ux - wx * uz)
-        out[i, 2] = fz - 2.0 * (wx * uy - wy * ux)
+        out[i, 0], out[i, 1], out[i, 2] = add_coriolis(fx, fy, fz, wx, wy, wz, ux, uy, uz)
     return out
 
 
@@ -253,13 +253,11 @@ def probe_pressure(rows_pos, rows_p, rows_vol, h, point):
     rows, fluid and ghosts (a point on a wall gets the ghost extrapolation of docs/model.md §5.2);
     nan where the kernel sum is below PROBE_WET_MIN (the point is out of the liquid)."""
     d = rows_pos - np.asarray(point)
-    q = np.sqrt((d * d).sum(axis=1)) / h
-    near = q < 2.0
+    r = np.sqrt((d * d).sum(axis=1))
+    near = r < 2.0 * h
     if not np.any(near):
         return np.nan
-    qn = q[near]
-    w = 21.0 / (16.0 * np.pi * h ** 3) * (1.0 - 0.5 * qn) ** 4 * (2.0 * qn + 1.0)
-    wv = w * rows_vol[near]
+    wv = wendland_w_array(r[near], h) * rows_vol[near]
     total = wv.sum()
     if total < PROBE_WET_MIN:
         return np.nan

@@ -99,6 +99,14 @@ def frame_acceleration(rx, ry, rz, wx, wy, wz, ax, ay, az):
 
 
 @nb.njit(cache=True, inline="always")
+def add_coriolis(fx, fy, fz, wx, wy, wz, ux, uy, uz):
+    """(f - 2 omega x u): the Coriolis acceleration of a velocity u in a frame turning at omega,
+    added to f (tank axes)."""
+    return (fx - 2.0 * (wy * uz - wz * uy), fy - 2.0 * (wz * ux - wx * uz),
+            fz - 2.0 * (wx * uy - wy * ux))
+
+
+@nb.njit(cache=True, inline="always")
 def ghost_state_row(g, j, i, code, bounds, g_eff, inv_c2, rho0, no_slip, clone,
                     ppos, pvel, pp, prho, pvol, pos, u_fs, u_vis, rho, p, vol):
     """Row j of ghost g from its parent i: position ppos[i], velocity pvel[i], pressure pp,

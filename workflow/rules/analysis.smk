@@ -11,8 +11,8 @@ rule summarise:
     log:
         "{prefix}/logs/summarise/{run}.log",
     params:
-        analysis=lambda wc: MATRICES[wc.prefix][0]["analysis"],
-        spec=lambda wc: MATRICES[wc.prefix][1][wc.run],
+        analysis=matrix_analysis,
+        spec=run_spec,
     localrule: True
     conda:
         "../envs/sph-slosh.yaml"
@@ -22,7 +22,7 @@ rule summarise:
 
 rule tables:
     input:
-        lambda wc: expand(f"{wc.prefix}/summaries/{{run}}.json", run=list(MATRICES[wc.prefix][1])),
+        matrix_summaries,
     output:
         csv=report("{prefix}/tables/dissipation.csv", caption="../report/dissipation.rst",
                    category="Tables"),
@@ -35,9 +35,7 @@ rule tables:
     log:
         "{prefix}/logs/tables/tables.log",
     params:
-        config=lambda wc: {k: MATRICES[wc.prefix][0].get(k) for k in (
-            "liquids", "resolutions", "tank", "fill_height", "forcing", "duration_periods",
-            "model", "model_per_liquid", "output")},
+        config=tables_config,
     localrule: True
     conda:
         "../envs/sph-slosh.yaml"
@@ -127,7 +125,7 @@ rule settings_report:
     log:
         f"{SETR}/logs/settings_report/settings_report.log",
     params:
-        variants=lambda wc: (MATRICES[SETR][0].get("variants") or {}) if SETR in MATRICES else {},
+        variants=settings_variants,
     localrule: True
     conda:
         "../envs/sph-slosh.yaml"
@@ -171,5 +169,4 @@ rule animation:
     conda:
         "../envs/sph-slosh.yaml"
     shell:
-        "PYTHONPATH={params.src:q}${{PYTHONPATH:+:$PYTHONPATH}} {params.py} -m solver animate"
-        " {input:q} -o {output:q} > {log:q} 2>&1"
+        solver_command("animate {input:q} -o {output:q} > {log:q} 2>&1")

@@ -9,7 +9,7 @@ rule case_file:
         "{prefix}/logs/case_file/{run}.log",
     params:
         # only this case: a change elsewhere in the config reruns nothing
-        raw=lambda wc: case_raw_spec(MATRICES[wc.prefix][0], MATRICES[wc.prefix][1][wc.run]),
+        raw=run_case_raw,
         # a new solver version (a changed default, e.g. an auto rule) reruns every case
         solver_version=SOLVER_VERSION,
     localrule: True
@@ -36,11 +36,11 @@ rule run_case:
         "{prefix}/benchmarks/{run}.tsv"
     threads: config["threads_per_run"]
     resources:
-        # solver.cost.scheduler_request, computed once for the matrix in the Snakefile
-        runtime=lambda wc: REQ[(wc.prefix, wc.run)]["runtime"],
-        mem_mb=lambda wc: REQ[(wc.prefix, wc.run)]["mem_mb"],
+        # solver.runtime.cost.scheduler_request, computed once at parse time (cluster_requests)
+        runtime=run_runtime,
+        mem_mb=run_mem_mb,
         # model.backend = cuda: one GPU per job (the slurm executor's gres; ignored locally)
-        gres=lambda wc: "gpu:1" if REQ[(wc.prefix, wc.run)].get("gpus") else "",
+        gres=run_gres,
     params:
         py=PY,
         src=SRC,
@@ -48,8 +48,4 @@ rule run_case:
     conda:
         "../envs/sph-slosh.yaml"
     shell:
-        # (Snakemake runs shell commands with `set -e`: capture the exit code explicitly)
-        "rc=0; PYTHONPATH={params.src:q}${{PYTHONPATH:+:$PYTHONPATH}} {params.py} -m solver run"
-        " {input:q} -o {output.h5:q} --threads {threads} {params.settle} > {log:q} 2>&1"
-        " || rc=$?; if [ $rc -eq 3 ]; then echo 'run unstable: kept with status = failed' >> {log:q};"
-        " elif [ $rc -ne 0 ]; then exit $rc; fi"
+        solver_run_shell("{output.h5:q}")

@@ -1,13 +1,26 @@
-# Helpers of the top-level Snakefile: config checks, the solver command line and the cluster
-# requests. Functions only (the linter wants functions and rules in separate files).
+# Helpers of the top-level Snakefile and of workflow/rules/*.smk: the config checks, the matrices
+# of the campaign and of its sections, the solver's command lines, the cluster requests and the
+# input functions of the rules. Functions and constants only (the linter wants functions and rules
+# in separate files); the Snakefile calls the set-up functions in order, once, at parse time.
 import math
 import os
+import re
 import shlex
 import sys
 
 import yaml
 
 from snakemake.exceptions import WorkflowError
+from snakemake.utils import validate
+
+from solver import __version__ as SOLVER_VERSION
+from solver.post.matrix import (case_raw, case_raw_spec, check_config, expand_matrix,
+                                 representative_runs, run_name)
+from solver.post.runs import set_aside_damaged_runs
+from solver.post.study import stability_matrix, study_matrix
+
+# the schema of a campaign config and of each section's (snakemake.utils.validate fills defaults)
+CONFIG_SCHEMA = os.path.join(workflow.basedir, "workflow", "schemas", "config.schema.yaml")
 
 
 def check_yaml_syntax(paths):
@@ -82,7 +95,7 @@ def job_python(workflow):
 
 
 def scheduler_requests(config, runs):
-    """{run: (resolved case, solver.cost.scheduler_request dict)} for every run of a matrix
+    """{run: (resolved case, solver.runtime.cost.scheduler_request dict)} for every run of a matrix
     (expand_matrix); raises WorkflowError for a case whose memory request does not fit one node."""
     from solver.case import resolve
     from solver.runtime.cost import scheduler_request
@@ -103,7 +116,7 @@ def scheduler_requests(config, runs):
                 "resolution or raise cluster.node_memory_gb")
         if req["runtime"] > max_min + 1e-9:
             raise WorkflowError(
-                f"solver.cost.scheduler_request: case {run} asks for "
+                f"solver.runtime.cost.scheduler_request: case {run} asks for "
                 f"{req['runtime']} min per submission, more than cluster.max_runtime_hours = "
                 f"{cluster['max_runtime_hours']:g} h")
         out[run] = (case, req, spec)
@@ -193,7 +206,7 @@ def requests_table(requests, threads):
             for (liquid, n), (case, req) in worst.items()]
     widths = [max(len(r[i]) for r in [head, *rows]) for i in range(len(head) - 1)]
     fmt = "  ".join(f"{{:{'<' if i == 0 else '>'}{w}}}" for i, w in enumerate(widths))
-    lines = [f"run_case requests ({threads} thread(s) per run; solver.cost, config key 'cluster'):"]
+    lines = [f"run_case requests ({threads} thread(s) per run; solver.runtime.cost, config key 'cluster'):"]
     lines += [f"  {fmt.format(*r[:-1])}  {r[-1]}".rstrip() for r in [head, *rows]]
     most = max(req["submissions"] for _, req, _ in requests.values())
     if most > 1:
@@ -201,3 +214,204 @@ def requests_table(requests, threads):
                      f"retries >= {most - 1} (profiles/slurm sets retries); each resumes from "
                      "the solver's checkpoint")
     return "\n".join(lines)
+
+
+# The campaign's set-up: the Snakefile calls these once, at parse time, in this order.
+
+
+def check_campaign_config(cfg, section=None):
+    """Validate a campaign config (or a section's, named by ``section``) against the schema (which
+    fills the defaults), then its analysis window and every case of its matrix: a WorkflowError
+    before any job starts."""
+    validate(cfg, CONFIG_SCHEMA)
+    check_windows(cfg)
+    try:
+        check_config(cfg)
+    except ValueError as exc:
+        where = "" if section is None else f" ({section} section)"
+        raise WorkflowError(f"invalid campaign config{where}: {exc}")
+
+
+def section_configs(config, basedir):
+    """{prefix: config or None} of the matrices of their own, each under <results>/<name>: the
+    regime map (snakemake regimes), the settings comparison (snakemake settings) and the
+    convergence campaign (snakemake convergence; its keys from the file convergence_config)."""
+    results = config["results"]
+    return {
+        f"{results}/regimes": section_config(config, "regimes"),
+        f"{results}/settings": section_config(config, "settings"),
+        f"{results}/convergence": section_config(config, "convergence",
+                                                 convergence_section(config, basedir)),
+    }
+
+
+def campaign_matrices(config, runspec, subconfigs):
+    """{prefix: (config, {run: spec})}: the campaign's matrix under config["results"] and the
+    matrix of every configured section, each section checked as the campaign's is."""
+    matrices = {config["results"]: (config, runspec)}
+    for prefix, cfg in subconfigs.items():
+        if cfg is None:
+            continue
+        check_campaign_config(cfg, section=prefix.rsplit("/", 1)[-1])
+        matrices[prefix] = (cfg, expand_matrix(cfg))
+    return matrices
+
+
+def set_aside_damaged(matrices):
+    """Set aside every truncated run file of the matrices (it is redone, not summarised), saying
+    so on stderr."""
+    for msg in set_aside_damaged_runs(matrices):
+        print(f"sph-slosh campaign: {msg}", file=sys.stderr)
+
+
+def paper_instants(config):
+    """The seed paper's instants (analysis.surface_instants) that the run reaches; they are
+    stored as snapshots in every run (the default of output.snapshot_periods)."""
+    duration = config["duration_periods"]
+    instants = [x for x in config["analysis"]["surface_instants"] if x <= duration]
+    config["output"].setdefault("snapshot_periods", instants)
+    return instants
+
+
+def cluster_requests(config, runspec, matrices, workflow):
+    """{(prefix, run): request} of run_case (runtime per submission, submissions, memory) for
+    every run of the campaign (config, runspec) and of the other matrices, once at parse time;
+    the campaign's table is printed once per invocation (not again by the job-level Snakemake on
+    a cluster node)."""
+    results = config["results"]
+    requests = scheduler_requests(config, runspec)  # {run: (case, request, spec)}
+    out = {(results, run): req for run, (_case, req, _spec) in requests.items()}
+    for prefix, (cfg, runs) in matrices.items():
+        if prefix != results:
+            out.update({(prefix, run): req for run, (_c, req, _s)
+                        in scheduler_requests(cfg, runs).items()})
+    if workflow.exec_mode.name == "DEFAULT":
+        print(requests_table(requests, config["threads_per_run"]), file=sys.stderr)
+    return out
+
+
+def alternatives(names):
+    """A wildcard constraint that matches exactly one of ``names``."""
+    return "|".join(re.escape(n) for n in names)
+
+
+def study_config(config):
+    """The config's `study:` section ({} without one), completed in place: its tank, fill height
+    and forcing are the campaign's unless it gives its own."""
+    study = config.get("study") or {}
+    if study:
+        for k in ("tank", "fill_height", "forcing"):
+            study.setdefault(k, config[k])
+    return study
+
+
+def study_matrices(study):
+    """({name: (knobs, raw case)} of the speed/accuracy study, the same of the stability map);
+    both empty without a study."""
+    if not study:
+        return {}, {}
+    return study_matrix(study), stability_matrix(study)
+
+
+# The solver's command lines (the shell jobs import the solver package from params.src).
+
+SOLVER_CLI = "PYTHONPATH={params.src:q}${{PYTHONPATH:+:$PYTHONPATH}} {params.py} -m solver"
+
+
+def solver_command(args):
+    """The shell command `python -m solver ARGS` of a job (params.py, params.src), ``args`` its
+    arguments (placeholders of the rule, e.g. {input:q})."""
+    return f"{SOLVER_CLI} {args}"
+
+
+def solver_run_shell(output="{output:q}"):
+    """The shell command of a solver job (run_case, study_run): ``sph-slosh run`` of the input case
+    into ``output`` (the placeholder of the run file). A run that goes unstable (exit code 3)
+    keeps its file with status = failed and the job succeeds; any other error fails the job.
+    (Snakemake runs shell commands with `set -e`: the exit code is captured explicitly.)"""
+    return ("rc=0; %s run {input:q} -o %s --threads {threads} {params.settle} > {log:q} 2>&1"
+            " || rc=$?; if [ $rc -eq 3 ]; then echo 'run unstable: kept with status = failed' >> {log:q};"
+            " elif [ $rc -ne 0 ]; then exit $rc; fi") % (SOLVER_CLI, output)
+
+
+# Input functions of the rules (called by Snakemake with the job's wildcards; they read the
+# Snakefile's MATRICES, REQ, SETR and CR and study.smk's ALL_STUDY).
+
+
+def run_case_raw(wildcards):
+    """The raw case of a campaign run (only this case: a change elsewhere reruns nothing)."""
+    cfg, runspec = MATRICES[wildcards.prefix]
+    return case_raw_spec(cfg, runspec[wildcards.run])
+
+
+def run_runtime(wildcards):
+    """run_case's runtime request (minutes per submission), from cluster_requests."""
+    return REQ[(wildcards.prefix, wildcards.run)]["runtime"]
+
+
+def run_mem_mb(wildcards):
+    """run_case's memory request (MB), from cluster_requests."""
+    return REQ[(wildcards.prefix, wildcards.run)]["mem_mb"]
+
+
+def run_gres(wildcards):
+    """run_case's generic resources: one GPU for a model.backend = cuda run, else none."""
+    return "gpu:1" if REQ[(wildcards.prefix, wildcards.run)].get("gpus") else ""
+
+
+def matrix_analysis(wildcards):
+    """The `analysis` keys of the run's matrix."""
+    return MATRICES[wildcards.prefix][0]["analysis"]
+
+
+def run_spec(wildcards):
+    """The run's point of its matrix: (liquid, N, sweep point, realization), expand_matrix."""
+    return MATRICES[wildcards.prefix][1][wildcards.run]
+
+
+def matrix_summaries(wildcards):
+    """The per-run summaries of every run of the matrix under {prefix}."""
+    return expand(f"{wildcards.prefix}/summaries/{{run}}.json",
+                  run=list(MATRICES[wildcards.prefix][1]))
+
+
+TABLES_CONFIG_KEYS = ("liquids", "resolutions", "tank", "fill_height", "forcing",
+                      "duration_periods", "model", "model_per_liquid", "output")
+
+
+def tables_config(wildcards):
+    """The keys of the matrix's config that the cases table shows."""
+    return {k: MATRICES[wildcards.prefix][0].get(k) for k in TABLES_CONFIG_KEYS}
+
+
+def settings_variants(wildcards):
+    """The model variants of the settings section ({} without one)."""
+    return (MATRICES[SETR][0].get("variants") or {}) if SETR in MATRICES else {}
+
+
+def study_case_raw(wildcards):
+    """The raw case of a study run."""
+    return ALL_STUDY[wildcards.sname][1]
+
+
+def study_knobs(wildcards):
+    """The knobs (the settings varied) of a study run."""
+    return ALL_STUDY[wildcards.sname][0]
+
+
+def settings_targets(wildcards):
+    """The outputs of `snakemake settings`, or a one-line error without a `settings:` section."""
+    return section_target(MATRICES, SETR,
+                          [f"{SETR}/tables/settings.csv", f"{SETR}/tables/settings.md"],
+                          "snakemake settings: the config has no `settings:` section "
+                          "(docs/campaign.md, 'Settings and convergence toward Table II')")
+
+
+def convergence_targets(wildcards):
+    """The outputs of `snakemake convergence`, or a one-line error without its config file."""
+    return section_target(MATRICES, CR,
+                          [f"{CR}/convergence.csv", f"{CR}/convergence.md",
+                           f"{CR}/figures/convergence.png"],
+                          f"snakemake convergence: no convergence config (config key "
+                          f"convergence_config = {config.get('convergence_config')!r}: "
+                          "file not found)")

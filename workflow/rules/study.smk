@@ -1,22 +1,12 @@
 # Speed/accuracy study and stability map: `snakemake study --cores 2`.
-import re as _re
-
-from solver.post.study import stability_matrix, study_matrix
-
-STUDY = config.get("study") or {}
-for _k in ("tank", "fill_height"):  # the study's tank is the campaign's unless it says otherwise
-    if STUDY:
-        STUDY.setdefault(_k, config[_k])
-if STUDY:
-    STUDY.setdefault("forcing", config["forcing"])
+STUDY = study_config(config)  # its tank and forcing: the campaign's unless it gives its own
 SR = f"{R}/study"
-SMAT = study_matrix(STUDY) if STUDY else {}
-XMAT = stability_matrix(STUDY) if STUDY else {}
+SMAT, XMAT = study_matrices(STUDY)  # {name: (knobs, raw case)}: the study, the stability map
 ALL_STUDY = {**SMAT, **XMAT}
 
 
 wildcard_constraints:
-    sname="|".join(_re.escape(n) for n in ALL_STUDY) or "NONE",
+    sname=alternatives(ALL_STUDY) or "NONE",
 
 
 rule study_case:
@@ -25,7 +15,7 @@ rule study_case:
     log:
         f"{SR}/logs/study_case/{{sname}}.log",
     params:
-        raw=lambda wc: ALL_STUDY[wc.sname][1],
+        raw=study_case_raw,
         solver_version=SOLVER_VERSION,  # a new solver version reruns the study
     localrule: True
     conda:
@@ -51,10 +41,7 @@ rule study_run:
     conda:
         "../envs/sph-slosh.yaml"
     shell:
-        "rc=0; PYTHONPATH={params.src:q}${{PYTHONPATH:+:$PYTHONPATH}} {params.py} -m solver run"
-        " {input:q} -o {output:q} --threads {threads} {params.settle} > {log:q} 2>&1"
-        " || rc=$?; if [ $rc -eq 3 ]; then echo 'run unstable: kept with status = failed' >> {log:q};"
-        " elif [ $rc -ne 0 ]; then exit $rc; fi"
+        solver_run_shell("{output:q}")
 
 
 rule study_summary:
@@ -66,7 +53,7 @@ rule study_summary:
     log:
         f"{SR}/logs/study_summary/{{sname}}.log",
     params:
-        knobs=lambda wc: ALL_STUDY[wc.sname][0],
+        knobs=study_knobs,
         study=STUDY,
     localrule: True
     conda:

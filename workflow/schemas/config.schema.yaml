@@ -5,14 +5,16 @@ description: >
   documents every key).  Defaults are filled in by snakemake.utils.validate.
 type: object
 additionalProperties: false
+$defs:
+  # a liquid by name from the solver's liquid table (liquids, the sections' liquids, study.liquid)
+  liquid: {enum: [water, sunflower_oil, castor_oil, glycerin]}
 properties:
   liquids:
     description: liquids by name from the solver's liquid table
     type: array
     minItems: 1
     uniqueItems: true
-    items:
-      enum: [water, sunflower_oil, castor_oil, glycerin]
+    items: {$ref: "#/$defs/liquid"}
   resolutions:
     description: N = H / dx for every liquid
     type: array
@@ -154,7 +156,7 @@ properties:
     additionalProperties: false
     required: [sweep]
     properties:
-      liquids: {type: array, minItems: 1, items: {enum: [water, sunflower_oil, castor_oil, glycerin]}}
+      liquids: {type: array, minItems: 1, items: {$ref: "#/$defs/liquid"}}
       resolutions: {type: array, minItems: 1, items: {type: integer, minimum: 2}}
       duration_periods: {type: number, exclusiveMinimum: 0}
       forcing: {type: object}
@@ -173,7 +175,7 @@ properties:
     additionalProperties: false
     required: [variants]
     properties:
-      liquids: {type: array, minItems: 1, items: {enum: [water, sunflower_oil, castor_oil, glycerin]}}
+      liquids: {type: array, minItems: 1, items: {$ref: "#/$defs/liquid"}}
       resolutions: {type: array, minItems: 1, items: {type: integer, minimum: 2}}
       duration_periods: {type: number, exclusiveMinimum: 0}
       forcing: {type: object}
@@ -200,7 +202,7 @@ properties:
     additionalProperties: false
     required: [liquid, resolutions, base_resolution, duration_periods, window_periods]
     properties:
-      liquid: {enum: [water, sunflower_oil, castor_oil, glycerin]}
+      liquid: {$ref: "#/$defs/liquid"}
       tank:
         type: object
         properties:
@@ -246,7 +248,7 @@ properties:
     default: null
   cluster:
     description: >
-      what rule run_case asks a cluster scheduler for (solver.cost.scheduler_request): the
+      what rule run_case asks a cluster scheduler for (solver.runtime.cost.scheduler_request): the
       estimated wall time and peak memory of each run times the safety factors; a run longer
       than max_runtime_hours is split into consecutive submissions that resume from the
       solver's checkpoint.

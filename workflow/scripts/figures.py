@@ -1,15 +1,11 @@
 # Snakemake script: the campaign figures (seed paper Figs. 2, 4, 5, 6, 7).
-import sys
-from pathlib import Path
+from _bootstrap import sm  # first: the job's log, this repository's solver on sys.path
 
-sm = snakemake  # noqa: F821
-sys.stdout = sys.stderr = open(sm.log[0], "w", encoding="utf-8", buffering=1)  # into the job's log
-sys.path.insert(0, str(Path(sm.scriptdir).resolve().parents[1]))  # this repository's solver
+import pandas as pd
 
-import pandas as pd  # noqa: E402
-
-from solver.post import plots  # noqa: E402
-from solver.post.campaign import PAPER_P_DISS, read_run  # noqa: E402
+from solver.post import plots
+from solver.post.paper import PAPER_P_DISS
+from solver.post.runs import read_run
 
 runs = {}  # one run per (liquid, N): realization 0 of an ensemble (its name says which)
 for path in sm.input.runs:

@@ -1,15 +1,10 @@
 # Snakemake script: <results>/settings/tables/settings.{csv,md} from the settings matrix's
-# dissipation table (solver/fidelity.py).
-import sys
-from pathlib import Path
+# dissipation table (solver/post/fidelity.py).
+from _bootstrap import sm  # first: the job's log, this repository's solver on sys.path
 
-sm = snakemake  # noqa: F821
-sys.stdout = sys.stderr = open(sm.log[0], "w", encoding="utf-8", buffering=1)  # into the job's log
-sys.path.insert(0, str(Path(sm.scriptdir).resolve().parents[1]))  # this repository's solver
+import pandas as pd
 
-import pandas as pd  # noqa: E402
-
-from solver.post.fidelity import recommendations, settings_markdown, settings_table  # noqa: E402
+from solver.post.fidelity import recommendations, settings_markdown, settings_table
 
 table = settings_table(pd.read_csv(sm.input[0]))
 table.to_csv(sm.output.csv, index=False)

@@ -1,12 +1,9 @@
 # Snakemake script: one run's row of the realizations table (JSON).
-import sys
-from pathlib import Path
+from _bootstrap import sm  # first: the job's log, this repository's solver on sys.path
 
-sm = snakemake  # noqa: F821
-sys.stdout = sys.stderr = open(sm.log[0], "w", encoding="utf-8", buffering=1)  # into the job's log
-sys.path.insert(0, str(Path(sm.scriptdir).resolve().parents[1]))  # this repository's solver
-
-from solver.post.campaign import RunFileError, summarise_run, write_json  # noqa: E402
+from solver.post.runs import RunFileError
+from solver.post.summary import summarise_run
+from solver.post.tables import write_json
 
 a = sm.params.analysis
 spec = dict(sm.params.spec)

@@ -1,13 +1,8 @@
 # Snakemake script: the free surface of every liquid at the paper's instants in one figure, laid
 # out as the seed paper's Fig. 3 (rows: instants, columns: liquids; the finest resolution).
-import sys
-from pathlib import Path
+from _bootstrap import sm  # first: the job's log, this repository's solver on sys.path
 
-sm = snakemake  # noqa: F821
-sys.stdout = sys.stderr = open(sm.log[0], "w", encoding="utf-8", buffering=1)  # into the job's log
-sys.path.insert(0, str(Path(sm.scriptdir).resolve().parents[1]))  # this repository's solver
-
-from solver.post import plots  # noqa: E402
+from solver.post import plots
 
 panels = {}
 for liquid, path in zip(sm.params.liquids, sm.input):

@@ -1,12 +1,9 @@
 # Snakemake script: free-surface views of one run at the paper's instants (seed paper Fig. 3).
-import sys
+from _bootstrap import sm  # first: the job's log, this repository's solver on sys.path
+
 from pathlib import Path
 
-sm = snakemake  # noqa: F821
-sys.stdout = sys.stderr = open(sm.log[0], "w", encoding="utf-8", buffering=1)  # into the job's log
-sys.path.insert(0, str(Path(sm.scriptdir).resolve().parents[1]))  # this repository's solver
-
-import matplotlib  # noqa: E402
+import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402

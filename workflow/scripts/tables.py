@@ -1,20 +1,10 @@
 # Snakemake script: <prefix>/tables/dissipation.{csv,md}, realizations.csv, regimes.csv, cases.csv.
-import sys
-from pathlib import Path
+from _bootstrap import sm  # first: the job's log, this repository's solver on sys.path
 
-sm = snakemake  # noqa: F821
-sys.stdout = sys.stderr = open(sm.log[0], "w", encoding="utf-8", buffering=1)  # into the job's log
-sys.path.insert(0, str(Path(sm.scriptdir).resolve().parents[1]))  # this repository's solver
+import json
 
-import json  # noqa: E402
-
-from solver.post.campaign import (
-    cases_table,
-    dissipation_markdown,
-    dissipation_table,
-    realizations_table,
-    regimes_table,
-)
+from solver.post.tables import (cases_table, dissipation_markdown, dissipation_table,
+                                 realizations_table, regimes_table)
 
 rows = [json.load(open(p, encoding="utf-8")) for p in sm.input]
 realizations_table(rows).to_csv(sm.output.realizations, index=False)

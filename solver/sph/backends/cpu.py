@@ -46,7 +46,7 @@ from solver.sph.rates import (
     loop_b_rates,
     mark_surface_vicinity,
 )
-from solver.sph.walls import copy_ghost_lambda, frame_acceleration, generate_ghosts
+from solver.sph.walls import add_coriolis, copy_ghost_lambda, frame_acceleration, generate_ghosts
 
 
 @nb.njit(cache=True, parallel=True)
@@ -333,9 +333,7 @@ def frame_rotation_terms(nf, pos, vel, mass, omega, alpha, pivot, acc, part):
             ux, uy, uz = vel[i, 0], vel[i, 1], vel[i, 2]
             m = mass[i]
             pw += m * (ux * fx + uy * fy + uz * fz)
-            fx -= 2.0 * (wy * uz - wz * uy)
-            fy -= 2.0 * (wz * ux - wx * uz)
-            fz -= 2.0 * (wx * uy - wy * ux)
+            fx, fy, fz = add_coriolis(fx, fy, fz, wx, wy, wz, ux, uy, uz)
             acc[i, 0] += fx
             acc[i, 1] += fy
             acc[i, 2] += fz

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numba as nb
 
+from solver.sph.eos import pressure
 from solver.sph.rates import J_MT, J_P, J_RHO, J_S, J_UV, J_X, NJ
 from solver.sph.walls import ghost_fields_row, ghost_state_row
 
@@ -36,13 +37,13 @@ def load_row(k, nf, pos, vel, rho, mass, c2, inv_c2, rho0, parent, code, bounds,
             u_fs[k, a] = vel[k, a]
             u_vis[k, a] = vel[k, a]
         rho_all[k] = rho[k]
-        p_all[k] = c2 * (rho[k] - rho0)
+        p_all[k] = pressure(c2, rho[k], rho0)
         vol_all[k] = mass[k] / rho[k]
     else:
         g = k - nf
         i = parent[g]
         ghost_state_row(g, k, i, code, bounds, g_eff, inv_c2, rho0, no_slip, clone, pos, vel,
-                        c2 * (rho[i] - rho0), rho[i], mass[i] / rho[i], pos_all, u_fs, u_vis,
+                        pressure(c2, rho[i], rho0), rho[i], mass[i] / rho[i], pos_all, u_fs, u_vis,
                         rho_all, p_all, vol_all)
     if single:
         _pack_row(jd, k, J_X, J_P + 1, x_off, rho0, jd32)
