@@ -11,7 +11,7 @@ from conftest import PAPER_TANK
 
 from solver.case import CaseError, resolve
 from solver.case import support_law as sl
-from solver.cli import info_text
+from solver.runtime.info import info_text
 from solver.physics import linear
 from solver.physics.linear import stokes_damping, viscous_linear
 from solver.post.decay import fit_damped, fit_error_law, law_table

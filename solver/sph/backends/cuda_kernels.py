@@ -61,7 +61,17 @@ def _kernels():
         return _KERNELS
     from numba import cuda as _cuda
     cuda = _cuda
+    _KERNELS = {**_stage_kernels(), **_step_kernels(), **_list_kernels()}
+    _KERNELS["cuda"] = _cuda
+    return _KERNELS
 
+
+def _grid(n):
+    return (max(1, (n + THREADS - 1) // THREADS), THREADS)
+
+
+def _stage_kernels():
+    """The kernels of one RK stage: rows, loop A, shifting, loop B, the stage sums."""
     @cuda.jit(cache=True)
     def k_load(nt, nf, pos, vel, rho, mass, c2, inv_c2, rho0, parent, code, bounds, g_eff,
                no_slip, clone, pos_all, u_fs, u_vis, rho_all, p_all, vol_all, jd, single, x_off,
@@ -138,7 +148,11 @@ def _kernels():
     def k_combine(part, a_tank, out):
         if cuda.grid(1) == 0:  # one thread: the chunks in their order
             dg.combine_blocks(part, a_tank, out)
+    return {k: v for k, v in locals().items() if k.startswith("k_")}
 
+
+def _step_kernels():
+    """The list displacements, the inner-list compaction and the RK4 combination."""
     @cuda.jit(cache=True)
     def k_displacements(nchunks, nf, pos, ref, ref2, out):
         c = cuda.grid(1)
@@ -175,6 +189,11 @@ def _kernels():
             hits[i] = reflect_row(i, pos0, vel0, bounds)
 
     # -- ghosts and the Verlet list on the device ---------------------------------------------
+    return {k: v for k, v in locals().items() if k.startswith("k_")}
+
+
+def _list_kernels():
+    """The ghost set and the cell-list build of the Verlet list."""
     @cuda.jit(cache=True)
     def k_ghost_count(nf, pos, bounds, reach, counts):
         i = cuda.grid(1)
@@ -235,11 +254,4 @@ def _kernels():
             if not fill_pass:
                 counts[i] = c
                 fluid[i] = f
-
-    _KERNELS = {k: v for k, v in locals().items() if k.startswith("k_")}
-    _KERNELS["cuda"] = _cuda
-    return _KERNELS
-
-
-def _grid(n):
-    return (max(1, (n + THREADS - 1) // THREADS), THREADS)
+    return {k: v for k, v in locals().items() if k.startswith("k_")}
