@@ -23,7 +23,8 @@ def is_disturbed(amplitude, initial_wave, motion):
 
 @dataclass(frozen=True)
 class Case:
-    """A fully resolved case (see the module docstring)."""
+    """A fully resolved case (see the module docstring). The fields keep the order of the
+    ``case_yaml`` attribute of the output files."""
 
     name: str
     length: float
@@ -43,13 +44,6 @@ class Case:
     initial_wave: dict | None
     model: dict
     output: dict
-    realization: int
-    # harmonic forcing: phase [rad] and direction [deg from x] of the tank motion
-    forcing_phase: float
-    forcing_direction: float
-    # a tabulated rigid motion (solver/physics/motion.py) instead of the harmonic forcing:
-    # {file, sha256, columns, interpolation, pivot, t_end}, or None
-    motion: dict | None
     # derived: the lattice (solver/sph/discretisation.py)
     nx: int
     ny: int
@@ -59,13 +53,6 @@ class Case:
     dz: float
     dx: float
     h: float
-    # the linear theory's mode (1,0)
-    sigma1: float
-    T1: float
-    # the expected numerical natural frequency of mode (1,0) from the measured period-error law
-    # (solver/case/support_law.py; nan for a support outside the table) and sigma_forcing / it
-    sigma1_numerical: float
-    period_error_expected: float
     # the auto decisions (solver/case/decisions.py), each with its reason in `decisions`
     c0: float
     u_max: float
@@ -73,7 +60,21 @@ class Case:
     shifting: bool
     nu_delta_cap: float
     turbulence: str
+    # the linear theory's mode (1,0)
+    sigma1: float
+    T1: float
+    # the expected numerical natural frequency of mode (1,0) from the measured period-error law
+    # (solver/case/support_law.py; nan for a support outside the table) and sigma_forcing / it
+    sigma1_numerical: float
+    period_error_expected: float
     decisions: dict
+    realization: int
+    # harmonic forcing: phase [rad] and direction [deg from x] of the tank motion
+    forcing_phase: float
+    forcing_direction: float
+    # a tabulated rigid motion (solver/physics/motion.py) instead of the harmonic forcing:
+    # {file, sha256, columns, interpolation, pivot, t_end}, or None
+    motion: dict | None
 
     @property
     def moving(self):
