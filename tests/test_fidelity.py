@@ -15,20 +15,10 @@ from solver.runtime.info import info_text
 from solver.physics import linear
 from solver.physics.linear import stokes_damping, viscous_linear
 from solver.post.decay import fit_damped, fit_error_law, law_table
-from solver.post.fidelity import (
-    convergence_markdown,
-    convergence_table,
-    recommendations,
-    settings_table,
-)
-from solver.post.matrix import (
-    apply_variant,
-    case_raw_spec,
-    check_config,
-    expand_matrix,
-    realizations_of,
-    resolutions_of,
-)
+from solver.post.fidelity import (convergence_markdown, convergence_table, recommendations,
+                                  settings_table)
+from solver.post.matrix import (apply_variant, case_raw_spec, check_config, expand_matrix,
+                                realizations_of, resolutions_of)
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DECAY_CSV = os.path.join(ROOT, "reference_results", "decay", "decay.csv")

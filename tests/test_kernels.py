@@ -4,13 +4,8 @@ import math
 import numpy as np
 import pytest
 
-from solver.sph.kernels import (
-    wendland_constants,
-    wendland_gradient_factor_array,
-    wendland_pair,
-    wendland_w,
-    wendland_w_array,
-)
+from solver.sph.kernels import (wendland_constants, wendland_gradient_factor_array, wendland_pair,
+                                wendland_w, wendland_w_array)
 
 
 def test_normalisation_continuum():

@@ -1,10 +1,7 @@
 import numpy as np
 
-from solver.sph.neighbors import (
-    brute_force_neighbours,
-    build_neighbour_list_split,
-    compact_neighbour_list,
-)
+from solver.sph.neighbors import (brute_force_neighbours, build_neighbour_list_split,
+                                  compact_neighbour_list)
 
 
 def test_neighbour_list_equals_brute_force():

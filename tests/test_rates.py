@@ -20,24 +20,8 @@ import numpy as np
 import pytest
 
 from solver.sph.neighbors import build_neighbour_list_split, compact_neighbour_list
-from solver.sph.rates import (
-    J_GR,
-    J_MT,
-    J_ND,
-    J_P,
-    J_RHO,
-    J_S,
-    J_U,
-    J_UV,
-    J_VOL,
-    J_X,
-    K_VISC,
-    NJ,
-    loop_a2_shifting,
-    loop_a_gradients,
-    loop_b_rates,
-    loop_constants,
-)
+from solver.sph.rates import (J_GR, J_MT, J_ND, J_P, J_RHO, J_S, J_U, J_UV, J_VOL, J_X, K_VISC, NJ,
+                              loop_a2_shifting, loop_a_gradients, loop_b_rates, loop_constants)
 
 RHO0, C0 = 1000.0, 20.0
 

@@ -12,21 +12,10 @@ import math
 from solver.case.schema import KERNEL_SUPPORT_MIN, fail
 from solver.case.support_law import FIT_RANGE, auto_kernel_support, expected_period_error
 from solver.physics.constants import G
-from solver.physics.linear import (
-    linear_wall_amplitude,
-    natural_frequency,
-    reynolds,
-    stokes_damping,
-    wavenumber,
-)
-from solver.sph.discretisation import (
-    RESONANT_SPEED_DIVISOR,
-    auto_diffusion_cap,
-    auto_sound_speed,
-    diffusion_cap,
-    flow_speed_cap,
-    neighbour_reach,
-)
+from solver.physics.linear import (linear_wall_amplitude, natural_frequency, reynolds,
+                                   stokes_damping, wavenumber)
+from solver.sph.discretisation import (RESONANT_SPEED_DIVISOR, auto_diffusion_cap, auto_sound_speed,
+                                       diffusion_cap, flow_speed_cap, neighbour_reach)
 
 # no-slip when the Stokes layers damp mode (1,0) by at least this damping ratio gamma_s / sigma1
 # (docs/validation.md): water 0.092 %, sunflower oil 0.64 %, castor oil 0.93 %,

@@ -5,15 +5,8 @@ from __future__ import annotations
 import os
 
 from solver.case.schema import check_mapping
-from solver.physics.motion import (
-    COLUMNS,
-    INTERPOLATIONS,
-    ROTATIONS,
-    MotionError,
-    TabulatedMotion,
-    file_sha256,
-    read_table,
-)
+from solver.physics.motion import (COLUMNS, INTERPOLATIONS, ROTATIONS, MotionError, TabulatedMotion,
+                                   file_sha256, read_table)
 
 
 def resolve_motion(section, tank, end_time):

@@ -12,13 +12,8 @@ import os
 import h5py
 import numpy as np
 
-from solver.runtime.storage import (
-    SERIES_CHUNK,
-    OutputError,
-    arrays_bytes,
-    ensure_room,
-    series_bytes,
-)
+from solver.runtime.storage import (SERIES_CHUNK, OutputError, arrays_bytes, ensure_room,
+                                    series_bytes)
 from solver.util.version import __version__
 
 SNAPSHOT_FIELDS = ("position", "velocity", "pressure", "density")

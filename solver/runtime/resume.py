@@ -68,13 +68,8 @@ def open_checkpoint(case, ckpt_path, restart, threads, log_stream=sys.stderr):
     to ``<name>.damaged`` with one line on ``log_stream``, and the previous checkpoint
     (``OUT.h5.ckpt.prev``) is tried next; with neither, the run starts from t = 0 (the settled
     state comes from the cache where it has it)."""
-    from solver.runtime.checkpoint import (
-        CheckpointDamaged,
-        CheckpointFormatError,
-        case_hash,
-        previous_path,
-        read_checkpoint,
-    )
+    from solver.runtime.checkpoint import (CheckpointDamaged, CheckpointFormatError, case_hash,
+                                           previous_path, read_checkpoint)
     if ckpt_path is None:
         return None
     candidates = [p for p in (ckpt_path, previous_path(ckpt_path)) if os.path.exists(p)]

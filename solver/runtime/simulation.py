@@ -16,14 +16,8 @@ import numpy as np
 
 from solver.case import Case
 from solver.runtime.checks import check_budget, check_step
-from solver.runtime.observers import (
-    Checkpointer,
-    LoopCounters,
-    Progress,
-    Recorder,
-    Snapshots,
-    root_attrs,
-)
+from solver.runtime.observers import (Checkpointer, LoopCounters, Progress, Recorder, Snapshots,
+                                      root_attrs)
 from solver.runtime.output import OutputFile, write_xdmf
 from solver.runtime.resume import open_checkpoint, resume
 from solver.runtime.schedule import snapshot_times

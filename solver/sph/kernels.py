@@ -33,23 +33,25 @@ def wendland_pair(r, inv_h, aw, af, zero, half, one, two):
     return aw * t3 * t * (two * q + one), af * t3
 
 
+@nb.njit(cache=True, inline="always")
+def _wendland(r, h):
+    """(W, F) at distance r, (0, 0) outside the support."""
+    if r >= 2.0 * h:
+        return 0.0, 0.0
+    alpha = wendland_alpha(h)
+    return wendland_pair(r, 1.0 / h, alpha, -5.0 * alpha / (h * h), 0.0, 0.5, 1.0, 2.0)
+
 
 @nb.njit(cache=True, inline="always")
 def wendland_w(r, h):
     """Kernel value W(r, h) [1/m^3]."""
-    if r >= 2.0 * h:
-        return 0.0
-    alpha = wendland_alpha(h)
-    return wendland_pair(r, 1.0 / h, alpha, -5.0 * alpha / (h * h), 0.0, 0.5, 1.0, 2.0)[0]
+    return _wendland(r, h)[0]
 
 
 @nb.njit(cache=True, inline="always")
 def wendland_gradient_factor(r, h):
     """F(r) with grad_i W_ij = F(r) * (r_i - r_j) [1/m^5]; F <= 0."""
-    if r >= 2.0 * h:
-        return 0.0
-    alpha = wendland_alpha(h)
-    return wendland_pair(r, 1.0 / h, alpha, -5.0 * alpha / (h * h), 0.0, 0.5, 1.0, 2.0)[1]
+    return _wendland(r, h)[1]
 
 
 @nb.njit(cache=True)

@@ -54,6 +54,15 @@ def loop_constants(h, dtype=np.float64):
 
 
 @nb.njit(cache=True, inline="always")
+def normalised(x, y, z):
+    """(x, y, z) / |(x, y, z)| and True, or the vector unchanged and False when it is zero."""
+    n = math.sqrt(x * x + y * y + z * z)
+    if n > 0.0:
+        return x / n, y / n, z / n, True
+    return x, y, z, False
+
+
+@nb.njit(cache=True, inline="always")
 def symmetric_eigenvalues(a00, a11, a22, a01, a02, a12):
     """Eigenvalues (ascending) of a symmetric 3x3 matrix, closed form (trigonometric method)."""
     p1 = a01 * a01 + a02 * a02 + a12 * a12
@@ -178,11 +187,7 @@ def loop_a_row(i, start, end, idx, jd, kc, w_dx, les_coef, delta_coef, delta_con
     nx = -(l00 * g1x + l01 * g1y + l02 * g1z)
     ny = -(l10 * g1x + l11 * g1y + l12 * g1z)
     nz = -(l20 * g1x + l21 * g1y + l22 * g1z)
-    nn = math.sqrt(nx * nx + ny * ny + nz * nz)
-    if nn > 0.0:
-        nx /= nn
-        ny /= nn
-        nz /= nn
+    nx, ny, nz, _ = normalised(nx, ny, nz)
     normal[i, 0] = nx
     normal[i, 1] = ny
     normal[i, 2] = nz
@@ -306,11 +311,8 @@ def shifting_row(i, start, end, idx, jd, kc, lam, lmat, normal, shift_raw, n_nei
                 nx = -(lmat[i, 0] * glx + lmat[i, 1] * gly + lmat[i, 2] * glz)
                 ny = -(lmat[i, 3] * glx + lmat[i, 4] * gly + lmat[i, 5] * glz)
                 nz = -(lmat[i, 6] * glx + lmat[i, 7] * gly + lmat[i, 8] * glz)
-                nn = math.sqrt(nx * nx + ny * ny + nz * nz)
-                if nn > 0.0:
-                    nx /= nn
-                    ny /= nn
-                    nz /= nn
+                nx, ny, nz, unit = normalised(nx, ny, nz)
+                if unit:
                     normal[i, 0] = nx
                     normal[i, 1] = ny
                     normal[i, 2] = nz

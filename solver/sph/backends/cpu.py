@@ -19,33 +19,12 @@ import numpy as np
 from solver.physics.constants import G
 from solver.sph import diagnostics as dg
 from solver.sph.backends.base import StageBackend
-from solver.sph.backends.rows import (
-    accumulate_next_row,
-    accumulate_row,
-    axpy_row,
-    displacement_row,
-    finish_row,
-    load_row,
-    reflect_row,
-)
+from solver.sph.backends.rows import (accumulate_next_row, accumulate_row, axpy_row,
+                                      displacement_row, finish_row, load_row, reflect_row)
 from solver.sph.neighbors import build_neighbour_list_split, compact_neighbour_list
-from solver.sph.rates import (
-    J_GR,
-    J_MT,
-    J_ND,
-    J_P,
-    J_RHO,
-    J_S,
-    J_U,
-    J_UV,
-    J_VOL,
-    J_X,
-    NJ,
-    loop_a2_shifting,
-    loop_a_gradients,
-    loop_b_rates,
-    mark_surface_vicinity,
-)
+from solver.sph.rates import (J_GR, J_MT, J_ND, J_P, J_RHO, J_S, J_U, J_UV, J_VOL, J_X, NJ,
+                              loop_a2_shifting, loop_a_gradients, loop_b_rates,
+                              mark_surface_vicinity)
 from solver.sph.walls import add_coriolis, copy_ghost_lambda, frame_acceleration, generate_ghosts
 
 

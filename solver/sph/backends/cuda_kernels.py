@@ -6,15 +6,8 @@ from __future__ import annotations
 import os
 
 from solver.sph import diagnostics as dg
-from solver.sph.backends.rows import (
-    accumulate_next_row,
-    accumulate_row,
-    axpy_row,
-    displacement_row,
-    finish_row,
-    load_row,
-    reflect_row,
-)
+from solver.sph.backends.rows import (accumulate_next_row, accumulate_row, axpy_row,
+                                      displacement_row, finish_row, load_row, reflect_row)
 from solver.sph.neighbors import cell_index, cell_row, compact_row, count_or_fill_row
 from solver.sph.rates import loop_a_row, loop_b_row, shifting_row, vicinity_row
 from solver.sph.walls import ghost_count_row, ghost_fill_row
