@@ -153,9 +153,12 @@ class Checkpointer:
     ``checkpoint_every_seconds`` of wall time, every ``checkpoint_every_periods`` in the run), the
     flush of the partial output, and the stop requests (a checkpoint, then Interrupted)."""
 
-    def __init__(self, case, out, path, solver, rec, loop, stop, threads, t_start):
-        self.case, self.out, self.path, self.solver = case, out, path, solver
-        self.rec, self.loop, self.stop, self.threads = rec, loop, stop, threads
+    def __init__(self, ctx, t_start):
+        """``ctx``: the run's RunContext (solver.runtime.simulation); ``t_start``: the time the
+        run starts (or resumes) at."""
+        case = ctx.case
+        self.case, self.out, self.path, self.solver = case, ctx.out, ctx.paths[2], ctx.solver
+        self.rec, self.loop, self.stop, self.threads = ctx.rec, ctx.loop, ctx.stop, ctx.threads
         self.eps = 1e-9 * case.period
         self.every_wall = case.output["checkpoint_every_seconds"]
         self.every_sim = (case.output["checkpoint_every_periods"] * case.period

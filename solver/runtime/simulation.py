@@ -134,7 +134,7 @@ def _start(case, out_path, restart, stop, threads, log_stream, settle_cache, pro
     ctx.snaps = Snapshots(case, out, solver, [t for t in snapshot_times(case)[0]
                                               if ck is None or loop.phase == "settling"
                                               or t > state.t - eps])
-    ctx.ckpt = Checkpointer(case, out, paths[2], solver, ctx.rec, loop, stop, threads, state.t)
+    ctx.ckpt = Checkpointer(ctx, state.t)
     return ctx
 
 
