@@ -14,8 +14,9 @@ from solver.case.support_law import FIT_RANGE, auto_kernel_support, expected_per
 from solver.physics.constants import G
 from solver.physics.linear import (linear_wall_amplitude, natural_frequency, reynolds,
                                    stokes_damping, wavenumber)
-from solver.sph.discretisation import (RESONANT_SPEED_DIVISOR, auto_diffusion_cap, auto_sound_speed,
-                                       diffusion_cap, flow_speed_cap, neighbour_reach)
+from solver.sph.discretisation import (KARMAN, RESONANT_SPEED_DIVISOR, auto_diffusion_cap,
+                                       auto_sound_speed, diffusion_cap, flow_speed_cap,
+                                       neighbour_reach)
 
 # no-slip when the Stokes layers damp mode (1,0) by at least this damping ratio gamma_s / sigma1
 # (docs/validation.md): water 0.092 %, sunflower oil 0.64 %, castor oil 0.93 %,
@@ -137,6 +138,20 @@ def turbulence(setting, smagorinsky_constant, depth, nu):
     else:
         why = "smagorinsky_constant = 0"
     return model, f"{model}: Re = sqrt(g H) H / nu = {re_num:.4g} " + why
+
+
+def les_wall_damping(setting, turbulence, boundary, smagorinsky_constant, kernel_support):
+    """The reason of a near-wall damping of the eddy viscosity (None where it does not act: the
+    default, or no LES, or free-slip walls)."""
+    if setting == "none":
+        return None
+    if turbulence != "les" or boundary != "no-slip":
+        return (f"{setting} set by the user, inactive: it damps the eddy viscosity at no-slip "
+                f"walls, and this run has turbulence = {turbulence}, {boundary} walls")
+    ell = smagorinsky_constant * kernel_support / KARMAN
+    return (f"mixing length 1/l^2 = 1/(C_s 2h)^2 + 1/(kappa y)^2 at the no-slip walls (set by the "
+            f"user): nu_t x y^2/(y^2 + (C_s 2h/kappa)^2), C_s 2h/kappa = {ell:.3g} dx; the first "
+            f"layer (y = dx/2) keeps {0.25 / (0.25 + ell * ell):.2f} of its eddy viscosity")
 
 
 def roof_note(depth, height, u_max, moving, h, skin_fraction):

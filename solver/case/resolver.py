@@ -145,6 +145,10 @@ def resolve(raw: dict) -> Case:
     boundary, dec["boundary"] = decisions.wall_condition(model["boundary"], L, W, H, nu, sigma1, dx)
     turbulence, dec["turbulence"] = decisions.turbulence(
         model["turbulence"], model["smagorinsky_constant"], H, nu)
+    damping = decisions.les_wall_damping(model["les_wall_damping"], turbulence, boundary,
+                                         model["smagorinsky_constant"], model["kernel_support"])
+    if damping is not None:
+        dec["les_wall_damping"] = damping
     disturbed = is_disturbed(amplitude, wave, motion)
     dec["roof"] = decisions.roof_note(H, D, u_max, disturbed, h, model["neighbour_skin"])
     cap, dec["delta_max"] = decisions.diffusion_limit(model["delta_max"], h, c0, model["cfl"],

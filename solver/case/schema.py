@@ -34,6 +34,7 @@ MODEL_SCHEMA = {
     "dt_force_factor": ("number", ">0", 0.3),
     "dt_viscous_factor": ("number", ">0", 0.031),
     "smagorinsky_constant": ("number", ">=0", 0.18),
+    "les_wall_damping": ("choice", ("none", "mixing-length"), "none"),
     "delta_constant": ("number", ">=0", 6.0 / 2.7),
     "delta_length": ("choice", ("2h", "dx"), "2h"),
     "delta": ("number", ">=0", 0.1),

@@ -59,6 +59,9 @@ def case_hash(case):
         d.pop("motion", None)
     if d["output"].get("probes") == []:
         d["output"].pop("probes")
+    for k, default in (("les_wall_damping", "none"),):
+        if d["model"].get(k) == default:
+            d["model"].pop(k)
     return hashlib.sha256(yaml.safe_dump(d, sort_keys=True).encode()).hexdigest()
 
 

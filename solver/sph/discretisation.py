@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+KARMAN = 0.41  # von Karman's constant: the mixing length kappa y at a wall
 SETTLING_DELTA = 0.1  # constant delta-SPH coefficient of the settling phase (docs/model.md 6.3)
 RESONANT_SPEED_DIVISOR = 10.0  # U_max = c0/10: the shifting strength of a resonant scene and of
 # the settling phase (written as a division: c0 / 10 and 0.1 c0 differ in the last bit)
@@ -83,6 +84,7 @@ class Discretisation:
     shifting: bool
     vicinity: bool  # shifting_free_surface = vicinity
     lambda_normal: bool  # shifting_normal = lambda
+    les_wall_len2: float  # (C_s 2h / kappa)^2 of the near-wall damping of nu_t (0: off)
     run: StageModel
     settling: StageModel
 
@@ -137,6 +139,10 @@ class Discretisation:
         ftype = np.float32 if single else np.float64
         les_coef = (rho0 * (m["smagorinsky_constant"] * two_h) ** 2
                     if case.turbulence == "les" else 0.0)
+        # near-wall damping of the eddy viscosity: only with LES and no-slip walls
+        damped = (case.turbulence == "les" and case.boundary == "no-slip"
+                  and m["les_wall_damping"] == "mixing-length")
+        wall_len2 = (m["smagorinsky_constant"] * two_h / KARMAN) ** 2 if damped else 0.0
         ell = two_h if m["delta_length"] == "2h" else case.dx
         diffusion = m["density_diffusion"]
         if diffusion == "constant":
@@ -165,7 +171,8 @@ class Discretisation:
             precision=m["precision"], boundary=case.boundary, diffusion=diffusion,
             nu_delta_cap=case.nu_delta_cap, shifting=case.shifting,
             vicinity=m["shifting_free_surface"] == "vicinity",
-            lambda_normal=m["shifting_normal"] == "lambda", run=run, settling=settling)
+            lambda_normal=m["shifting_normal"] == "lambda", les_wall_len2=wall_len2, run=run,
+            settling=settling)
 
 
 def lattice(length, width, depth, resolution):

@@ -40,17 +40,30 @@ NJ = 20
 # float32 copy: model.precision).  Every constant a pair loop uses comes from ``kc``, an array of
 # that precision, so that no float64 literal promotes a float32 pair computation to float64.
 (KC_INV_H, KC_AW, KC_AF, KC_TWO_H, KC_EPS2, KC_ZERO, KC_HALF, KC_ONE, KC_TWO, KC_TINY, KC_KVISC,
- KC_SHIFT_R) = range(12)
+ KC_SHIFT_R, KC_WALL_L2, KC_LO_X, KC_LO_Y, KC_LO_Z, KC_HI_X, KC_HI_Y, KC_HI_Z) = range(19)
 
 
-def loop_constants(h, dtype=np.float64):
+def loop_constants(h, dtype=np.float64, wall_len2=0.0, lo=(0.0, 0.0, 0.0), hi=(0.0, 0.0, 0.0)):
     """``kc`` of the pair loops in ``dtype``: Wendland constants (1/h, alpha, -5 alpha/h^2), 2h,
     the r^2 floor 1e-12 h^2, the literals 0, 1/2, 1, 2, the denominator guard of the harmonic means
-    (1e-300 in float64, 1e-30 in float32: a + b + tiny is 0 only if a = b = 0), K_VISC, SHIFT_R."""
+    (1e-300 in float64, 1e-30 in float32: a + b + tiny is 0 only if a = b = 0), K_VISC, SHIFT_R;
+    the near-wall damping of the eddy viscosity: wall_len2 = (C_s 2h / kappa)^2 (0: off) and the
+    tank's walls lo, hi in the coordinates of the rows the loops read."""
     inv_h, aw, af = wendland_constants(h)
     tiny = 1e-300 if np.dtype(dtype) == np.float64 else 1e-30
     return np.array([inv_h, aw, af, 2.0 * h, 1e-12 * h * h, 0.0, 0.5, 1.0, 2.0, tiny, K_VISC,
-                     SHIFT_R], dtype=dtype)
+                     SHIFT_R, wall_len2, *lo, *hi], dtype=dtype)
+
+
+@nb.njit(cache=True, inline="always")
+def wall_damping(kc, x, y, z):
+    """The near-wall factor of the eddy viscosity, l^2 / (C_s 2h)^2 with the mixing length
+    1/l^2 = 1/(C_s 2h)^2 + 1/(kappa y)^2 (Mason & Thomson 1992, J. Fluid Mech. 242, 51): y^2 /
+    (y^2 + (C_s 2h/kappa)^2), y the distance to the nearest wall of the box."""
+    d = min(x - kc[KC_LO_X], kc[KC_HI_X] - x, y - kc[KC_LO_Y], kc[KC_HI_Y] - y,
+            z - kc[KC_LO_Z], kc[KC_HI_Z] - z)
+    d = max(d, kc[KC_ZERO])
+    return d * d / (d * d + kc[KC_WALL_L2])
 
 
 @nb.njit(cache=True, inline="always")
@@ -218,6 +231,8 @@ def loop_a_row(i, start, end, idx, jd, kc, w_dx, les_coef, delta_coef, delta_con
         nu_delta[i] = 0.0
     else:
         mu_t[i] = les_coef * nd
+        if kc[KC_WALL_L2] > zero:  # model.les_wall_damping: mixing-length
+            mu_t[i] *= wall_damping(kc, xi, yi, zi)
         nu_delta[i] = delta_const if delta_const > 0.0 else min(delta_coef * nd, nu_delta_cap)
 
 

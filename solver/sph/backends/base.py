@@ -33,7 +33,10 @@ class StageBackend:
         # model.precision: the pair loops run on float64 rows or on a float32 copy of them
         self.single = disc.single
         ftype = disc.ftype
-        self.kc = loop_constants(self.h, ftype)
+        # the walls in the coordinates of the loops' rows: float32 rows are about the tank centre
+        half = [0.5 * b for b in disc.bounds]
+        lo, hi = (([-v for v in half], half) if self.single else ((0.0, 0.0, 0.0), disc.bounds))
+        self.kc = loop_constants(self.h, ftype, disc.les_wall_len2, lo, hi)
         self.w_dx_c = ftype(self.w_dx)
         self.rho_off = ftype(self.rho0 if self.single else 0.0)
         self.n_rebuilds = 0
