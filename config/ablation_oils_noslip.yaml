@@ -18,3 +18,4 @@ settings:
     les_off: {turbulence: none}
     cs_half: {smagorinsky_constant: 0.09}
     support_2.7: {kernel_support: 2.7}
+    wall_damping: {les_wall_damping: mixing-length}
