@@ -96,3 +96,15 @@ def test_one_version_number():
     from solver.util.version import __version__
     with open(os.path.join(ROOT, "pyproject.toml"), "rb") as fh:
         assert tomllib.load(fh)["project"]["version"] == __version__
+
+
+@pytest.mark.parametrize("old,names", [("solver.output", "read_timeseries, read_probes"),
+                                       ("solver.decay", "fit_damped, viscous_linear, main")])
+def test_moved_paths_still_work_with_a_deprecation_warning(old, names):
+    ok = subprocess.run([sys.executable, "-c", f"from {old} import {names}"], cwd=ROOT,
+                        capture_output=True, text=True, timeout=120)
+    assert ok.returncode == 0 and "DeprecationWarning" in ok.stderr, ok.stderr
+    strict = subprocess.run([sys.executable, "-W", "error::DeprecationWarning", "-c",
+                             f"import {old}"], cwd=ROOT, capture_output=True, text=True,
+                            timeout=120)
+    assert strict.returncode != 0 and "moved to" in strict.stderr
