@@ -139,7 +139,10 @@ def test_viscous_time_step_limit_engages_for_syrup():
     raw = {"tank": {"length": 0.1, "width": 0.0125, "height": 0.1}, "fill_height": 0.05,
            "liquid": {"density": 1400.0, "kinematic_viscosity": 0.1, "name": "syrup"},
            "forcing": {"amplitude": 0.002, "period": "auto"}, "resolution": 20,
-           "end_time": 0.004, "output": {"sample_every_periods": 0.001}}
+           "end_time": 0.004, "output": {"sample_every_periods": 0.001},
+           # from the hydrostatic lattice: the settling phase (acoustic steps, no viscosity) says
+           # nothing about the viscous limit and took ~80 s of the test
+           "model": {"settling_time": 0}}
     case = resolve(raw)
     r = run_case(case)
     counts = r["stats"]["dt_limit_counts"]
