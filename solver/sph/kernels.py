@@ -55,19 +55,22 @@ def wendland_gradient_factor(r, h):
 
 
 @nb.njit(cache=True)
-def wendland_w_array(r, h):
+def _wendland_array(r, h, which):
+    """W (which = 0) or F (which = 1) of every distance in r."""
     out = np.empty_like(r)
     for k in range(r.size):
-        out[k] = wendland_w(r[k], h)
+        out[k] = _wendland(r[k], h)[which]
     return out
 
 
 @nb.njit(cache=True)
+def wendland_w_array(r, h):
+    return _wendland_array(r, h, 0)
+
+
+@nb.njit(cache=True)
 def wendland_gradient_factor_array(r, h):
-    out = np.empty_like(r)
-    for k in range(r.size):
-        out[k] = wendland_gradient_factor(r[k], h)
-    return out
+    return _wendland_array(r, h, 1)
 
 
 def wendland_constants(h):
