@@ -1,6 +1,6 @@
 """Table of the oils' ablation runs (config/ablation_oils.yaml, benchmarks/ablation_oils.sh).
 
-usage: python benchmarks/ablation_report.py RESULTS_DIR OUT.md
+usage: python benchmarks/ablation_report.py RESULTS_DIR [RESULTS_DIR ...] OUT.md
 
 RESULTS_DIR is the `settings` folder the ablation wrote (results_ablation/settings): for every
 finished run (runs/*.h5 with its summary) one row: liquid, variant, realization, the regime and
@@ -37,12 +37,13 @@ def rows(folder):
         wall = (float(pd.read_csv(bench, sep="\t")["s"].iloc[0]) if os.path.exists(bench)
                 else float(r.attrs.get("wall_seconds", math.nan)))
         out.append({
-            "liquid": sm["liquid"], "variant": sm.get("variant"), "run": name,
+            "liquid": sm["liquid"], "N": sm.get("N"), "variant": sm.get("variant"), "run": name,
             "regime": sm.get("regime"), "swirl_onset_T": sm.get("swirl_onset_T"),
             "P_diss_W": sm.get("P_diss_W"), "P_molecular_W": split["P_molecular_W"],
             "P_eddy_W": split["P_eddy_W"],
             "P_numerical_W": dissipation_rate(s["t"], s["E_N"], window),
-            "nu_t_over_nu": split["nu_t_over_nu"], "W_NF_II_J": sm.get("W_NF_II_J"),
+            "nu_t_over_nu": split["nu_t_over_nu"], "eddy_wall_share": split.get("eddy_wall_share"),
+            "W_NF_II_J": sm.get("W_NF_II_J"),
             "turbulence": r.case.get("turbulence"), "boundary": r.case.get("boundary"),
             "kernel_support": (r.case.get("model") or {}).get("kernel_support"),
             "t_end_T": float(s["t"][-1]) / period, "wall_s": wall,
@@ -51,14 +52,14 @@ def rows(folder):
 
 
 def main(argv):
-    folder, out = argv
-    df = rows(folder)
+    *folders, out = argv
+    df = pd.concat([rows(f) for f in folders], ignore_index=True)
     if df.empty:
-        raise SystemExit(f"{folder}: no finished runs")
-    df = df.sort_values(["liquid", "variant", "run"])
-    cols = ["liquid", "variant", "run", "turbulence", "boundary", "kernel_support", "regime",
+        raise SystemExit(f"{', '.join(folders)}: no finished runs")
+    df = df.sort_values(["liquid", "N", "variant", "run"])
+    cols = ["liquid", "N", "variant", "run", "turbulence", "boundary", "kernel_support", "regime",
             "swirl_onset_T", "P_diss_W", "P_molecular_W", "P_eddy_W", "P_numerical_W",
-            "nu_t_over_nu", "W_NF_II_J", "t_end_T", "wall_s"]
+            "nu_t_over_nu", "eddy_wall_share", "W_NF_II_J", "t_end_T", "wall_s"]
     with open(out, "w", encoding="utf-8") as fh:
         fh.write(df[cols].to_markdown(index=False, floatfmt=".4g") + "\n")
     df[cols].to_csv(os.path.splitext(out)[0] + ".csv", index=False)
