@@ -38,7 +38,7 @@ regimes:
     frequency_ratios: [0.85, 0.9, 0.95, 1.0, 1.05, 1.1, 1.15]
     amplitude_ratios: [0.0078, 0.0156, 0.03]
   realizations: 2
-# Settings comparison (`snakemake settings --cores 2`, issue 14): every liquid at N = 6, the
+# Settings comparison (`snakemake settings --cores 2`): every liquid at N = 6, the
 # paper's forcing and 15-period ramp, 40 periods (P_diss over the last 20), two realizations
 # per variant; each variant's P_diss is compared with the seed paper's N = 80 value. Written
 # under <results>/settings (tables/settings.csv, settings.md).
@@ -57,12 +57,12 @@ settings:
     shifting_off: {shifting: false}
     c0_x0.7: {sound_speed_factor: 0.7}
     no_slip: {boundary: no-slip}
-# Speed/accuracy study and stability map (`snakemake study --cores 2`, issue 6): one liquid, a
+# Speed/accuracy study and stability map (`snakemake study --cores 2`): one liquid, a
 # short window of the paper's case, swept in resolution and in the numerical knobs.
 study:
   liquid: sunflower_oil
   # the study's base keeps the paper's 2h = 2.7 dx (its committed run predates the auto support
-  # rule of issue 14, which would give 3.0-3.3 dx at N = 4-8); support_* variants vary it
+  # support rule, which would give 3.0-3.3 dx at N = 4-8); support_* variants vary it
   model: {kernel_support: 2.7}
   forcing: {amplitude: 0.0092, period: 0.9059, ramp_periods: 4}
   duration_periods: 12

@@ -84,7 +84,12 @@ def test_modules_are_of_a_readable_size():
 def test_no_code_line_names_an_issue():
     pat = re.compile(r"\bissues?\s*#?\d+", re.I)
     hits = []
-    for p in list(_modules()) + [os.path.join(ROOT, "Snakefile")]:
+    extra = [os.path.join(ROOT, "Snakefile")]
+    for folder, ends in (("workflow", (".smk", ".py", ".yaml")), ("config", (".yaml",)),
+                         ("benchmarks", (".py", ".sh")), ("docs", (".md",))):
+        for dirpath, _, files in os.walk(os.path.join(ROOT, folder)):
+            extra += [os.path.join(dirpath, f) for f in files if f.endswith(ends)]
+    for p in list(_modules()) + extra + [os.path.join(ROOT, "README.md")]:
         with open(p) as fh:
             for k, line in enumerate(fh, 1):
                 if pat.search(line):
