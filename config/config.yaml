@@ -62,7 +62,7 @@ settings:
 study:
   liquid: sunflower_oil
   # the study's base keeps the paper's 2h = 2.7 dx (its committed run predates the auto support
-  # support rule, which would give 3.0-3.3 dx at N = 4-8); support_* variants vary it
+  # rule, which would give 3.0-3.3 dx at N = 4-8); support_* variants vary it
   model: {kernel_support: 2.7}
   forcing: {amplitude: 0.0092, period: 0.9059, ramp_periods: 4}
   duration_periods: 12
