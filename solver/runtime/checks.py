@@ -2,8 +2,6 @@
 densities out of band, a collapsing time step, a broken energy budget."""
 from __future__ import annotations
 
-import logging
-
 import numpy as np
 
 from solver.case import Case
@@ -12,9 +10,6 @@ from solver.runtime.observers import Recorder
 from solver.runtime.schedule import snapshot_times
 from solver.sph.diagnostics import S
 from solver.sph.integrate import Solver, SolverError, State
-
-log = logging.getLogger(__name__)
-
 
 RHO_BAND = (0.5, 2.0)  # densities outside rho0 * band mean the run has gone unstable
 

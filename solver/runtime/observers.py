@@ -3,7 +3,6 @@ checkpointer (checkpoints, flushes, stop requests) and the snapshot writer, with
 own counters."""
 from __future__ import annotations
 
-import logging
 import math
 import sys
 import time
@@ -17,8 +16,6 @@ from solver.sph import diagnostics as dg
 from solver.sph.diagnostics import S
 from solver.sph.eos import pressure
 from solver.sph.integrate import DT_LIMITS, INTEGRATED, Solver, State
-
-log = logging.getLogger(__name__)
 
 
 class Recorder:

@@ -1,12 +1,7 @@
 """When a run samples and writes snapshots: the cadences and counts from the case's output keys."""
 from __future__ import annotations
 
-import logging
-
 from solver.case import Case
-
-log = logging.getLogger(__name__)
-
 
 SNAPSHOTS_AUTO_COUNT = 20  # output.snapshot_every_periods: auto gives about this many snapshots
 

@@ -1,10 +1,7 @@
 """Stopping a run on request (a signal): the request and the exception that ends the loop."""
 from __future__ import annotations
 
-import logging
 import os
-
-log = logging.getLogger(__name__)
 
 
 class StopRequest:
