@@ -14,7 +14,7 @@ from solver.case.support_law import expected_period_error
 from solver.physics.linear import natural_frequency
 from solver.physics.liquids import LIQUIDS
 from solver.physics.motion import MotionError
-from solver.sph.discretisation import lattice, smoothing_length
+from solver.sph.discretisation import lattice, lattice_counts, smoothing_length
 
 
 def _tank(raw):
@@ -66,8 +66,7 @@ def _forcing(raw):
 
 def _resolution(raw, L, W, H):
     N = check_value("resolution", raw["resolution"], "int", ">0")
-    dz = H / N
-    nx, ny = int(round(L / dz)), int(round(W / dz))
+    nx, ny, _, _ = lattice_counts(L, W, H, N)
     if N < 2 or nx < 2 or ny < 2:
         fail("resolution", N, f"allowed: a resolution that gives at least 2 particle layers in "
              f"every direction (this gives {nx} x {ny} x {N})")

@@ -20,9 +20,11 @@ def info_text(case, threads=1, jobs=1):
     and the estimates of wall time and memory."""
     from solver.sph.discretisation import Discretisation
     disc = Discretisation.of(case)
-    lines = _info_case_lines(case, disc, _ghost_count(case, disc), threads, jobs)
+    from solver.runtime.cost import estimate
+    est = estimate(case, threads, jobs)
+    lines = _info_case_lines(case, disc, _ghost_count(case, disc), est)
     lines += _info_probe_lines(case) + _info_model_lines(case)
-    lines += _info_estimate_lines(case, threads, jobs)
+    lines += _info_estimate_lines(case, est, threads, jobs)
     return "\n".join(lines)
 
 
@@ -41,8 +43,7 @@ def _ghost_count(case, disc):
                   " (estimated)")
 
 
-def _info_case_lines(case, disc, ghosts, threads, jobs):
-    from solver.runtime.cost import estimate
+def _info_case_lines(case, disc, ghosts, est):
     from solver.runtime.schedule import sample_count, snapshot_cadence, snapshot_count
     from solver.runtime.settling import settling_time
     two_h = disc.two_h
@@ -50,7 +51,6 @@ def _info_case_lines(case, disc, ghosts, threads, jobs):
     dt_ac = disc.dt_acoustic
     dt_visc = disc.dt_viscous(case.nu)
     dt = min(dt_ac, dt_visc)
-    est = estimate(case, threads, jobs)
     n_snaps = snapshot_count(case)
     cadence = snapshot_cadence(case)
     return [
@@ -109,10 +109,9 @@ def _info_model_lines(case):
     return lines
 
 
-def _info_estimate_lines(case, threads, jobs):
+def _info_estimate_lines(case, est, threads, jobs):
     from solver.runtime.checks import case_warnings
-    from solver.runtime.cost import estimate, format_seconds
-    est = estimate(case, threads, jobs)
+    from solver.runtime.cost import format_seconds
     lines = []
     u = est["uncertainty"]
     lines.append(

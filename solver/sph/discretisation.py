@@ -175,12 +175,17 @@ class Discretisation:
             settling=settling)
 
 
+def lattice_counts(length, width, depth, resolution):
+    """(nx, ny, nz, dz): the particle layers of the lattice along x, y, z and the layer spacing
+    dz = H/N (nx or ny may be 0 for a resolution too coarse for the tank)."""
+    dz = depth / resolution
+    return int(round(length / dz)), int(round(width / dz)), resolution, dz
+
+
 def lattice(length, width, depth, resolution):
     """The fluid lattice of N = resolution layers over the depth (docs/model.md §6.3):
     (nx, ny, nz, dx_h, dy_h, dz, dx) with dx the cube root of the cell volume."""
-    nz = resolution
-    dz = depth / nz
-    nx, ny = int(round(length / dz)), int(round(width / dz))
+    nx, ny, nz, dz = lattice_counts(length, width, depth, resolution)
     dx_h, dy_h = length / nx, width / ny
     dx = (dx_h * dy_h * dz) ** (1.0 / 3.0)
     return nx, ny, nz, dx_h, dy_h, dz, dx

@@ -8,6 +8,8 @@ two neighbour lists and the RK4 buffers, and fills in the steps of :meth:`StageB
 ``_mark_vicinity``, ``_shifting``, ``_finish_rows``, ``_loop_b`` and ``_sums``."""
 from __future__ import annotations
 
+import numpy as np
+
 from solver.sph.kernels import wendland_w
 from solver.sph.rates import loop_constants
 
@@ -33,9 +35,10 @@ class StageBackend:
         # model.precision: the pair loops run on float64 rows or on a float32 copy of them
         self.single = disc.single
         ftype = disc.ftype
-        # the walls in the coordinates of the loops' rows: float32 rows are about the tank centre
-        half = [0.5 * b for b in disc.bounds]
-        lo, hi = (([-v for v in half], half) if self.single else ((0.0, 0.0, 0.0), disc.bounds))
+        self.bounds = np.array(disc.bounds)
+        self.x_off = 0.5 * self.bounds  # the tank centre: the float32 rows' origin
+        # the walls in the coordinates of the loops' rows
+        lo, hi = ((-self.x_off, self.x_off) if self.single else (np.zeros(3), self.bounds))
         self.kc = loop_constants(self.h, ftype, disc.les_wall_len2, lo, hi)
         self.w_dx_c = ftype(self.w_dx)
         self.rho_off = ftype(self.rho0 if self.single else 0.0)

@@ -103,8 +103,6 @@ class CpuBackend(StageBackend):
 
     def __init__(self, disc):
         super().__init__(disc)
-        self.bounds = np.array(disc.bounds)
-        self.x_off = 0.5 * self.bounds
         self.ref_pos = None
         self.inner_ref = None
 

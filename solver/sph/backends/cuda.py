@@ -46,8 +46,6 @@ class CudaBackend(StageBackend):
         super().__init__(disc)
         self.K = _kernels()
         self.cuda = self.K["cuda"]
-        self.bounds = np.array(disc.bounds)
-        self.x_off = 0.5 * self.bounds
         cu = self.cuda
         self.d_kc, self.d_bounds, self.d_x_off = (cu.to_device(self.kc), cu.to_device(self.bounds),
                                                   cu.to_device(self.x_off))
