@@ -35,6 +35,14 @@ MIN_NEIGHBOURS = 10  # fewer neighbours: no LES, no diffusion, no shifting (docs
 # reads the first 8 (position, velocity, density, volume), loop B all of them.
 J_X, J_U, J_RHO, J_VOL, J_P, J_S, J_GR, J_ND, J_MT, J_UV = 0, 3, 6, 7, 8, 9, 12, 15, 16, 17
 NJ = 20
+# The same columns as unsigned offsets, for the pair loops' reads of jd (flat): numba tests every
+# signed index for a negative value (Python's wrap-around), which made LLVM load the index list
+# with a gather and recompute each row address per column; unsigned indices have no such test
+# (measured at N = 10, one thread: loop A 1.29x, loop B 1.21x, the shifting loop 1.6x faster,
+# loops A and B bit-identical).  X1 = J_X + 1, etc.
+(U_X, U_X1, U_X2, U_U, U_U1, U_U2, U_RHO, U_VOL, U_P, U_S, U_S1, U_S2, U_GR, U_GR1, U_GR2, U_ND,
+ U_MT, U_UV, U_UV1, U_UV2) = (np.uint64(c) for c in range(NJ))
+U_NJ = np.uint64(NJ)
 
 # The pair loops run in the precision of the rows they are given (Solver.jd, float64, or its
 # float32 copy: model.precision).  Every constant a pair loop uses comes from ``kc``, an array of
@@ -142,16 +150,16 @@ def loop_a_row(i, start, end, idx, jd, kc, w_dx, les_coef, delta_coef, delta_con
     uix, uiy, uiz = jd[bi + J_U], jd[bi + J_U + 1], jd[bi + J_U + 2]
     rhoi = jd[bi + J_RHO]
     cnt = 0
-    for k in range(start[i], end[i]):
-        b = idx[k] * NJ
-        rx = xi - jd[b + J_X]
-        ry = yi - jd[b + J_X + 1]
-        rz = zi - jd[b + J_X + 2]
+    for k in range(nb.uint64(start[i]), nb.uint64(end[i])):
+        b = nb.uint64(idx[k]) * U_NJ
+        rx = xi - jd[b + U_X]
+        ry = yi - jd[b + U_X1]
+        rz = zi - jd[b + U_X2]
         r = math.sqrt(rx * rx + ry * ry + rz * rz)
         # no "r < 2h" branch: W = F = 0 beyond the support (see wendland_pair)
         cnt += 1 if r < two_h else 0
         w, f = wendland_pair(r, inv_h, aw, af, zero, half, one, two)
-        fv = f * jd[b + J_VOL]
+        fv = f * jd[b + U_VOL]
         gx, gy, gz = fv * rx, fv * ry, fv * rz  # grad_i W_ij V_j
         m00 -= gx * rx
         m01 -= gx * ry
@@ -168,13 +176,13 @@ def loop_a_row(i, start, end, idx, jd, kc, w_dx, les_coef, delta_coef, delta_con
         gsx += anti * gx
         gsy += anti * gy
         gsz += anti * gz
-        drho = jd[b + J_RHO] - rhoi
+        drho = jd[b + U_RHO] - rhoi
         grx += drho * gx
         gry += drho * gy
         grz += drho * gz
-        d0 = jd[b + J_U] - uix
-        d1 = jd[b + J_U + 1] - uiy
-        d2 = jd[b + J_U + 2] - uiz
+        d0 = jd[b + U_U] - uix
+        d1 = jd[b + U_U1] - uiy
+        d2 = jd[b + U_U2] - uiz
         u00 += d0 * gx
         u01 += d0 * gy
         u02 += d0 * gz
@@ -264,12 +272,12 @@ def vicinity_row(p, nf, start, end, idx, jd, kc, lam, parent, near):
         near[p] = True
         bp = p * NJ
         xp, yp, zp = jd[bp + J_X], jd[bp + J_X + 1], jd[bp + J_X + 2]
-        for k in range(start[p], end[p]):
+        for k in range(nb.uint64(start[p]), nb.uint64(end[p])):
             j = idx[k]
-            b = j * NJ
-            dx = xp - jd[b + J_X]
-            dy = yp - jd[b + J_X + 1]
-            dz = zp - jd[b + J_X + 2]
+            b = nb.uint64(j) * U_NJ
+            dx = xp - jd[b + U_X]
+            dy = yp - jd[b + U_X1]
+            dz = zp - jd[b + U_X2]
             if dx * dx + dy * dy + dz * dz < two_h2:
                 near[j if j < nf else parent[j - nf]] = True
 
@@ -390,31 +398,31 @@ def _loop_b_pairs(i, ka, kb, idx, jd, ghost, kc, mu, rho_off):
     ax = ay = az = zero  # rho_i du_i/dt without the body force
     s_visc = s_turb = s_shift = zero  # u_i . (viscous, turbulent, shifting-momentum) sums
     pw = zero  # wall power (ghost pairs)
-    for k in range(ka, kb):
-        b = idx[k] * NJ
-        rx = xi - jd[b + J_X]
-        ry = yi - jd[b + J_X + 1]
-        rz = zi - jd[b + J_X + 2]
+    for k in range(nb.uint64(ka), nb.uint64(kb)):
+        b = nb.uint64(idx[k]) * U_NJ
+        rx = xi - jd[b + U_X]
+        ry = yi - jd[b + U_X1]
+        rz = zi - jd[b + U_X2]
         r2 = rx * rx + ry * ry + rz * rz
         inv_r2 = one / max(r2, eps2)
         _, f = wendland_pair(math.sqrt(r2), inv_h, aw, af, zero, half, one, two)
-        fv = f * jd[b + J_VOL]
+        fv = f * jd[b + U_VOL]
         gx, gy, gz = fv * rx, fv * ry, fv * rz  # grad_i W_ij V_j (0 beyond 2h)
-        ujx, ujy, ujz = jd[b + J_U], jd[b + J_U + 1], jd[b + J_U + 2]
-        rhoj_s, pj = jd[b + J_RHO], jd[b + J_P]
+        ujx, ujy, ujz = jd[b + U_U], jd[b + U_U1], jd[b + U_U2]
+        rhoj_s, pj = jd[b + U_RHO], jd[b + U_P]
         rhoj = rhoj_s + rho_off
         si_g = six * gx + siy * gy + siz * gz
-        sj_g = jd[b + J_S] * gx + jd[b + J_S + 1] * gy + jd[b + J_S + 2] * gz
+        sj_g = jd[b + U_S] * gx + jd[b + U_S1] * gy + jd[b + U_S2] * gz
         # continuity (C): -rho_i div(u + du) + div(rho du) + D_i
         div_u += (ujx - uix) * gx + (ujy - uiy) * gy + (ujz - uiz) * gz
         div_s += sj_g - si_g
         shift_c += rhoi * si_g + rhoj * sj_g
-        ndj = jd[b + J_ND]
+        ndj = jd[b + U_ND]
         nuij = two * ndi * ndj / (ndi + ndj + tiny)
         c = -two * (rhoj_s - rhoi_s) * inv_r2  # (r_j - r_i) = -r_ij
-        psx = c * rx - (gix + jd[b + J_GR])
-        psy = c * ry - (giy + jd[b + J_GR + 1])
-        psz = c * rz - (giz + jd[b + J_GR + 2])
+        psx = c * rx - (gix + jd[b + U_GR])
+        psy = c * ry - (giy + jd[b + U_GR1])
+        psz = c * rz - (giz + jd[b + U_GR2])
         diff += nuij * (psx * gx + psy * gy + psz * gz)
         # momentum (M): shifting momentum rho_i u_i (du_i . gW) + rho_j u_j (du_j . gW)
         a_i = rhoi * si_g
@@ -424,11 +432,11 @@ def _loop_b_pairs(i, ka, kb, idx, jd, ghost, kc, mu, rho_off):
         smz = a_i * uiz + a_j * ujz
         # viscosity: pi_ij = (u_i - u_j) . r_ij / r^2 with the viscous ghost velocity
         if ghost:
-            vx, vy, vz = jd[b + J_UV], jd[b + J_UV + 1], jd[b + J_UV + 2]
+            vx, vy, vz = jd[b + U_UV], jd[b + U_UV1], jd[b + U_UV2]
         else:
             vx, vy, vz = ujx, ujy, ujz
         pij = ((uix - vx) * rx + (uiy - vy) * ry + (uiz - vz) * rz) * inv_r2
-        mtj = jd[b + J_MT]
+        mtj = jd[b + U_MT]
         mtij = two * mti * mtj / (mti + mtj + tiny)
         # pressure + viscous + turbulent, all along grad W
         cg = k_visc * pij * (mu + mtij) - (pi_ + pj)
