@@ -23,6 +23,7 @@ import numba as nb
 import numpy as np
 
 from solver.sph.kernels import wendland_constants, wendland_pair
+from solver.sph.rowread import pair_at
 
 K_VISC = 10.0  # 2 (d + 2) for d = 3 (docs/model.md §4.4)
 SHIFT_R = 0.2  # anti-clumping coefficient R (docs/model.md §3.1)
@@ -35,14 +36,17 @@ MIN_NEIGHBOURS = 10  # fewer neighbours: no LES, no diffusion, no shifting (docs
 # reads the first 8 (position, velocity, density, volume), loop B all of them.
 J_X, J_U, J_RHO, J_VOL, J_P, J_S, J_GR, J_ND, J_MT, J_UV = 0, 3, 6, 7, 8, 9, 12, 15, 16, 17
 NJ = 20
-# The same columns as unsigned offsets, for the pair loops' reads of jd (flat): numba tests every
-# signed index for a negative value (Python's wrap-around), which made LLVM load the index list
-# with a gather and recompute each row address per column; unsigned indices have no such test
-# (measured at N = 10, one thread: loop A 1.29x, loop B 1.21x, the shifting loop 1.6x faster,
-# loops A and B bit-identical).  X1 = J_X + 1, etc.
-(U_X, U_X1, U_X2, U_U, U_U1, U_U2, U_RHO, U_VOL, U_P, U_S, U_S1, U_S2, U_GR, U_GR1, U_GR2, U_ND,
- U_MT, U_UV, U_UV1, U_UV2) = (np.uint64(c) for c in range(NJ))
-U_NJ = np.uint64(NJ)
+# The pair loops read the columns two at a time (rowread.pair_at: one 64-bit gather per two
+# float32 columns), as the column pairs E_* = (2e, 2e + 1) of a row of W_ROW pairs:
+# (x, y), (z, u_x), (u_y, u_z), (rho, V), (p, du_x), (du_y, du_z), (grad rho x, y),
+# (grad rho z, nu_delta), (mu_t, u_visc x), (u_visc y, z).  Offsets are unsigned: numba tests
+# every signed index for a negative value (Python's wrap-around), which made LLVM load the index
+# list with a gather and recompute each row address per column (measured at N = 10, one thread:
+# loop A 1.29x, loop B 1.21x faster, bit-identical).
+(E_XY, E_ZU, E_UU, E_RV, E_PS, E_SS, E_GG, E_GN, E_MV, E_VV) = (np.uint64(e) for e in range(NJ // 2))
+W_ROW = np.uint64(NJ // 2)
+assert (J_X, J_U, J_RHO, J_VOL, J_P, J_S, J_GR, J_ND, J_MT, J_UV, NJ) == (
+    0, 3, 6, 7, 8, 9, 12, 15, 16, 17, 20), "the column pairs E_* follow this layout"
 
 # The pair loops run in the precision of the rows they are given (Solver.jd, float64, or its
 # float32 copy: model.precision).  Every constant a pair loop uses comes from ``kc``, an array of
@@ -145,21 +149,26 @@ def loop_a_row(i, start, end, idx, jd, kc, w_dx, les_coef, delta_coef, delta_con
     g1x = g1y = g1z = zero
     gsx = gsy = gsz = zero
     grx = gry = grz = zero
-    bi = i * NJ
-    xi, yi, zi = jd[bi + J_X], jd[bi + J_X + 1], jd[bi + J_X + 2]
-    uix, uiy, uiz = jd[bi + J_U], jd[bi + J_U + 1], jd[bi + J_U + 2]
-    rhoi = jd[bi + J_RHO]
+    bi = nb.uint64(i) * W_ROW
+    xi, yi = pair_at(jd, bi + E_XY)
+    zi, uix = pair_at(jd, bi + E_ZU)
+    uiy, uiz = pair_at(jd, bi + E_UU)
+    rhoi, _ = pair_at(jd, bi + E_RV)
     cnt = 0
     for k in range(nb.uint64(start[i]), nb.uint64(end[i])):
-        b = nb.uint64(idx[k]) * U_NJ
-        rx = xi - jd[b + U_X]
-        ry = yi - jd[b + U_X1]
-        rz = zi - jd[b + U_X2]
+        b = nb.uint64(idx[k]) * W_ROW
+        xj, yj = pair_at(jd, b + E_XY)
+        zj, ujx = pair_at(jd, b + E_ZU)
+        ujy, ujz = pair_at(jd, b + E_UU)
+        rhoj, vj = pair_at(jd, b + E_RV)
+        rx = xi - xj
+        ry = yi - yj
+        rz = zi - zj
         r = math.sqrt(rx * rx + ry * ry + rz * rz)
         # no "r < 2h" branch: W = F = 0 beyond the support (see wendland_pair)
         cnt += 1 if r < two_h else 0
         w, f = wendland_pair(r, inv_h, aw, af, zero, half, one, two)
-        fv = f * jd[b + U_VOL]
+        fv = f * vj
         gx, gy, gz = fv * rx, fv * ry, fv * rz  # grad_i W_ij V_j
         m00 -= gx * rx
         m01 -= gx * ry
@@ -176,13 +185,13 @@ def loop_a_row(i, start, end, idx, jd, kc, w_dx, les_coef, delta_coef, delta_con
         gsx += anti * gx
         gsy += anti * gy
         gsz += anti * gz
-        drho = jd[b + U_RHO] - rhoi
+        drho = rhoj - rhoi
         grx += drho * gx
         gry += drho * gy
         grz += drho * gz
-        d0 = jd[b + U_U] - uix
-        d1 = jd[b + U_U1] - uiy
-        d2 = jd[b + U_U2] - uiz
+        d0 = ujx - uix
+        d1 = ujy - uiy
+        d2 = ujz - uiz
         u00 += d0 * gx
         u01 += d0 * gy
         u02 += d0 * gz
@@ -254,7 +263,7 @@ def loop_a_gradients(nf, start, end, idx, jd, kc, w_dx,
     (nu^delta = delta_coef ||D||, 2.3); delta_const > 0 selects the constant delta-SPH coefficient
     delta h c0 (2.2); nu_delta_cap caps the dynamic coefficient; shift_coef = U_max 2h (delta u* = -shift_coef sum [1 + R (W/W(dx))^n] grad W V).
     Scalars instead of small arrays: no heap allocation per particle.  jd is the flat view of
-    the particle rows (columns J_*); M is symmetric, so 6 of its 9 sums are accumulated.  The
+    the particle rows (columns J_*, read in pairs: rowread.pair_at); M is symmetric, so 6 of its 9 sums are accumulated.  The
     pair sums are in the precision of jd and kc; w_dx has it too.
     """
     for i in nb.prange(nf):
@@ -270,14 +279,17 @@ def vicinity_row(p, nf, start, end, idx, jd, kc, lam, parent, near):
     two_h2 = two_h * two_h
     if lam[p] <= LAMBDA_SURFACE:
         near[p] = True
-        bp = p * NJ
-        xp, yp, zp = jd[bp + J_X], jd[bp + J_X + 1], jd[bp + J_X + 2]
+        bp = nb.uint64(p) * W_ROW
+        xp, yp = pair_at(jd, bp + E_XY)
+        zp, _ = pair_at(jd, bp + E_ZU)
         for k in range(nb.uint64(start[p]), nb.uint64(end[p])):
             j = idx[k]
-            b = nb.uint64(j) * U_NJ
-            dx = xp - jd[b + U_X]
-            dy = yp - jd[b + U_X1]
-            dz = zp - jd[b + U_X2]
+            b = nb.uint64(j) * W_ROW
+            xj, yj = pair_at(jd, b + E_XY)
+            zj, _ = pair_at(jd, b + E_ZU)
+            dx = xp - xj
+            dy = yp - yj
+            dz = zp - zj
             if dx * dx + dy * dy + dz * dz < two_h2:
                 near[j if j < nf else parent[j - nf]] = True
 
@@ -311,20 +323,24 @@ def shifting_row(i, start, end, idx, jd, kc, lam, lmat, normal, shift_raw, n_nei
     else:
         band = li <= LAMBDA_SURFACE
         near = band or (vicinity and near_surface[i])
-        bi = i * NJ
-        xi, yi, zi = jd[bi + J_X], jd[bi + J_X + 1], jd[bi + J_X + 2]
+        bi = nb.uint64(i) * W_ROW
+        xi, yi = pair_at(jd, bi + E_XY)
+        zi, _ = pair_at(jd, bi + E_ZU)
         if near and lambda_normal:
             glx = gly = glz = 0.0
             for k in range(start[i], end[i]):
                 j = idx[k]
-                b = j * NJ
-                rx = xi - jd[b + J_X]
-                ry = yi - jd[b + J_X + 1]
-                rz = zi - jd[b + J_X + 2]
+                b = nb.uint64(j) * W_ROW
+                xj, yj = pair_at(jd, b + E_XY)
+                zj, _ = pair_at(jd, b + E_ZU)
+                _, vj = pair_at(jd, b + E_RV)
+                rx = xi - xj
+                ry = yi - yj
+                rz = zi - zj
                 # no "r < 2h" branch: F = 0 beyond the support (the loop vectorises)
                 _, f = wendland_pair(math.sqrt(rx * rx + ry * ry + rz * rz), inv_h, aw, af,
                                      zero, half, one, two)
-                c = (lam[j] - li) * f * jd[b + J_VOL]
+                c = (lam[j] - li) * f * vj
                 glx += c * rx
                 gly += c * ry
                 glz += c * rz
@@ -370,7 +386,8 @@ def loop_a2_shifting(nf, start, end, idx, jd, kc, lam, lmat, normal, shift_raw, 
     loop A: below the top layer the kernel-sum normal is noise, and projecting on it lets the
     outward push leak through (energy injection P_shift_g > 0 measured at rest).
 
-    jd: flat particle rows (columns J_*), kc: loop_constants in jd's precision.
+    jd: flat particle rows (columns J_*, read in pairs: rowread.pair_at), kc: loop_constants
+    in the rows' precision.
     """
     for i in nb.prange(nf):
         shifting_row(i, start, end, idx, jd, kc, lam, lmat, normal, shift_raw, n_neigh, u_cap,
@@ -386,43 +403,52 @@ def _loop_b_pairs(i, ka, kb, idx, jd, ghost, kc, mu, rho_off):
     inv_h, aw, af, eps2 = kc[KC_INV_H], kc[KC_AW], kc[KC_AF], kc[KC_EPS2]
     zero, half, one, two = kc[KC_ZERO], kc[KC_HALF], kc[KC_ONE], kc[KC_TWO]
     tiny, k_visc = kc[KC_TINY], kc[KC_KVISC]
-    bi = i * NJ
-    xi, yi, zi = jd[bi + J_X], jd[bi + J_X + 1], jd[bi + J_X + 2]
-    uix, uiy, uiz = jd[bi + J_U], jd[bi + J_U + 1], jd[bi + J_U + 2]
-    six, siy, siz = jd[bi + J_S], jd[bi + J_S + 1], jd[bi + J_S + 2]
-    rhoi_s, pi_, vi = jd[bi + J_RHO], jd[bi + J_P], jd[bi + J_VOL]
+    bi = nb.uint64(i) * W_ROW
+    xi, yi = pair_at(jd, bi + E_XY)
+    zi, uix = pair_at(jd, bi + E_ZU)
+    uiy, uiz = pair_at(jd, bi + E_UU)
+    rhoi_s, vi = pair_at(jd, bi + E_RV)
+    pi_, six = pair_at(jd, bi + E_PS)
+    siy, siz = pair_at(jd, bi + E_SS)
+    gix, giy = pair_at(jd, bi + E_GG)
+    giz, ndi = pair_at(jd, bi + E_GN)
+    mti, _ = pair_at(jd, bi + E_MV)
     rhoi = rhoi_s + rho_off
-    gix, giy, giz = jd[bi + J_GR], jd[bi + J_GR + 1], jd[bi + J_GR + 2]
-    ndi, mti = jd[bi + J_ND], jd[bi + J_MT]
     div_u = div_s = shift_c = diff = zero  # continuity (C)
     ax = ay = az = zero  # rho_i du_i/dt without the body force
     s_visc = s_turb = s_shift = zero  # u_i . (viscous, turbulent, shifting-momentum) sums
     pw = zero  # wall power (ghost pairs)
     for k in range(nb.uint64(ka), nb.uint64(kb)):
-        b = nb.uint64(idx[k]) * U_NJ
-        rx = xi - jd[b + U_X]
-        ry = yi - jd[b + U_X1]
-        rz = zi - jd[b + U_X2]
+        b = nb.uint64(idx[k]) * W_ROW
+        xj, yj = pair_at(jd, b + E_XY)
+        zj, ujx = pair_at(jd, b + E_ZU)
+        ujy, ujz = pair_at(jd, b + E_UU)
+        rhoj_s, vj = pair_at(jd, b + E_RV)
+        pj, sjx = pair_at(jd, b + E_PS)
+        sjy, sjz = pair_at(jd, b + E_SS)
+        gjx, gjy = pair_at(jd, b + E_GG)
+        gjz, ndj = pair_at(jd, b + E_GN)
+        mtj, vx = pair_at(jd, b + E_MV)
+        rx = xi - xj
+        ry = yi - yj
+        rz = zi - zj
         r2 = rx * rx + ry * ry + rz * rz
         inv_r2 = one / max(r2, eps2)
         _, f = wendland_pair(math.sqrt(r2), inv_h, aw, af, zero, half, one, two)
-        fv = f * jd[b + U_VOL]
+        fv = f * vj
         gx, gy, gz = fv * rx, fv * ry, fv * rz  # grad_i W_ij V_j (0 beyond 2h)
-        ujx, ujy, ujz = jd[b + U_U], jd[b + U_U1], jd[b + U_U2]
-        rhoj_s, pj = jd[b + U_RHO], jd[b + U_P]
         rhoj = rhoj_s + rho_off
         si_g = six * gx + siy * gy + siz * gz
-        sj_g = jd[b + U_S] * gx + jd[b + U_S1] * gy + jd[b + U_S2] * gz
+        sj_g = sjx * gx + sjy * gy + sjz * gz
         # continuity (C): -rho_i div(u + du) + div(rho du) + D_i
         div_u += (ujx - uix) * gx + (ujy - uiy) * gy + (ujz - uiz) * gz
         div_s += sj_g - si_g
         shift_c += rhoi * si_g + rhoj * sj_g
-        ndj = jd[b + U_ND]
         nuij = two * ndi * ndj / (ndi + ndj + tiny)
         c = -two * (rhoj_s - rhoi_s) * inv_r2  # (r_j - r_i) = -r_ij
-        psx = c * rx - (gix + jd[b + U_GR])
-        psy = c * ry - (giy + jd[b + U_GR1])
-        psz = c * rz - (giz + jd[b + U_GR2])
+        psx = c * rx - (gix + gjx)
+        psy = c * ry - (giy + gjy)
+        psz = c * rz - (giz + gjz)
         diff += nuij * (psx * gx + psy * gy + psz * gz)
         # momentum (M): shifting momentum rho_i u_i (du_i . gW) + rho_j u_j (du_j . gW)
         a_i = rhoi * si_g
@@ -432,11 +458,10 @@ def _loop_b_pairs(i, ka, kb, idx, jd, ghost, kc, mu, rho_off):
         smz = a_i * uiz + a_j * ujz
         # viscosity: pi_ij = (u_i - u_j) . r_ij / r^2 with the viscous ghost velocity
         if ghost:
-            vx, vy, vz = jd[b + U_UV], jd[b + U_UV1], jd[b + U_UV2]
+            vy, vz = pair_at(jd, b + E_VV)
         else:
             vx, vy, vz = ujx, ujy, ujz
         pij = ((uix - vx) * rx + (uiy - vy) * ry + (uiz - vz) * rz) * inv_r2
-        mtj = jd[b + U_MT]
         mtij = two * mti * mtj / (mti + mtj + tiny)
         # pressure + viscous + turbulent, all along grad W
         cg = k_visc * pij * (mu + mtij) - (pi_ + pj)
@@ -459,9 +484,10 @@ def loop_b_row(i, start, gstart, end, idx, jd, kc, mu, rho_off, body, drho_dt, a
     """Loop B for fluid particle i (loop_b_rates' body)."""
     fl = _loop_b_pairs(i, start[i], gstart[i], idx, jd, False, kc, mu, rho_off)
     gh = _loop_b_pairs(i, gstart[i], end[i], idx, jd, True, kc, mu, rho_off)
-    bi = i * NJ
-    pi_, vi = jd[bi + J_P], jd[bi + J_VOL]
-    rhoi = jd[bi + J_RHO] + rho_off
+    bi = nb.uint64(i) * W_ROW
+    rhoi_s, vi = pair_at(jd, bi + E_RV)
+    pi_, _ = pair_at(jd, bi + E_PS)
+    rhoi = rhoi_s + rho_off
     inv_rho = 1.0 / rhoi
     acc[i, 0] = (fl[4] + gh[4]) * inv_rho + body[0]
     acc[i, 1] = (fl[5] + gh[5]) * inv_rho + body[1]
@@ -503,7 +529,8 @@ def loop_b_rates(nf, start, gstart, end, idx, jd, kc, mu, rho_off, body, drho_dt
     * no data-dependent branch in the pair loops (``ghost`` is a constant of each loop): pairs
       beyond 2h give W = F = 0; the harmonic means 2ab/(a + b) get a 1e-300 in the denominator,
       which is 0 when a = b = 0 and bit-identical otherwise;
-    * a neighbour's data is one row of jd (columns J_*): one address per neighbour;
+    * a neighbour's data is one row of jd (columns J_*): one address per neighbour, read two
+      columns per load (rowread.pair_at: in float32 one 64-bit gather per two columns);
     * the pair sums are in jd's precision (kc, mu and rho_off have it too); see _loop_b_pairs for
       the density column.
     """

@@ -21,6 +21,7 @@ from solver.sph import diagnostics as dg
 from solver.sph.backends.base import StageBackend
 from solver.sph.backends.rows import (accumulate_next_row, accumulate_row, axpy_row,
                                       displacement_row, finish_row, load_row, reflect_row)
+from solver.sph.rowread import loop_rows
 from solver.sph.neighbors import build_neighbour_list_split, compact_neighbour_list
 from solver.sph.rates import (J_GR, J_MT, J_ND, J_P, J_RHO, J_S, J_U, J_UV, J_VOL, J_X, NJ,
                               loop_a2_shifting, loop_a_gradients, loop_b_rates,
@@ -195,7 +196,7 @@ class CpuBackend(StageBackend):
         return body
 
     def _loop_a(self, stage):
-        self._jflat = self.jd_loops.reshape(-1)
+        self._jflat = loop_rows(self.jd_loops)  # float32 rows as 64-bit words: two columns each
         loop_a_gradients(self.nf, self.start, self.cend, self.cidx, self._jflat, self.kc,
                          self.w_dx_c, stage.les_coef, stage.delta_coef, stage.delta_const,
                          self.nu_delta_cap, stage.shift_coef, self.lam, self.lmat, self.normal,
