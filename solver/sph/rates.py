@@ -328,9 +328,9 @@ def shifting_row(i, start, end, idx, jd, kc, lam, lmat, normal, shift_raw, n_nei
         zi, _ = pair_at(jd, bi + E_ZU)
         if near and lambda_normal:
             glx = gly = glz = 0.0
-            for k in range(start[i], end[i]):
-                j = idx[k]
-                b = nb.uint64(j) * W_ROW
+            for k in range(nb.uint64(start[i]), nb.uint64(end[i])):
+                j = nb.uint64(idx[k])
+                b = j * W_ROW
                 xj, yj = pair_at(jd, b + E_XY)
                 zj, _ = pair_at(jd, b + E_ZU)
                 _, vj = pair_at(jd, b + E_RV)
