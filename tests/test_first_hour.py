@@ -178,3 +178,13 @@ def test_calibrate_stores_a_speed_factor_that_info_uses(tmp_path):
     r = subprocess.run([sys.executable, "-m", "solver", "info", str(case)], capture_output=True,
                        text=True, timeout=120, env=env)
     assert r.returncode == 0 and f"speed factor {d['speed_factor']:.3g} from {path}" in r.stdout
+
+
+def test_info_knows_when_the_kernels_are_in_numba_s_cache():
+    """`info` adds the compile time only on a cold cache: once a kernel of the pair loops has been
+    compiled with cache=True here, kernels_cached() finds it (it must look where numba writes
+    the cache of solver/sph/rates.py, or in $NUMBA_CACHE_DIR)."""
+    from solver.runtime.cost import kernels_cached
+    from solver.sph import rates
+    assert rates.normalised(3.0, 0.0, 4.0)[0] == pytest.approx(0.6)
+    assert kernels_cached()

@@ -187,9 +187,9 @@ def step_counts(case):
 
 def kernels_cached():
     """Whether numba's cache holds compiled kernels of this solver (a warm start)."""
+    from solver.sph import rates
     folder = os.environ.get("NUMBA_CACHE_DIR")
-    here = os.path.dirname(os.path.abspath(__file__))
-    places = [os.path.join(here, "__pycache__")]
+    places = [os.path.join(os.path.dirname(os.path.abspath(rates.__file__)), "__pycache__")]
     if folder:
         places.append(folder)
     for p in places:
