@@ -159,3 +159,20 @@ def test_the_cache_key_holds_exactly_the_settling_inputs():
     keys = {key(raw) for raw in differ}
     assert k0 not in keys and len(keys) == len(differ)
     assert key(base, threads=2) != k0
+
+
+def test_the_cache_key_covers_every_module_the_settling_phase_imports():
+    """A settled state must not outlive a change to the code that computed it: every module of
+    the case, physics and sph layers that runtime.settling imports (directly or not) is hashed
+    into the key."""
+    import grimp
+
+    from solver.runtime.settle_cache import settle_source_files
+    graph = grimp.build_graph("solver")
+    used = {m for m in graph.find_upstream_modules("solver.runtime.settling")
+            if m.split(".")[1] in ("case", "physics", "sph")}
+    hashed = set(settle_source_files())
+    for module in used:
+        path = module.split(".", 1)[1].replace(".", "/")
+        assert f"{path}.py" in hashed or f"{path}/__init__.py" in hashed, module
+    assert "runtime/settling.py" in hashed and "sph/rowread.py" in hashed

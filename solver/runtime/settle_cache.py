@@ -45,20 +45,30 @@ def default_dir():
     return os.path.join(base, "sph-slosh", "settled")
 
 
-# the modules the settling phase runs (a change to any of them invalidates every cached state;
-# the CLI, the cost model, the analysis, plots, campaign and output code do not enter it)
-SETTLE_SOURCES = ("case/schema.py", "case/record.py", "case/resolver.py", "case/decisions.py",
-                  "physics/liquids.py", "physics/constants.py", "sph/initial.py", "sph/kernels.py",
-                  "sph/neighbors.py", "sph/walls.py", "sph/rates.py", "sph/diagnostics.py",
-                  "sph/integrate.py", "sph/discretisation.py", "sph/backends/__init__.py",
-                  "sph/backends/cpu.py", "runtime/simulation.py", "runtime/settle_cache.py")
+# the code the settling phase runs: every module of the case, physics and sph layers (a change to
+# any of them invalidates every cached state; this errs on the safe side: the cuda modules count
+# too) and the time loop's; the CLI, the cost model, the analysis, plots, campaign and output code
+# do not enter it
+SETTLE_PACKAGES = ("case", "physics", "sph")
+SETTLE_SOURCES = ("runtime/simulation.py", "runtime/settling.py", "runtime/settle_cache.py")
+
+
+def settle_source_files():
+    """The source files (relative to solver/) whose text is part of every settle key."""
+    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))  # solver/
+    names = []
+    for package in SETTLE_PACKAGES:
+        for root, _, files in os.walk(os.path.join(here, package)):
+            names += [os.path.relpath(os.path.join(root, f), here).replace(os.sep, "/")
+                      for f in files if f.endswith(".py")]
+    return sorted(names) + list(SETTLE_SOURCES)
 
 
 def _source_hash():
     """SHA-256 of the sources of the modules the settling runs."""
     here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))  # solver/
     h = hashlib.sha256()
-    for name in SETTLE_SOURCES:
+    for name in settle_source_files():
         with open(os.path.join(here, name), "rb") as fh:
             h.update(name.encode() + b"\0" + fh.read())
     return h.hexdigest()
