@@ -297,6 +297,23 @@ def test_settings_and_convergence_targets_run_their_own_matrices(tmp_path):
     assert not (res / "tables").exists()  # the campaign itself did not run
 
 
+def test_a_section_s_threads_per_run_reaches_its_solver_jobs(tmp_path):
+    """threads_per_run in the convergence file gives its runs that many threads (the job's
+    threads and the solver's --threads); the campaign's runs keep the campaign's."""
+    shutil.copytree(os.path.join(REPO, ".test", "config"), tmp_path / "config")
+    cfg = tmp_path / "config" / "config.yaml"
+    cfg.write_text(cfg.read_text() + "convergence_config: config/convergence.yaml\n")
+    (tmp_path / "config" / "convergence.yaml").write_text(
+        "liquids: [water]\nresolutions: [4]\nrealizations: 1\nthreads_per_run: 2\n")
+    r = snakemake(tmp_path, "convergence", "all", "-n", "-p", "-c2")
+    assert r.returncode == 0, r.stderr[-3000:]
+    out = r.stdout + r.stderr
+    conv = [l for l in out.splitlines() if " run results/convergence/cases/" in l]
+    camp = [l for l in out.splitlines() if " run results/cases/" in l]
+    assert conv and all("--threads 2" in l for l in conv)
+    assert camp and all("--threads 1" in l for l in camp)
+
+
 def test_snakemake_killed_9_orphan_and_rerun_never_corrupt_the_run(tmp_path):
     """kill -9 of Snakemake leaves its solver job running (an orphan) and its directory lock.
     The same command then refuses until `snakemake --unlock` (docs/campaign.md says so); rerun

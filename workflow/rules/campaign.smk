@@ -34,7 +34,7 @@ rule run_case:
         "{prefix}/logs/{run}.log",
     benchmark:
         "{prefix}/benchmarks/{run}.tsv"
-    threads: config["threads_per_run"]
+    threads: run_threads
     resources:
         # solver.runtime.cost.scheduler_request, computed once at parse time (cluster_requests)
         runtime=run_runtime,

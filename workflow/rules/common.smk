@@ -344,6 +344,13 @@ def run_case_raw(wildcards):
     return case_raw_spec(cfg, runspec[wildcards.run])
 
 
+def run_threads(wildcards):
+    """run_case's threads: the matrix's threads_per_run (a section such as the convergence file
+    may set its own), else the campaign's."""
+    cfg, _ = MATRICES[wildcards.prefix]
+    return int(cfg.get("threads_per_run", config["threads_per_run"]))
+
+
 def run_runtime(wildcards):
     """run_case's runtime request (minutes per submission), from cluster_requests."""
     return REQ[(wildcards.prefix, wildcards.run)]["runtime"]
