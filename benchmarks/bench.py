@@ -73,11 +73,13 @@ def timed(case):
 
 
 # Floating-point operations per pair interaction, counted from the source of the pair loops
-# (solver/rates.py; an FMA counts 2, sqrt, max and a division 1 each): loop A (loop_a_row) 78,
-# loop B (_loop_b_pairs, a fluid pair) 137; the bytes each pair reads of its neighbour's row:
-# loop A 8 of the 20 columns, loop B all 20, plus the 8-byte index (docs/performance.md).
+# (solver/sph/rates.py; an FMA counts 2, sqrt, max and a division 1 each): loop A (loop_a_row)
+# 78, loop B (_loop_b_pairs, a fluid pair) 137; the columns each pair loads of its neighbour's
+# row, two per load (solver/sph/rowread.py): loop A 8 of the 20, loop B 18 for a fluid pair (17
+# used) and 20 for a ghost pair (most pairs are fluid pairs), plus the 8-byte index
+# (docs/performance.md).
 FLOPS_PER_PAIR = {"loop_a_gradients": 78, "loop_b_rates": 137}
-ROW_COLUMNS = {"loop_a_gradients": 8, "loop_b_rates": 20}
+ROW_COLUMNS = {"loop_a_gradients": 8, "loop_b_rates": 18}
 # the kernels that run as numba parallel regions (prange); the rest of a step is serial
 PARALLEL = {"loop_a_gradients", "loop_a2_shifting", "mark_surface_vicinity", "loop_b_rates",
             "_load_stage", "_finish_rows", "copy_ghost_lambda", "compact_neighbour_list",

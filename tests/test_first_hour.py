@@ -106,18 +106,25 @@ def test_version_and_a_help_without_markup():
 
 
 @pytest.mark.parametrize("folder", ["benchmarks/calibration_2026-12-13",
-                                    "benchmarks/calibration_2026-12-15"])
+                                    "benchmarks/calibration_2026-12-15",
+                                    "benchmarks/calibration_2026-12-20"])
 def test_info_estimates_the_default_campaign_within_30_percent_of_its_measured_wall_times(folder):
     """The cost model against a campaign's Snakemake benchmark files (the runs two at a time on one
     thread each, as `snakemake --cores 2` runs them): the development machine the constants were
     measured on (speed factor 1), and the reference campaign on another machine, scaled by the
-    speed factor `sph-slosh calibrate` measured there in the same sitting (machine.json)."""
+    speed factor `sph-slosh calibrate` measured there in the same sitting (machine.json).
+
+    Each campaign is scaled by the one-thread speed of the code and machine it ran on
+    (machine.json: the calibrate measurement before it, or the benchmark of the day), so a
+    faster solver, which moves the model's constant, leaves the older campaigns valid checks of
+    the model's other factors (small N, sloshing, two jobs sharing the cores)."""
     import json
-    machine = os.path.join(ROOT, folder, "machine.json")
-    speed = 1.0
-    if os.path.exists(machine):
-        with open(machine, encoding="utf-8") as fh:
-            speed = float(json.load(fh)["speed_factor"])
+
+    from solver.runtime.cost import SECONDS_PER_PARTICLE_STEP
+    with open(os.path.join(ROOT, folder, "machine.json"), encoding="utf-8") as fh:
+        machine = json.load(fh)
+    fps = machine.get("before", machine)["fluid_particle_steps_per_s"]
+    speed = 1.0 / (SECONDS_PER_PARTICLE_STEP * fps)
     with open(os.path.join(ROOT, "config", "config.yaml"), encoding="utf-8") as fh:
         config = yaml.safe_load(fh)
     files = sorted(glob.glob(os.path.join(ROOT, folder, "benchmarks", "*.tsv")))

@@ -99,30 +99,35 @@ def _benchmark_line(n, threads=2):
     """(fluid-particle-steps per second, wall s per simulated s, peak RSS MB) of the committed
     benchmark (benchmarks/last_run.txt) at N on ``threads`` threads, float32 (the default)."""
     block = None
+    at = None  # column indices, from the table's header line (newer tables have 2h/dx)
     for line in open(os.path.join(REPO, "benchmarks", "last_run.txt"), encoding="utf-8"):
-        m = re.match(r"threads (\d+) .*precision (\w+)", line)
+        m = re.search(r"threads (\d+) .*precision (\w+)", line)
         if m:
             block = (int(m.group(1)), m.group(2))
             continue
         cols = line.split()
-        if block == (threads, "float32") and cols and cols[0] == str(n):
-            return float(cols[4]), float(cols[5]), float(cols[6])
+        if cols[:1] == ["N"]:
+            at = [cols.index(k) for k in ("fps/s", "wall/sim", "peakRSS[MB]")]
+            continue
+        if block == (threads, "float32") and cols and cols[0] == str(n) and at:
+            return tuple(float(cols[k]) for k in at)
     raise AssertionError(f"no N = {n} line at {threads} threads in benchmarks/last_run.txt")
 
 
 def test_the_n40_request_is_within_a_factor_3_of_the_benchmark_and_n80_fits_a_node(paper_dry_run):
     """The estimate from the committed benchmark alone: N = 40 ran at 2364.74 wall seconds per
     simulated second on 2 threads (peak RSS 903 MB); the paper's 85 periods of 0.9059 s; on the
-    job's threads_per_run the 2-thread speed scales by Amdahl's law with the serial fraction the
-    benchmark's 2-thread speed-up at N = 20 implies.  The request (runtime over all submissions,
+    job's threads_per_run the 2-thread speed scales by Amdahl's law with the serial share of a
+    step that the same file's one-thread profile measured (the 2-thread speed-up itself can
+    exceed 2 on this machine, which implies no serial fraction to extrapolate with).  The request (runtime over all submissions,
     memory) must lie within a factor of 3 of it.  N = 80 must fit one node: the assumption is a
     compute node of 64 GB (config key cluster.node_memory_gb, default 64)."""
     paper = yaml.safe_load(open(os.path.join(REPO, "config", "paper.yaml")))
     threads = paper["threads_per_run"]
     _, wall_per_sim_2, rss40 = _benchmark_line(40, 2)
-    _, w20_2, _ = _benchmark_line(20, 2)
-    _, w20_1, _ = _benchmark_line(20, 1)
-    serial = 2.0 / (w20_1 / w20_2) - 1.0
+    text = open(os.path.join(REPO, "benchmarks", "last_run.txt"), encoding="utf-8").read()
+    serial = float(re.search(r"serial share .*?: ([\d.]+) % of the wall time on 1 thread",
+                             text).group(1)) / 100.0
     speedup = lambda p: 1.0 / (serial + (1.0 - serial) / p)  # noqa: E731
     sim = paper["duration_periods"] * paper["forcing"]["period"]
     bench_s = wall_per_sim_2 * sim * speedup(2) / speedup(threads)

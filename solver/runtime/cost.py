@@ -8,9 +8,8 @@ The model (docs/performance.md, "Estimating a run"):
   smallest of the acoustic and viscous limits at t = 0, shortened so that every sample interval
   holds a whole number of steps (exactly what the time loop does);
 * u(threads): the measured cost of one fluid-particle step on one thread, divided by the thread
-  speed-up; the speed-up beyond the measured two threads is Amdahl's law with the serial fraction
-  that the measured 2-thread speed-up implies (an assumption: it is likely pessimistic on a large
-  node, which errs on the safe side for a scheduler request);
+  speed-up: Amdahl's law with the measured serial share of a step (it predicts the measured
+  2-thread speed-up within 5 %; beyond two threads it is an extrapolation);
 * sharing: several jobs on one machine (a campaign runs ``cores / threads_per_run`` jobs at once)
   slow each other down (memory bandwidth, shared caches); the factor was measured;
 * slosh: a sloshing liquid costs more per step than the lattice at rest (the neighbour lists are
@@ -23,7 +22,7 @@ Peak memory is a base (interpreter, numba, compiled kernels) plus a cost per flu
 (particle rows, neighbour lists, ghosts), both fitted to the benchmark's peak RSS at N = 10-40.
 
 The constants below were measured on the 2-core development machine (benchmarks/last_run.txt and
-the reference campaign's benchmark files under reference_results/); another machine is faster or
+the campaigns' benchmark files under benchmarks/calibration_*); another machine is faster or
 slower by a roughly constant factor: ``sph-slosh calibrate`` measures it (one thread, the
 benchmark case, ~10 s) and stores it for ``info`` and the cluster requests; the environment
 variable SPH_SLOSH_SPEED_FACTOR (a wall-time multiplier) overrides it.
@@ -34,11 +33,18 @@ import math
 import os
 
 # -- measured constants ------------------------------------------------------------------------
-# One fluid-particle step on one thread, particles at rest on the lattice, N >= 10: 1/1.24e5 s
-# (benchmarks/last_run.txt, N = 10 and 20 on one thread: 1.236e5 and 1.254e5 fluid-particle-steps/s).
-SECONDS_PER_PARTICLE_STEP = 1.0 / 1.245e5
-# Speed-up of two threads over one (same file: N = 10 2.141e5 / 1.236e5, N = 20 2.161e5 / 1.254e5).
-SPEEDUP_2_THREADS = 1.725
+# One fluid-particle step on one thread, particles at rest on the lattice, N >= 10: 1/3.12e5 s,
+# the development machine of 2026-12-20 (a 2-core AMD EPYC VM) with the current pair loops:
+# benchmarks/bench.py at N = 10 and 20 on one thread gave 3.121e5 and 3.133e5
+# fluid-particle-steps/s, `sph-slosh calibrate` 3.03e5 and 3.21e5 before and after the campaign of
+# benchmarks/calibration_2026-12-20 (benchmarks/last_run.txt).
+SECONDS_PER_PARTICLE_STEP = 1.0 / 3.12e5
+# The share of a step outside the parallel kernels on one thread (Python per stage, the serial
+# part of the neighbour search): benchmarks/bench.py --profile at N = 10, 3.4 %. The thread
+# speed-up is Amdahl's law with it: 1.93 at 2 threads, where 1.99 (N = 10) and 2.06 (N = 20)
+# were measured; beyond 2 threads it is not measured (no machine with more cores has been
+# available), and the waits between the ~40 parallel regions of a step grow with the threads.
+SERIAL_FRACTION = 0.034
 # Small resolutions cost more per particle (ghosts are a larger share, per-step overheads): the
 # throughput relative to N = 10, measured with benchmarks/bench.py on one thread (N = 5: 0.85,
 # N = 7: 0.93); it is 1 from N = 10 on (N = 10 to 40 within 10 %).
@@ -46,17 +52,25 @@ SMALL_N_THROUGHPUT = {2: 0.7, 3: 0.75, 4: 0.8, 5: 0.85, 6: 0.89, 7: 0.93, 8: 0.9
 # Sloshing over lattice, by resolution: the reference campaign's (v0.1.0, 2026-12-13) runs ran at
 # 54 (N = 7) and 136-145 (N = 5) steps/s over the first periods (liquid nearly at rest) and at 45
 # and 129-134 steps/s on average over 70 periods: 1.2 at N = 7, 1.05 at N = 5 (the neighbour
-# lists are rebuilt every few steps once the liquid sloshes); linear in between, 1.2 from N = 7 on.
-SLOSH_FACTOR = {5: 1.05, 7: 1.2}
+# lists are rebuilt every few steps once the liquid sloshes); the default campaign of
+# benchmarks/calibration_2026-12-20 (N = 5 and 7, the current pair loops) still fits them
+# (-20 % to +24 %). At N = 10 the paper's castor-oil case (25 periods, 2h = 3.3 dx, 2 threads,
+# 2026-12-20) took 198 s, 186 s of them after the settling, against 126 s with 1.2: 1.75. A
+# profile of a strongly sloshing N = 10 run shows why: a Verlet rebuild every 3.7 steps and an
+# inner refresh every 1.5 (19 % of the time, partly serial) and the pair loops 26 % slower per
+# pair than on the lattice (the particles' memory order no longer follows their neighbourhoods).
+# Linear in N in between, constant beyond 10 (N = 14 not measured yet).
+SLOSH_FACTOR = {5: 1.05, 7: 1.2, 10: 1.75}
 
 
 def slosh_factor(n):
-    lo, hi = SLOSH_FACTOR[5], SLOSH_FACTOR[7]
-    if n <= 5:
-        return lo
-    if n >= 7:
-        return hi
-    return lo + (hi - lo) * (n - 5) / 2.0
+    points = sorted(SLOSH_FACTOR.items())
+    if n <= points[0][0]:
+        return points[0][1]
+    for (n0, f0), (n1, f1) in zip(points, points[1:]):
+        if n <= n1:
+            return f0 + (f1 - f0) * (n - n0) / (n1 - n0)
+    return points[-1][1]
 # Two single-thread jobs on the two cores of the development machine (the campaign): the first
 # period of the N = 7 runs took 18.5 ms per step, 1.55 times the single-job lattice cost.
 SHARING_FACTOR_PER_EXTRA_JOB = 0.55
@@ -160,11 +174,10 @@ UNCERTAINTY = 0.3
 
 
 def thread_speedup(threads):
-    """Speed-up over one thread: measured at 2, Amdahl's law with the implied serial fraction."""
+    """Speed-up over one thread: Amdahl's law with the measured serial fraction."""
     if threads <= 1:
         return 1.0
-    serial = 2.0 / SPEEDUP_2_THREADS - 1.0
-    return 1.0 / (serial + (1.0 - serial) / threads)
+    return 1.0 / (SERIAL_FRACTION + (1.0 - SERIAL_FRACTION) / threads)
 
 
 def step_counts(case):
