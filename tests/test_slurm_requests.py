@@ -115,13 +115,16 @@ def _benchmark_line(n, threads=2):
 
 
 def test_the_n40_request_is_within_a_factor_3_of_the_benchmark_and_n80_fits_a_node(paper_dry_run):
-    """The estimate from the committed benchmark alone: N = 40 ran at 2364.74 wall seconds per
-    simulated second on 2 threads (peak RSS 903 MB); the paper's 85 periods of 0.9059 s; on the
+    """The estimate from the committed benchmark: N = 40 on 2 threads (benchmarks/last_run.txt,
+    wall seconds per simulated second and peak RSS); the paper's 85 periods of 0.9059 s; on the
     job's threads_per_run the 2-thread speed scales by Amdahl's law with the serial share of a
     step that the same file's one-thread profile measured (the 2-thread speed-up itself can
-    exceed 2 on this machine, which implies no serial fraction to extrapolate with).  The request (runtime over all submissions,
-    memory) must lie within a factor of 3 of it.  N = 80 must fit one node: the assumption is a
-    compute node of 64 GB (config key cluster.node_memory_gb, default 64)."""
+    exceed 2 on this machine, which implies no serial fraction to extrapolate with); a sloshing
+    run costs more per step than the lattice the benchmark runs on, by the factor measured on
+    whole runs (solver.runtime.cost.slosh_factor, docs/performance.md "Whole runs").  The
+    request (runtime over all submissions, memory) must lie within a factor of 3 of it.  N = 80
+    must fit one node: the assumption is a compute node of 64 GB (config key
+    cluster.node_memory_gb, default 64)."""
     paper = yaml.safe_load(open(os.path.join(REPO, "config", "paper.yaml")))
     threads = paper["threads_per_run"]
     _, wall_per_sim_2, rss40 = _benchmark_line(40, 2)
@@ -130,7 +133,8 @@ def test_the_n40_request_is_within_a_factor_3_of_the_benchmark_and_n80_fits_a_no
                              text).group(1)) / 100.0
     speedup = lambda p: 1.0 / (serial + (1.0 - serial) / p)  # noqa: E731
     sim = paper["duration_periods"] * paper["forcing"]["period"]
-    bench_s = wall_per_sim_2 * sim * speedup(2) / speedup(threads)
+    from solver.runtime.cost import slosh_factor
+    bench_s = wall_per_sim_2 * sim * speedup(2) / speedup(threads) * slosh_factor(40)
     printed = printed_requests(paper_dry_run)
     runtime_min, submissions, mem_mb = max(v for (liq, n), v in printed.items() if n == 40)
     total_s = runtime_min * 60 * submissions
