@@ -51,25 +51,24 @@ def default_dir():
 # do not enter it
 SETTLE_PACKAGES = ("case", "physics", "sph")
 SETTLE_SOURCES = ("runtime/simulation.py", "runtime/settling.py", "runtime/settle_cache.py")
+SOLVER_DIR = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))  # solver/
 
 
 def settle_source_files():
     """The source files (relative to solver/) whose text is part of every settle key."""
-    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))  # solver/
     names = []
     for package in SETTLE_PACKAGES:
-        for root, _, files in os.walk(os.path.join(here, package)):
-            names += [os.path.relpath(os.path.join(root, f), here).replace(os.sep, "/")
+        for root, _, files in os.walk(os.path.join(SOLVER_DIR, package)):
+            names += [os.path.relpath(os.path.join(root, f), SOLVER_DIR).replace(os.sep, "/")
                       for f in files if f.endswith(".py")]
     return sorted(names) + list(SETTLE_SOURCES)
 
 
 def _source_hash():
     """SHA-256 of the sources of the modules the settling runs."""
-    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))  # solver/
     h = hashlib.sha256()
     for name in settle_source_files():
-        with open(os.path.join(here, name), "rb") as fh:
+        with open(os.path.join(SOLVER_DIR, name), "rb") as fh:
             h.update(name.encode() + b"\0" + fh.read())
     return h.hexdigest()
 

@@ -105,7 +105,7 @@ def settling_phase(ctx, state, after_step):
     case, solver, loop, out, stop = ctx.case, ctx.solver, ctx.loop, ctx.out, ctx.stop
     threads, settle_cache, prog = ctx.threads, ctx.settle_cache, ctx.prog
     progress, log_stream = ctx.progress, ctx.log_stream
-    from solver.runtime.settle_cache import (SettleCache, restore, settle_inputs, settle_key)
+    from solver.runtime.settle_cache import SettleCache, restore, settle_inputs, settle_key
     t_kern = time.perf_counter()
     if progress:
         log_stream.write("[sph-slosh] loading the numba kernels (compiled on the first run "
