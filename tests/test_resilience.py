@@ -33,7 +33,7 @@ def reference(tmp_path_factory):
     case.write_text(yaml.safe_dump(RAW))
     # Warm numba's cache first: kernels compiled in this process and the same kernels loaded from
     # the cache can differ in the last bits (parallel code is optimised differently when loaded,
-    # numba issue #10617; measured here: 5e-15 of E_K after one period).  Every run compared
+    # numba/numba#10617 on GitHub; measured here: 5e-15 of E_K after one period).  Every run compared
     # below then loads the same cached code, as a resumed run normally does.
     warm = d / "warm.yaml"
     warm.write_text(yaml.safe_dump(dict(RAW, duration_periods=0.1)))

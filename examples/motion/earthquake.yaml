@@ -1,4 +1,4 @@
-# An earthquake-like record (a tabulated motion, issue 16): a synthetic band-limited (0.5-3 Hz)
+# An earthquake-like record (a tabulated motion): a synthetic band-limited (0.5-3 Hz)
 # ground acceleration along x, peak 1 m/s^2, 12 s, integrated to the displacement with a
 # baseline correction (make_tables.py writes earthquake.csv), under a 0.6 x 0.3 m tank filled to
 # 0.2 m (first natural period 0.97 s: inside the band). Wave gauges at both end walls and the

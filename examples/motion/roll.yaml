@@ -1,4 +1,4 @@
-# A rolling tank (a tabulated motion with a rotation, issue 16): the 0.4 x 0.3 m tank, filled to
+# A rolling tank (a tabulated motion with a rotation): the 0.4 x 0.3 m tank, filled to
 # 0.15 m, rolls about the x axis through its bottom centre, 3 degrees at the first natural
 # period of its transverse mode (0,1), after a two-period smooth start (make_tables.py writes
 # roll.csv): a ship's tank in beam seas. Gauges at both side walls, a side-wall pressure sensor;

@@ -1,4 +1,4 @@
-# Sway and surge together (a tabulated motion, issue 16): the 0.4 x 0.4 m tank's origin follows
+# Sway and surge together (a tabulated motion): the 0.4 x 0.4 m tank's origin follows
 # an ellipse, x = A sin(2 pi t/T), y = A/2 sin(2 pi t/T - pi/2), A = 4 mm, T = 1.1 T1, after a
 # two-period smooth start (make_tables.py writes sway_surge.csv). Wave gauges at two corners and
 # a wall mid-point, a wall pressure sensor (3528 particles; not timed end to end: `sph-slosh info`
