@@ -82,7 +82,7 @@ FLOPS_PER_PAIR = {"loop_a_gradients": 78, "loop_b_rates": 137}
 ROW_COLUMNS = {"loop_a_gradients": 8, "loop_b_rates": 18}
 # the kernels that run as numba parallel regions (prange); the rest of a step is serial
 PARALLEL = {"loop_a_gradients", "loop_a2_shifting", "mark_surface_vicinity", "loop_b_rates",
-            "_load_stage", "_finish_rows", "copy_ghost_lambda", "compact_neighbour_list",
+            "_load_stage", "_finish_rows", "copy_ghost_lambda", "compact_neighbour_slots",
             "_axpy_state", "_accumulate", "_accumulate_next", "stage_sums"}
 
 
@@ -109,8 +109,8 @@ def profile(case):
                       (cpu, "mark_surface_vicinity"),
                       (cpu, "loop_b_rates"), (cpu, "_load_stage"),
                       (cpu, "_finish_rows"), (cpu, "copy_ghost_lambda"),
-                      (cpu, "build_neighbour_list_split"), (cpu, "generate_ghosts"),
-                      (cpu, "compact_neighbour_list"),
+                      (cpu, "build_neighbour_slots"), (cpu, "generate_ghosts"),
+                      (cpu, "compact_neighbour_slots"),
                       (cpu, "_axpy_state"), (cpu, "_accumulate"),
                       (cpu, "_accumulate_next"),
                       (cpu.dg, "stage_sums")):

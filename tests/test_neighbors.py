@@ -1,7 +1,10 @@
 import numpy as np
 
+import pytest
+
 from solver.sph.neighbors import (brute_force_neighbours, build_neighbour_list_split,
-                                  compact_neighbour_list)
+                                  build_neighbour_slots, compact_neighbour_list,
+                                  compact_neighbour_slots, slot_capacity)
 
 
 def test_neighbour_list_equals_brute_force():
@@ -57,3 +60,38 @@ def test_inner_list_is_the_verlet_list_cut_at_the_inner_radius():
         verlet = idx[start[i]:start[i + 1]]
         assert np.array_equal(got, verlet[np.isin(verlet, got)]), i  # same order
     assert (ce - start[:-1]).sum() < (start[1:] - start[:-1]).sum()  # the cut removes pairs
+
+
+@pytest.mark.parametrize("margin", ["from the previous build", "too small"])
+def test_the_slot_list_holds_the_csr_list_in_the_same_order(margin):
+    """The one-pass build into slots sized from an earlier build (the particles have moved since)
+    gives every particle the CSR build's neighbours in the CSR build's order, fluid then ghosts;
+    with slots too small it falls back to exact slots, which are the CSR layout itself.  The inner
+    list compacted from the slots equals the one compacted from the CSR list."""
+    rng = np.random.default_rng(11)
+    n_all, nf, cut, inner = 3000, 1500, 0.08, 0.07
+    lo, hi = np.zeros(3), np.ones(3) * 0.5
+    before = rng.uniform(0.0, 0.5, size=(n_all, 3))
+    pos = before + rng.uniform(-0.004, 0.004, size=before.shape)
+    s0, f0, g0, e0, _ = build_neighbour_slots(before, nf, cut, lo, hi)
+    cap = slot_capacity(f0, s0, e0, g0)
+    if margin == "too small":
+        cap = (cap[0] // 2, cap[1] // 2)
+    start, fend, gstart, gend, idx = build_neighbour_slots(pos, nf, cut, lo, hi, cap)
+    cs, cidx_csr, cg = build_neighbour_list_split(pos, nf, cut, lo, hi)
+    for i in range(nf):
+        assert np.array_equal(idx[start[i]:fend[i]], cidx_csr[cs[i]:cg[i]]), i
+        assert np.array_equal(idx[gstart[i]:gend[i]], cidx_csr[cg[i]:cs[i + 1]]), i
+    if margin == "too small":
+        assert np.array_equal(start, cs) and np.array_equal(gstart, cg)
+    else:
+        assert start[-1] > cs[-1]  # slots with room: a layout with gaps
+    moved = pos + rng.uniform(-0.002, 0.002, size=pos.shape)
+    out = [np.empty_like(idx), np.empty(nf, np.int64), np.empty(nf, np.int64)]
+    ref = [np.empty_like(cidx_csr), np.empty(nf, np.int64), np.empty(nf, np.int64)]
+    compact_neighbour_slots(nf, start, fend, gstart, gend, idx, moved, inner * inner, *out)
+    compact_neighbour_list(nf, cs, cg, cidx_csr, moved, inner * inner, *ref)
+    for i in range(nf):
+        assert np.array_equal(out[0][start[i]:out[2][i]], ref[0][cs[i]:ref[2][i]]), i
+        assert out[1][i] - start[i] == ref[1][i] - cs[i], i
+    assert (out[2] - start[:-1]).sum() > 10 * nf

@@ -76,7 +76,7 @@ def count_or_fill_row(i, pos, ps, order, nf, cc, ncell, cell_start, cut2, start,
                       fill_pass):
     """Neighbours of fluid particle i.  Count pass: returns (all, fluid) neighbour counts; fill
     pass: writes them to idx[start[i]:], the fluid ones (j < nf) first, the ghosts after them
-    from start[i] + n_fluid[i] on (returns zeros).
+    from start[i] + n_fluid[i] on (returns the numbers written, fluid and ghost).
 
     The candidates of i are the 3 x 3 columns of cells around it; along z the three cells of a
     column are adjacent in the sorted order, so each column is one contiguous range of the
@@ -84,9 +84,28 @@ def count_or_fill_row(i, pos, ps, order, nf, cc, ncell, cell_start, cut2, start,
     cell by cell, which matters because a sloshing run rebuilds the list every few
     steps.  (A branch-free fill, writing every candidate, measured 3x slower than this.)
     """
+    if fill_pass:
+        f0, g0 = start[i], start[i] + n_fluid[i]
+        return fill_slots_row(i, pos, ps, order, nf, cc, ncell, cell_start, cut2, f0, g0, g0,
+                              start[i + 1], idx)
+    return scan_row(i, pos, ps, order, nf, cc, ncell, cell_start, cut2, 0, 0, 0, 0, idx, False)
+
+
+@nb.njit(cache=True, inline="always")
+def fill_slots_row(i, pos, ps, order, nf, cc, ncell, cell_start, cut2, f0, f_end, g0, g_end, idx):
+    """Fill pass of particle i into its slots: the fluid neighbours from idx[f0] on, the ghosts
+    from idx[g0] on, each written only below f_end / g_end (a slot may be too small: the caller
+    checks); returns the numbers (fluid, ghost) found."""
+    return scan_row(i, pos, ps, order, nf, cc, ncell, cell_start, cut2, f0, f_end, g0, g_end, idx,
+                    True)
+
+
+@nb.njit(cache=True, inline="always")
+def scan_row(i, pos, ps, order, nf, cc, ncell, cell_start, cut2, f0, f_end, g0, g_end, idx,
+             fill_pass):
+    """The candidate scan of count_or_fill_row and fill_slots_row."""
     xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
-    kf = start[i] if fill_pass else 0
-    kg = start[i] + n_fluid[i] if fill_pass else 0
+    kf, kg = f0, g0
     cnt = cf = 0
     z0 = max(cc[i, 2] - 1, 0)
     z1 = min(cc[i, 2] + 1, ncell[2] - 1)
@@ -105,14 +124,16 @@ def count_or_fill_row(i, pos, ps, order, nf, cc, ncell, cell_start, cut2, start,
                     j = order[s]
                     if j != i:
                         if j < nf:
-                            idx[kf] = j
+                            if kf < f_end:
+                                idx[kf] = j
                             kf += 1
                         else:
-                            idx[kg] = j
+                            if kg < g_end:
+                                idx[kg] = j
                             kg += 1
     if not fill_pass:  # i is its own candidate (distance 0) and is fluid
         return cnt - 1, cf - 1
-    return 0, 0
+    return kf - f0, kg - g0
 
 
 @nb.njit(cache=True, parallel=True)
@@ -127,6 +148,18 @@ def _count_or_fill(pos, ps, order, nf, cc, ncell, cell_start, cut2, start, n_flu
             counts[i] = c
             fluid[i] = f
     return counts, fluid
+
+
+@nb.njit(cache=True, parallel=True)
+def _fill_slots(pos, ps, order, nf, cc, ncell, cell_start, cut2, start, gstart, idx, n_fluid,
+                n_ghost):
+    """fill_slots_row for every fluid particle: its fluid neighbours into [start[i], gstart[i]),
+    its ghosts into [gstart[i], start[i + 1]); the numbers found into n_fluid, n_ghost."""
+    for i in nb.prange(nf):
+        f, g = fill_slots_row(i, pos, ps, order, nf, cc, ncell, cell_start, cut2, start[i],
+                              gstart[i], gstart[i], start[i + 1], idx)
+        n_fluid[i] = f
+        n_ghost[i] = g
 
 
 def cell_grid(cutoff, lo, hi):
@@ -160,6 +193,52 @@ def build_neighbour_list_split(pos, nf, cutoff, lo, hi):
     return start, idx, start[:-1] + fluid
 
 
+def build_neighbour_slots(pos, nf, cutoff, lo, hi, capacity=None):
+    """The neighbour list of build_neighbour_list_split in slots: particle i's fluid neighbours
+    in idx[start[i]:fend[i]], its ghosts in idx[gstart[i]:gend[i]], in the same order as there.
+
+    ``capacity`` = (fluid, ghost) slot sizes per particle, e.g. the previous build's counts with a
+    margin (``slot_capacity``): then one pass over the candidates fills the list, where the
+    CSR build needs two (count, then fill), and a sloshing run rebuilds every few steps.  Without
+    it, or when a slot proves too small, the list is filled again into slots of the exact counts
+    (then the layout is the CSR one: fend = gstart, gend = start[1:]).  Returns (start, fend,
+    gstart, gend, idx).
+    """
+    lo, ncell, inv_cell = cell_grid(cutoff, lo, hi)
+    cc = _cell_coords(pos, lo, inv_cell, ncell)
+    cell_start, order = _counting_sort(cc, ncell)
+    ps = _sorted_positions(pos, order)
+    cut2 = cutoff * cutoff
+    if capacity is None:
+        dummy_idx = np.empty(0, dtype=np.int32)
+        dummy_start = np.zeros(nf + 1, dtype=np.int64)
+        counts, fluid = _count_or_fill(pos, ps, order, nf, cc, ncell, cell_start, cut2,
+                                       dummy_start, dummy_start, dummy_idx, False)
+        capacity = (fluid, counts - fluid)
+    n_fluid = np.empty(nf, dtype=np.int64)
+    n_ghost = np.empty(nf, dtype=np.int64)
+    while True:
+        cap_f, cap_g = capacity
+        start = np.zeros(nf + 1, dtype=np.int64)
+        np.cumsum(cap_f + cap_g, out=start[1:])
+        gstart = start[:-1] + cap_f
+        idx = np.empty(start[-1], dtype=np.int32)
+        _fill_slots(pos, ps, order, nf, cc, ncell, cell_start, cut2, start, gstart, idx, n_fluid,
+                    n_ghost)
+        if np.all(n_fluid <= cap_f) and np.all(n_ghost <= cap_g):
+            return start, start[:-1] + n_fluid, gstart, gstart + n_ghost, idx
+        capacity = (n_fluid.copy(), n_ghost.copy())  # a slot was too small: exact sizes
+
+
+def slot_capacity(fend, start, gend, gstart):
+    """Slot sizes for the next build from this build's counts: n + 4 + n/8 each, room for the
+    neighbours a particle gains before the next rebuild (a particle moves at most half the skin
+    in between)."""
+    nfl = fend - start[:-1]
+    ngh = gend - gstart
+    return nfl + 4 + nfl // 8, ngh + 4 + ngh // 8
+
+
 def brute_force_neighbours(pos, nf, cutoff):
     """Reference O(n^2) search (tests only): list of sorted neighbour arrays."""
     out = []
@@ -173,11 +252,18 @@ def brute_force_neighbours(pos, nf, cutoff):
 @nb.njit(cache=True, inline="always")
 def compact_row(i, start, gstart, idx, pos, cut2, cidx, cgstart, cend):
     """The inner-list slots of particle i (compact_neighbour_list's body)."""
+    compact_slots_row(i, start[i], gstart[i], gstart[i], start[i + 1], idx, pos, cut2, cidx,
+                      cgstart, cend)
+
+
+@nb.njit(cache=True, inline="always")
+def compact_slots_row(i, f0, f1, g0, g1, idx, pos, cut2, cidx, cgstart, cend):
+    """The inner list of particle i from its Verlet neighbours idx[f0:f1] (fluid) and
+    idx[g0:g1] (ghosts): those closer than sqrt(cut2), in order, into cidx from f0 on, the
+    fluid ones in cidx[f0:cgstart[i]], the ghosts in cidx[cgstart[i]:cend[i]]."""
     xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
-    c = start[i]
-    for k in range(start[i], start[i + 1]):
-        if k == gstart[i]:
-            cgstart[i] = c
+    c = f0
+    for k in range(f0, f1):
         j = idx[k]
         dx = xi - pos[j, 0]
         dy = yi - pos[j, 1]
@@ -185,8 +271,15 @@ def compact_row(i, start, gstart, idx, pos, cut2, cidx, cgstart, cend):
         if dx * dx + dy * dy + dz * dz < cut2:
             cidx[c] = j
             c += 1
-    if gstart[i] == start[i + 1]:
-        cgstart[i] = c
+    cgstart[i] = c
+    for k in range(g0, g1):
+        j = idx[k]
+        dx = xi - pos[j, 0]
+        dy = yi - pos[j, 1]
+        dz = zi - pos[j, 2]
+        if dx * dx + dy * dy + dz * dz < cut2:
+            cidx[c] = j
+            c += 1
     cend[i] = c
 
 
@@ -199,3 +292,11 @@ def compact_neighbour_list(nf, start, gstart, idx, pos, cut2, cidx, cgstart, cen
     half the inner skin (Solver.rates)."""
     for i in nb.prange(nf):
         compact_row(i, start, gstart, idx, pos, cut2, cidx, cgstart, cend)
+
+
+@nb.njit(cache=True, parallel=True)
+def compact_neighbour_slots(nf, start, fend, gstart, gend, idx, pos, cut2, cidx, cgstart, cend):
+    """compact_neighbour_list for the slot list of build_neighbour_slots."""
+    for i in nb.prange(nf):
+        compact_slots_row(i, start[i], fend[i], gstart[i], gend[i], idx, pos, cut2, cidx, cgstart,
+                          cend)

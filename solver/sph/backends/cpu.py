@@ -22,7 +22,7 @@ from solver.sph.backends.base import StageBackend
 from solver.sph.backends.rows import (accumulate_next_row, accumulate_row, axpy_row,
                                       displacement_row, finish_row, load_row, reflect_row)
 from solver.sph.rowread import loop_rows
-from solver.sph.neighbors import build_neighbour_list_split, compact_neighbour_list
+from solver.sph.neighbors import build_neighbour_slots, compact_neighbour_slots, slot_capacity
 from solver.sph.rates import (J_GR, J_MT, J_ND, J_P, J_RHO, J_S, J_U, J_UV, J_VOL, J_X, NJ,
                               loop_a2_shifting, loop_a_gradients, loop_b_rates,
                               mark_surface_vicinity)
@@ -166,8 +166,8 @@ class CpuBackend(StageBackend):
 
     def _compact_list(self, pos):
         cut = self.disc.inner_cut
-        compact_neighbour_list(self.nf, self.start, self.gstart, self.idx, self.pos_all, cut * cut,
-                               self.cidx, self.cgstart, self.cend)
+        compact_neighbour_slots(self.nf, self.start, self.fend, self.gstart, self.gend, self.idx,
+                                self.pos_all, cut * cut, self.cidx, self.cgstart, self.cend)
         self.inner_ref = pos.copy()
         self.n_inner_rebuilds += 1
 
@@ -175,8 +175,13 @@ class CpuBackend(StageBackend):
         reach = self.disc.reach
         lo = -reach * np.ones(3)
         hi = self.bounds + reach
-        self.start, self.idx, self.gstart = build_neighbour_list_split(self.pos_all, self.nf, reach,
-                                                                       lo, hi)
+        # one pass into slots sized from the previous build (neighbors.build_neighbour_slots);
+        # a backend's first build counts first
+        capacity = self._capacity if getattr(self, "_capacity_nf", None) == self.nf else None
+        self.start, self.fend, self.gstart, self.gend, self.idx = build_neighbour_slots(
+            self.pos_all, self.nf, reach, lo, hi, capacity)
+        self._capacity = slot_capacity(self.fend, self.start, self.gend, self.gstart)
+        self._capacity_nf = self.nf
         self.cidx = np.empty_like(self.idx)
         self.cgstart = np.empty(self.nf, np.int64)
         self.cend = np.empty(self.nf, np.int64)
