@@ -261,18 +261,16 @@ def compact_slots_row(i, f0, f1, g0, g1, idx, pos, cut2, cidx, cgstart, cend):
     """The inner list of particle i from its Verlet neighbours idx[f0:f1] (fluid) and
     idx[g0:g1] (ghosts): those closer than sqrt(cut2), in order, into cidx from f0 on, the
     fluid ones in cidx[f0:cgstart[i]], the ghosts in cidx[cgstart[i]:cend[i]]."""
-    xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
-    c = f0
-    for k in range(f0, f1):
-        j = idx[k]
-        dx = xi - pos[j, 0]
-        dy = yi - pos[j, 1]
-        dz = zi - pos[j, 2]
-        if dx * dx + dy * dy + dz * dz < cut2:
-            cidx[c] = j
-            c += 1
+    c = _keep_within(i, f0, f1, f0, idx, pos, cut2, cidx)
     cgstart[i] = c
-    for k in range(g0, g1):
+    cend[i] = _keep_within(i, g0, g1, c, idx, pos, cut2, cidx)
+
+
+@nb.njit(cache=True, inline="always")
+def _keep_within(i, k0, k1, c, idx, pos, cut2, cidx):
+    """Copy the j of idx[k0:k1] closer to i than sqrt(cut2) to cidx from c on; the next free c."""
+    xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
+    for k in range(k0, k1):
         j = idx[k]
         dx = xi - pos[j, 0]
         dy = yi - pos[j, 1]
@@ -280,7 +278,7 @@ def compact_slots_row(i, f0, f1, g0, g1, idx, pos, cut2, cidx, cgstart, cend):
         if dx * dx + dy * dy + dz * dz < cut2:
             cidx[c] = j
             c += 1
-    cend[i] = c
+    return c
 
 
 @nb.njit(cache=True, parallel=True)
