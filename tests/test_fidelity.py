@@ -221,3 +221,21 @@ def test_convergence_table_order_richardson_and_paper_distance():
     md = convergence_markdown(convergence_table(d))
     assert "finest complete N = 12" in md and "N = 10: 7.6 W (-0 %)" in md
     assert "planar at N = 12 where the paper's runs are swirling" in md
+
+
+def test_convergence_table_gives_no_order_across_a_change_of_regime():
+    """Planar at N = 7 and 10, swirling at N = 14 (the coarse oils): three different flows, not
+    one converging solution; the same numbers in one regime do give an order."""
+    rows = [{"liquid": "castor_oil", "N": n, "variant": np.nan, "n_realizations": 2,
+             "P_diss_W": p} for n, p in ((7, 3.15), (10, 3.45), (14, 4.85))]
+    d = _dissipation(rows)
+    d["regime"] = ["planar", "planar", "swirling"]
+    t = convergence_table(d)
+    assert t["regime_change"].all() and np.isnan(t["observed_order"]).all()
+    assert np.isnan(t["P_diss_richardson_W"]).all()
+    md = convergence_markdown(t)
+    assert "the flow changes regime between the three finest N" in md
+    assert "N = 10 planar, N = 14 swirling" in md and "Richardson" not in md.split("## Per liquid")[1]
+    d["regime"] = "swirling"
+    t = convergence_table(d)
+    assert not t["regime_change"].any() and np.isfinite(t["observed_order"]).all()

@@ -158,12 +158,18 @@ def convergence_table(dissipation):
         supports = (done.sort_values("N", ascending=False)["kernel_support"].head(3)
                     if "kernel_support" in done else pd.Series(dtype=float))
         mixed = supports.nunique() > 1
-        if len(done) >= 3 and not mixed:
+        # a flow that changes regime between the three finest N (planar -> swirling) is not one
+        # converging solution: no order, no extrapolation
+        regimes = (done.sort_values("N", ascending=False)["regime"].head(3).astype(str)
+                   if "regime" in done else pd.Series(dtype=str))
+        regime_change = regimes.nunique() > 1
+        if len(done) >= 3 and not mixed and not regime_change:
             rich = richardson(1.0 / done["N"].values, done["P_diss_W"].values)
         else:
             rich = {"p": math.nan, "f_extrapolated": math.nan, "gci_fine": math.nan,
                     "oscillatory": False}
         rich["mixed_supports"] = bool(mixed)
+        rich["regime_change"] = bool(regime_change)
         ref = paper_reference(liquid)
         for _, r in g.iterrows():
             rows.append({"liquid": liquid, "N": int(r["N"]), "K": int(r["n_realizations"]),
@@ -178,6 +184,7 @@ def convergence_table(dissipation):
                          "rel_diff_paper_N80": (r["P_diss_W"] - ref) / ref,
                          "observed_order": rich["p"], "oscillatory": rich["oscillatory"],
                          "mixed_supports": rich["mixed_supports"],
+                         "regime_change": rich["regime_change"],
                          "P_diss_richardson_W": rich["f_extrapolated"],
                          "gci_fine": rich["gci_fine"],
                          "wall_seconds": r["wall_seconds"]})
@@ -189,7 +196,8 @@ def convergence_markdown(table, wall_note=""):
              "P_diss [W] per liquid and N (mean of K realizations +- 95 % CI), the paper's N = 40/"
              "60/80 values, the observed order p and the Richardson estimate with its fine-grid "
              "GCI from the three finest N (Celik et al. 2008; not given with fewer than three "
-             "complete N, and meaningless when the differences change sign: `oscillatory`).",
+             "complete N, or when the three ran with different kernel supports or changed regime "
+             "between them; meaningless when the differences change sign: `oscillatory`).",
              ""]
     if wall_note:
         lines += [wall_note, ""]
@@ -222,6 +230,10 @@ def convergence_markdown(table, wall_note=""):
         if g["mixed_supports"].iloc[0]:
             words += ("; no observed order: the three finest N ran with different kernel supports "
                       "(not one discretisation family)")
+        elif g["regime_change"].iloc[0]:
+            words += ("; no observed order: the flow changes regime between the three finest N "
+                      "(" + ", ".join(f"N = {int(n)} {r}" for n, r in
+                                      zip(done["N"].tail(3), done["regime"].tail(3))) + ")")
         elif p == p:
             words += (f"; observed order {p:.2g}"
                       + (" (oscillatory)" if g["oscillatory"].iloc[0] else "")
