@@ -256,8 +256,10 @@ def convergence_figure(table, path):
         ax.plot(list(paper), list(paper.values()), "s--", color=c, mfc="none",
                 label=f"{liquid.replace('_', ' ')} (paper)")
     ax.set_xscale("log")
-    ax.set_xticks([5, 7, 10, 12, 20, 40, 60, 80])
-    ax.set_xticklabels(["5", "7", "10", "12", "20", "40", "60", "80"])
+    ticks = sorted(set(int(n) for n in table["N"]) | {20, 40, 60, 80})
+    ax.set_xticks(ticks)
+    ax.set_xticklabels([str(n) for n in ticks])
+    ax.xaxis.set_minor_formatter(plt.NullFormatter())  # no 6x10^0, 3x10^1 beside them
     ax.set_xlabel("N = H / dz")
     ax.set_ylabel("P_diss [W]")
     ax.set_title("P_diss vs resolution (error bars: 95 % CI of the realizations' mean)", fontsize=9)
