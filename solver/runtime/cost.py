@@ -58,8 +58,12 @@ SMALL_N_THROUGHPUT = {2: 0.7, 3: 0.75, 4: 0.8, 5: 0.85, 6: 0.89, 7: 0.93, 8: 0.9
 # 2026-12-20) took 198 s, 186 s of them after the settling, against 126 s with 1.2: 1.75. A
 # profile of a strongly sloshing N = 10 run shows why: a Verlet rebuild every 3.7 steps and an
 # inner refresh every 1.5 (19 % of the time, partly serial) and the pair loops 26 % slower per
-# pair than on the lattice (the particles' memory order no longer follows their neighbourhoods).
-# Linear in N in between, constant beyond 10 (N = 14 not measured yet).
+# pair than on the lattice (not the particles' memory order: a late N = 14 state ran its pair
+# loops no faster in cell order).  Linear in N in between, constant beyond 10.  At N = 14 the
+# castor-oil case (85 periods, 2 threads, before the one-pass list build) took 3029 s against the
+# 42.0 min this gives (-17 %, inside the +-30 %); the one-pass build makes the list upkeep (about
+# a third of that run) ~1.8x cheaper, so real runs now come in somewhat under these factors
+# (not refitted: no whole run with the new build has been timed on a quiet machine yet).
 SLOSH_FACTOR = {5: 1.05, 7: 1.2, 10: 1.75}
 
 
