@@ -1,11 +1,14 @@
-"""Neighbour search: cell-linked list by counting sort, then a CSR (Verlet) neighbour list.
+"""Neighbour search: cell-linked list by counting sort, then a Verlet neighbour list.
 
 The list holds, for every fluid particle i, the indices j of all particles (fluid and ghost, in the
 combined arrays) with |r_i - r_j| < cutoff, j != i.  cutoff = 2h + skin, so the same list can be
 reused over several RK stages and steps until some particle has moved more than skin/2
-(docs/model.md §6.1).  Both passes are parallel over i in gather form (each i writes only its own slots).
-The pair loops use a second, inner list with a smaller skin, compacted from this one
-(``compact_neighbour_list``): fewer pairs per stage, and cheap to refresh.
+(docs/model.md §6.1).  Two layouts: CSR (``build_neighbour_list_split``: a count pass, then a
+fill pass; the cuda backend's) and slots (``build_neighbour_slots``: one fill pass into slots
+sized from the previous build; the cpu backend's), with the same neighbours in the same order.
+Every pass is parallel over i in gather form (each i writes only its own slots).  The pair loops
+use a second, inner list with a smaller skin, compacted from this one (``compact_neighbour_list``,
+``compact_neighbour_slots``): fewer pairs per stage, and cheap to refresh.
 """
 import math
 
@@ -76,7 +79,7 @@ def count_or_fill_row(i, pos, ps, order, nf, cc, ncell, cell_start, cut2, start,
                       fill_pass):
     """Neighbours of fluid particle i.  Count pass: returns (all, fluid) neighbour counts; fill
     pass: writes them to idx[start[i]:], the fluid ones (j < nf) first, the ghosts after them
-    from start[i] + n_fluid[i] on (returns the numbers written, fluid and ghost).
+    from start[i] + n_fluid[i] on (returns the numbers found, fluid and ghost).
 
     The candidates of i are the 3 x 3 columns of cells around it; along z the three cells of a
     column are adjacent in the sorted order, so each column is one contiguous range of the

@@ -10,8 +10,8 @@ One RK stage (docs/model.md §6.1 and §3.2):
    gradient, the shifting-momentum term and the viscous term, plus the ghost-pair (wall) force and
    the per-particle powers of docs/model.md §7.2.
 
-Neighbours of i: idx[start[i]:end[i]] (the inner list of neighbors.compact_neighbour_list), fluid
-ones first, ghosts from gstart[i] on.
+Neighbours of i: idx[start[i]:end[i]] (the inner list of neighbors.compact_neighbour_slots or
+compact_neighbour_list), fluid ones first, ghosts from gstart[i] on.
 Arrays hold fluid particles in [0, nf) and ghosts after them; every loop is parallel over fluid i
 in gather form (i writes only its own slots), so results do not depend on the thread schedule or
 the thread count.  (Evaluating each fluid pair once, with per-thread buffers for the j side, was
