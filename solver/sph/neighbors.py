@@ -181,19 +181,8 @@ def build_neighbour_list_split(pos, nf, cutoff, lo, hi):
     Returns (start, idx, ghost_start): neighbours of i are idx[start[i]:start[i+1]] (int32), the
     fluid ones first, the ghosts from ghost_start[i] on (the pair loops treat the two apart).
     """
-    lo, ncell, inv_cell = cell_grid(cutoff, lo, hi)
-    cc = _cell_coords(pos, lo, inv_cell, ncell)
-    cell_start, order = _counting_sort(cc, ncell)
-    ps = _sorted_positions(pos, order)
-    dummy_idx = np.empty(0, dtype=np.int32)
-    dummy_start = np.zeros(nf + 1, dtype=np.int64)
-    counts, fluid = _count_or_fill(pos, ps, order, nf, cc, ncell, cell_start, cutoff * cutoff,
-                                   dummy_start, dummy_start, dummy_idx, False)
-    start = np.zeros(nf + 1, dtype=np.int64)
-    np.cumsum(counts, out=start[1:])
-    idx = np.empty(start[-1], dtype=np.int32)
-    _count_or_fill(pos, ps, order, nf, cc, ncell, cell_start, cutoff * cutoff, start, fluid, idx, True)
-    return start, idx, start[:-1] + fluid
+    start, _, gstart, _, idx = build_neighbour_slots(pos, nf, cutoff, lo, hi)  # exact slots: CSR
+    return start, idx, gstart
 
 
 def build_neighbour_slots(pos, nf, cutoff, lo, hi, capacity=None):
