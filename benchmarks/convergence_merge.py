@@ -7,7 +7,8 @@ Reads every summaries/*.json of the given folders (a run's summary is written wh
 only finished runs count), pools them per (liquid, N) as the campaign's `tables` step does, and
 writes OUT_DIR/convergence.{md,csv}, OUT_DIR/dissipation.csv and OUT_DIR/convergence.png, the
 report of `snakemake convergence` (P_diss per N with its 95 % CI and K, the paper's N = 40/60/80,
-observed order, Richardson, GCI, the regime against the paper's).
+observed order, Richardson, GCI, the regime against the paper's, and Table II at each liquid's
+finest N with K >= 2), and OUT_DIR/pdiss_vs_re.png (the campaign's P_diss-vs-Re figure, every N).
 """
 import glob
 import json
@@ -15,6 +16,8 @@ import os
 import sys
 
 from solver.post.fidelity import convergence_figure, convergence_markdown, convergence_table
+from solver.post.paper import PAPER_P_DISS
+from solver.post.plots import pdiss_vs_re
 from solver.post.tables import dissipation_table
 
 
@@ -39,7 +42,9 @@ def main(argv):
     with open(os.path.join(out, "convergence.md"), "w", encoding="utf-8") as fh:
         fh.write(convergence_markdown(table, wall_note=note))
     convergence_figure(table, os.path.join(out, "convergence.png"))
-    print(f"{len(rows)} summaries -> {out}/convergence.md, convergence.csv, convergence.png")
+    pdiss_vs_re(df, PAPER_P_DISS, os.path.join(out, "pdiss_vs_re.png"))
+    print(f"{len(rows)} summaries -> {out}/convergence.md, convergence.csv, convergence.png, "
+          "pdiss_vs_re.png")
 
 
 if __name__ == "__main__":

@@ -16,7 +16,7 @@ from solver.physics import linear
 from solver.physics.linear import stokes_damping, viscous_linear
 from solver.post.decay import fit_damped, fit_error_law, law_table
 from solver.post.fidelity import (convergence_markdown, convergence_table, recommendations,
-                                  settings_table)
+                                  settings_table, table_ii_rows)
 from solver.post.matrix import (apply_variant, case_raw_spec, check_config, expand_matrix,
                                 realizations_of, resolutions_of)
 
@@ -239,3 +239,28 @@ def test_convergence_table_gives_no_order_across_a_change_of_regime():
     d["regime"] = "swirling"
     t = convergence_table(d)
     assert not t["regime_change"].any() and np.isfinite(t["observed_order"]).all()
+
+
+def test_table_ii_takes_each_liquids_finest_n_with_two_realizations():
+    """The Table II summary of the convergence report: per liquid the finest complete N with
+    K >= 2 (a finer N with one realization does not count yet), within 15 % of the paper's N = 80
+    and in its regime, or not."""
+    rows = [{"liquid": "castor_oil", "N": 10, "variant": np.nan, "n_realizations": 2,
+             "P_diss_W": 3.45, "regime": "planar"},
+            {"liquid": "castor_oil", "N": 14, "variant": np.nan, "n_realizations": 1,
+             "P_diss_W": 4.85, "regime": "swirling"},
+            {"liquid": "glycerin", "N": 10, "variant": np.nan, "n_realizations": 2,
+             "P_diss_W": 4.59, "regime": "planar"},
+            {"liquid": "water", "N": 10, "variant": np.nan, "n_realizations": 3,
+             "P_diss_W": 6.0, "regime": "swirling"}]
+    t = convergence_table(_dissipation(rows))
+    r = table_ii_rows(t).set_index("liquid")
+    assert r.loc["castor_oil", "N"] == 10 and not r.loc["castor_oil", "regime_as_paper"]
+    assert not r.loc["castor_oil", "within_15pct"]  # -37 %
+    assert r.loc["glycerin", "within_15pct"] and r.loc["glycerin", "regime_as_paper"]
+    assert r.loc["water", "regime_as_paper"] and not r.loc["water", "within_15pct"]  # -21 %
+    assert "in the paper's regime: 1 of 3 liquids" in convergence_markdown(t)
+    rows[1]["n_realizations"] = 2  # the second N = 14 realization lands
+    r = table_ii_rows(convergence_table(_dissipation(rows))).set_index("liquid")
+    assert r.loc["castor_oil", "N"] == 14 and r.loc["castor_oil", "within_15pct"]
+    assert r.loc["castor_oil", "regime_as_paper"]

@@ -173,7 +173,7 @@ def convergence_table(dissipation):
         ref = paper_reference(liquid)
         for _, r in g.iterrows():
             rows.append({"liquid": liquid, "N": int(r["N"]), "K": int(r["n_realizations"]),
-                         "status": r["status"],
+                         "status": r["status"], "Re": r.get("Re", math.nan),
                          "kernel_support": r.get("kernel_support", math.nan),
                          "sigma_ratio_numerical": r.get("sigma_ratio_numerical", math.nan),
                          "P_diss_W": r["P_diss_W"],
@@ -240,7 +240,46 @@ def convergence_markdown(table, wall_note=""):
                       + f", Richardson {g['P_diss_richardson_W'].iloc[0]:.3g} W, "
                         f"GCI {100 * g['gci_fine'].iloc[0]:.0f} %")
         lines.append(words + ".")
+    lines += table_ii_lines(table)
     return "\n".join(lines) + "\n"
+
+
+TABLE_II_TOLERANCE = 0.15  # "within 15 % of the paper's N = 80" in the Table II summary
+TABLE_II_MIN_K = 2  # a Table II row rests on at least this many realizations
+
+
+def table_ii_rows(table, min_k=TABLE_II_MIN_K):
+    """Per liquid, the finest complete N with at least ``min_k`` realizations: the Table II row
+    (P_diss, its CI, the paper's N = 80 value and the distance to it, the regime against the
+    paper's). Liquids without such an N are left out."""
+    rows = []
+    for liquid, g in table.groupby("liquid", sort=False):
+        done = g[(g["status"] == "complete") & (g["K"] >= min_k) & np.isfinite(g["P_diss_W"])]
+        if not len(done):
+            continue
+        f = done.sort_values("N").iloc[-1]
+        rel = f["rel_diff_paper_N80"]
+        theirs = PAPER_REGIME.get(liquid, "")
+        rows.append({"liquid": liquid, "Re": f.get("Re", math.nan), "N": int(f["N"]),
+                     "K": int(f["K"]), "P_diss_W": f["P_diss_W"],
+                     "P_diss_ci95_W": f["P_diss_ci95_W"],
+                     "P_diss_paper_N80_W": f["P_diss_paper_N80_W"], "rel_diff_paper_N80": rel,
+                     "within_15pct": bool(abs(rel) <= TABLE_II_TOLERANCE) if rel == rel else False,
+                     "regime": f["regime"], "paper_regime": theirs,
+                     "regime_as_paper": str(f["regime"]) == theirs})
+    return pd.DataFrame(rows)
+
+
+def table_ii_lines(table, min_k=TABLE_II_MIN_K):
+    rows = table_ii_rows(table, min_k)
+    if not len(rows):
+        return []
+    ok = rows["within_15pct"] & rows["regime_as_paper"]
+    return ["", f"## Table II at each liquid's finest N with K >= {min_k}", "",
+            f"The finest complete N resting on at least {min_k} realizations, against the "
+            f"paper's N = {REFERENCE_N} (within {100 * TABLE_II_TOLERANCE:.0f} % and in the "
+            f"paper's regime: {int(ok.sum())} of {len(rows)} liquids).", "",
+            markdown_table(rows)]
 
 
 def convergence_figure(table, path):
