@@ -104,6 +104,8 @@ def profile(case):
         setattr(mod, name, g)
         return f
 
+    from solver.sph import neighbors
+    slots0 = dict(neighbors.SLOT_STATS)
     saved = []
     for mod, name in ((cpu, "loop_a_gradients"), (cpu, "loop_a2_shifting"),
                       (cpu, "mark_surface_vicinity"),
@@ -121,6 +123,10 @@ def profile(case):
     print(f"\nprofile N={case.resolution}: wall {wall:.2f} s, {r['stats']['steps']} steps, "
           f"{r['stats']['n_rebuilds']} neighbour-list rebuilds, "
           f"{r['stats']['n_inner_rebuilds']} inner-list refreshes")
+    one_pass = neighbors.SLOT_STATS["builds"] - slots0["builds"]
+    refills = neighbors.SLOT_STATS["refills"] - slots0["refills"]
+    print(f"  one-pass list builds {one_pass}, of which {refills} found a slot too small "
+          "and filled again")
     acc = 0.0
     for name, t in sorted(totals.items(), key=lambda kv: -kv[1]):
         acc += t

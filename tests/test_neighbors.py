@@ -4,7 +4,7 @@ import pytest
 
 from solver.sph.neighbors import (brute_force_neighbours, build_neighbour_list_split,
                                   build_neighbour_slots, compact_neighbour_list,
-                                  compact_neighbour_slots, slot_capacity)
+                                  compact_neighbour_slots, slot_capacity, SLOT_STATS)
 
 
 def test_neighbour_list_equals_brute_force():
@@ -77,7 +77,10 @@ def test_the_slot_list_holds_the_csr_list_in_the_same_order(margin):
     cap = slot_capacity(f0, s0, e0, g0)
     if margin == "too small":
         cap = (cap[0] // 2, cap[1] // 2)
+    stats = dict(SLOT_STATS)
     start, fend, gstart, gend, idx = build_neighbour_slots(pos, nf, cut, lo, hi, cap)
+    assert SLOT_STATS["builds"] == stats["builds"] + 1
+    assert SLOT_STATS["refills"] == stats["refills"] + (margin == "too small")
     cs, cidx_csr, cg = build_neighbour_list_split(pos, nf, cut, lo, hi)
     for i in range(nf):
         assert np.array_equal(idx[start[i]:fend[i]], cidx_csr[cs[i]:cg[i]]), i

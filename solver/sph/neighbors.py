@@ -185,6 +185,12 @@ def build_neighbour_list_split(pos, nf, cutoff, lo, hi):
     return start, idx, gstart
 
 
+# How often the one-pass build found a slot too small and filled again (per process; read by
+# benchmarks/bench.py --profile): "builds" counts the calls given a capacity, "refills" the
+# second fills among them.
+SLOT_STATS = {"builds": 0, "refills": 0}
+
+
 def build_neighbour_slots(pos, nf, cutoff, lo, hi, capacity=None):
     """The neighbour list of build_neighbour_list_split in slots: particle i's fluid neighbours
     in idx[start[i]:fend[i]], its ghosts in idx[gstart[i]:gend[i]], in the same order as there.
@@ -207,6 +213,8 @@ def build_neighbour_slots(pos, nf, cutoff, lo, hi, capacity=None):
         counts, fluid = _count_or_fill(pos, ps, order, nf, cc, ncell, cell_start, cut2,
                                        dummy_start, dummy_start, dummy_idx, False)
         capacity = (fluid, counts - fluid)
+    else:
+        SLOT_STATS["builds"] += 1
     n_fluid = np.empty(nf, dtype=np.int64)
     n_ghost = np.empty(nf, dtype=np.int64)
     while True:
@@ -220,6 +228,7 @@ def build_neighbour_slots(pos, nf, cutoff, lo, hi, capacity=None):
         if np.all(n_fluid <= cap_f) and np.all(n_ghost <= cap_g):
             return start, start[:-1] + n_fluid, gstart, gstart + n_ghost, idx
         capacity = (n_fluid.copy(), n_ghost.copy())  # a slot was too small: exact sizes
+        SLOT_STATS["refills"] += 1
 
 
 def slot_capacity(fend, start, gend, gstart):
