@@ -86,7 +86,9 @@ def compare(a, b):
 
 def lists():
     """One stage on each backend from the same jittered state of the tiny case (particles near
-    every wall: face, edge and corner ghosts); the ghost set and both lists, element by element."""
+    every wall: face, edge and corner ghosts); the ghost set and both lists, element by element.
+    A backend's first build is the CSR layout on both (the cpu backend fills slots with room
+    only from its second build on), so the lists compare as flat arrays."""
     from solver.case import resolve
     from solver.sph.backends import make_backend
     from solver.sph.discretisation import Discretisation
