@@ -89,6 +89,7 @@ PARALLEL = {"loop_a_gradients", "loop_a2_shifting", "mark_surface_vicinity", "lo
 def profile(case):
     """Wall time per kernel over one run, by wrapping the solver's kernels; the serial share of
     the wall time (outside the parallel kernels), the pairs per stage and the pair loops' rates."""
+    from solver.sph import neighbors
     from solver.sph.backends import cpu
 
     totals = {}
@@ -104,7 +105,6 @@ def profile(case):
         setattr(mod, name, g)
         return f
 
-    from solver.sph import neighbors
     slots0 = dict(neighbors.SLOT_STATS)
     saved = []
     for mod, name in ((cpu, "loop_a_gradients"), (cpu, "loop_a2_shifting"),
