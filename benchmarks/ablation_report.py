@@ -1,11 +1,13 @@
 """Table of the oils' ablation runs (config/ablation_oils.yaml, benchmarks/ablation_oils.sh).
 
-usage: python benchmarks/ablation_report.py RESULTS_DIR [RESULTS_DIR ...] OUT.md
+usage: python benchmarks/ablation_report.py RESULTS_DIR [RESULTS_DIR ...] OUT.md [--keep OLD.csv]
 
 RESULTS_DIR is the `settings` folder the ablation wrote (results_ablation/settings): for every
 finished run (runs/*.h5 with its summary) one row: liquid, variant, realization, the regime and
 swirl onset, P_diss over the last 20 periods and its split (molecular, eddy, numerical; ν_t/ν as
 P_eddy/P_molecular), the work of the forcing in stage II, and the wall time of the run.
+OUT.md gets the table, OUT.csv the same rows.  ``--keep OLD.csv`` (a table this script wrote
+before) keeps its rows of runs whose HDF5 files are gone; a run found again replaces its old row.
 """
 import glob
 import json
@@ -52,8 +54,21 @@ def rows(folder):
 
 
 def main(argv):
+    keep = None
+    if "--keep" in argv:
+        k = argv.index("--keep")
+        if k + 1 >= len(argv):
+            raise SystemExit("--keep: give the CSV of an earlier table")
+        keep, argv = argv[k + 1], argv[:k] + argv[k + 2:]
+    if len(argv) < 2:
+        raise SystemExit(__doc__.strip().splitlines()[2])
     *folders, out = argv
     df = pd.concat([rows(f) for f in folders], ignore_index=True)
+    if keep is not None:
+        old = pd.read_csv(keep)
+        old = old[~old["run"].isin(df["run"])] if not df.empty else old
+        df = pd.concat([old, df], ignore_index=True)
+        df["variant"] = df["variant"].astype(object).where(df["variant"].notna(), None)
     if df.empty:
         raise SystemExit(f"{', '.join(folders)}: no finished runs")
     df = df.sort_values(["liquid", "N", "variant", "run"])

@@ -245,6 +245,7 @@ def test_tiny_ensemble_and_sweep_end_to_end(tmp_path):
         [(0.9, 0.005), (0.9, 0.01), (1.0, 0.005), (1.0, 0.01)]
     assert set(regimes["regime"]) <= {"planar", "swirling", "irregular", "mixed", "undetermined"}
     assert (res / "figures" / "regime_map.png").stat().st_size > 10_000
+    assert (res / "figures" / "frequency_response.png").stat().st_size > 10_000
     md = (res / "tables" / "dissipation.md").read_text()
     assert "Each number rests on 2 realizations per case" in md
     # the figures show one realization and say which
@@ -264,6 +265,7 @@ def test_regimes_target_runs_its_own_matrix(tmp_path):
     regimes = pd.read_csv(res / "tables" / "regimes.csv")
     assert list(regimes["frequency_ratio"]) == [0.8, 1.0]
     assert (res / "figures" / "regime_map.png").exists()
+    assert (res / "figures" / "frequency_response.png").exists()
     assert not (tmp_path / "results" / "tables").exists()  # the campaign itself did not run
 
 

@@ -16,7 +16,8 @@ from solver.physics import linear
 from solver.physics.linear import stokes_damping, viscous_linear
 from solver.post.decay import fit_damped, fit_error_law, law_table
 from solver.post.fidelity import (convergence_markdown, convergence_table, recommendations,
-                                  settings_table, table_ii_rows)
+                                  paper_trend, settings_table, table_ii_rows, trend_n_within,
+                                  trend_value)
 from solver.post.matrix import (apply_variant, case_raw_spec, check_config, expand_matrix,
                                 realizations_of, resolutions_of)
 
@@ -264,3 +265,42 @@ def test_table_ii_takes_each_liquids_finest_n_with_two_realizations():
     r = table_ii_rows(convergence_table(_dissipation(rows))).set_index("liquid")
     assert r.loc["castor_oil", "N"] == 14 and r.loc["castor_oil", "within_15pct"]
     assert r.loc["castor_oil", "regime_as_paper"]
+
+
+def test_paper_trend_is_the_law_through_its_three_n_and_says_where_it_reaches_the_tolerance():
+    """P = P_inf - C N^-p through three values that follow it exactly gives back p, P_inf and C;
+    the N at which it is within 15 % of the N = 80 value solves the law; a set of values that
+    converges from above is handled on its side; values that do not move (no order) or move as a
+    high order (the noise of the printed last digit) give no trend."""
+    law = {n: 6.0 - 30.0 / n ** 1.5 for n in (40, 60, 80)}
+    t = paper_trend("x", {"x": law})
+    assert t["usable"] and t["p"] == pytest.approx(1.5, rel=1e-6)
+    assert t["P_inf"] == pytest.approx(6.0, rel=1e-9) and t["C"] == pytest.approx(30.0, rel=1e-6)
+    n = trend_n_within(t, law[80])
+    assert 6.0 - 30.0 / n ** 1.5 == pytest.approx(0.85 * law[80], rel=1e-9)
+    assert trend_value(t, 14) == pytest.approx(6.0 - 30.0 / 14 ** 1.5, rel=1e-9)
+    above = paper_trend("x", {"x": {n: 4.0 + 9.0 / n for n in (40, 60, 80)}})
+    n = trend_n_within(above, 4.0 + 9.0 / 80)
+    assert above["C"] < 0 and 4.0 + 9.0 / n == pytest.approx(1.15 * (4.0 + 9.0 / 80), rel=1e-9)
+    assert not paper_trend("castor_oil")["usable"]  # 5.45, 5.44, 5.44
+    assert not paper_trend("water")["usable"]  # 7.98, 7.66, 7.62: order ~4.8
+    assert paper_trend("sunflower_oil")["p"] == pytest.approx(1.0, abs=1e-6)
+    assert math.isnan(trend_n_within(paper_trend("water"), 7.62))
+
+
+def test_table_ii_names_the_papers_trend_where_a_liquid_is_outside_the_tolerance():
+    rows = [{"liquid": "sunflower_oil", "N": 14, "variant": np.nan, "n_realizations": 2,
+             "P_diss_W": 4.77, "regime": "swirling"},
+            {"liquid": "glycerin", "N": 10, "variant": np.nan, "n_realizations": 2,
+             "P_diss_W": 4.59, "regime": "planar"}]
+    t = convergence_table(_dissipation(rows))
+    r = table_ii_rows(t).set_index("liquid")
+    # the paper's 5.61 / 5.79 / 5.88 W follow P = 6.15 - 21.6 / N: 4.61 W at N = 14, within 15 %
+    # of 5.88 W from N = 18.75
+    assert r.loc["sunflower_oil", "paper_trend_W"] == pytest.approx(6.15 - 21.6 / 14, rel=1e-6)
+    assert r.loc["sunflower_oil", "N_within_by_trend"] == pytest.approx(18.75, rel=1e-6)
+    md = convergence_markdown(t)
+    assert "- **sunflower_oil** (-19 %): the paper's own values" in md and "from N = 19 " in md
+    assert "(N = 15-22 within the rounding" in md  # 5.61, 5.79, 5.88 each +- 0.005 W
+    trend_part = md.split("Where a liquid is outside the tolerance")[1]
+    assert "**sunflower_oil**" in trend_part and "**glycerin**" not in trend_part  # within 15 %

@@ -14,6 +14,7 @@ Pure functions of tables; the Snakemake scripts in workflow/scripts call them.
 """
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -246,6 +247,61 @@ def convergence_markdown(table, wall_note=""):
 
 TABLE_II_TOLERANCE = 0.15  # "within 15 % of the paper's N = 80" in the Table II summary
 TABLE_II_MIN_K = 2  # a Table II row rests on at least this many realizations
+# the orders of a discretisation's leading error term for which the paper's own three N may be
+# extended below N = 40 (a smaller order is no trend; a larger one, from three values that differ
+# by a few times their printed rounding, is the noise of the last digit, not an error law)
+TREND_ORDERS = (0.5, 3.0)
+
+
+def paper_trend(liquid, paper=None):
+    """The paper's own convergence of P_diss: P(N) = P_inf - C N^-p through its three N (order and
+    limit from the Richardson analysis of its values). Returns dict(p, P_inf, C, usable); usable
+    where the values are monotone and p lies in ``TREND_ORDERS``, the only case in which the law
+    is worth extending to the coarse N of a workstation."""
+    values = (paper if paper is not None else PAPER_P_DISS).get(liquid, {})
+    out = {"p": math.nan, "P_inf": math.nan, "C": math.nan, "usable": False}
+    if len(values) < 3:
+        return out
+    n = np.array(sorted(values), dtype=float)
+    f = np.array([values[k] for k in sorted(values)], dtype=float)
+    rich = richardson(1.0 / n, f)
+    p, f_inf = rich["p"], rich["f_extrapolated"]
+    if not (p == p and f_inf == f_inf):
+        return out
+    c = (f_inf - f[-1]) * n[-1] ** p
+    out.update(p=float(p), P_inf=float(f_inf), C=float(c),
+               usable=bool(not rich["oscillatory"] and TREND_ORDERS[0] <= p <= TREND_ORDERS[1]))
+    return out
+
+
+def trend_n_range(liquid, reference, rounding=0.005, tolerance=TABLE_II_TOLERANCE):
+    """The smallest and largest ``trend_n_within`` over the paper's values shifted by up to their
+    printed rounding (+-0.005 W: Table II gives two decimals), each of the 27 corner cases."""
+    values = PAPER_P_DISS.get(liquid, {})
+    keys = sorted(values)
+    found = []
+    for shift in itertools.product((-rounding, 0.0, rounding), repeat=len(keys)):
+        moved = {k: values[k] + d for k, d in zip(keys, shift)}
+        n = trend_n_within(paper_trend(liquid, {liquid: moved}), reference, tolerance)
+        if n == n:
+            found.append(n)
+    return (min(found), max(found)) if found else (math.nan, math.nan)
+
+
+def trend_value(trend, n):
+    """The paper's trend (``paper_trend``) at resolution N."""
+    return trend["P_inf"] - trend["C"] * float(n) ** -trend["p"] if trend["usable"] else math.nan
+
+
+def trend_n_within(trend, reference, tolerance=TABLE_II_TOLERANCE):
+    """The N from which the paper's trend lies within ``tolerance`` of ``reference`` (NaN when
+    the trend is not usable or never gets there)."""
+    if not trend["usable"] or abs(trend["P_inf"] - reference) > tolerance * reference:
+        return math.nan
+    # P_inf - C N^-p within tol ref of ref, on the side the trend comes from (C > 0: from below)
+    edge = reference * (1.0 - tolerance) if trend["C"] > 0 else reference * (1.0 + tolerance)
+    gap = abs(trend["P_inf"] - edge)
+    return float((abs(trend["C"]) / gap) ** (1.0 / trend["p"]))
 
 
 def table_ii_rows(table, min_k=TABLE_II_MIN_K):
@@ -260,13 +316,16 @@ def table_ii_rows(table, min_k=TABLE_II_MIN_K):
         f = done.sort_values("N").iloc[-1]
         rel = f["rel_diff_paper_N80"]
         theirs = PAPER_REGIME.get(liquid, "")
+        trend = paper_trend(liquid)
         rows.append({"liquid": liquid, "Re": f.get("Re", math.nan), "N": int(f["N"]),
                      "K": int(f["K"]), "P_diss_W": f["P_diss_W"],
                      "P_diss_ci95_W": f["P_diss_ci95_W"],
                      "P_diss_paper_N80_W": f["P_diss_paper_N80_W"], "rel_diff_paper_N80": rel,
                      "within_15pct": bool(abs(rel) <= TABLE_II_TOLERANCE) if rel == rel else False,
                      "regime": f["regime"], "paper_regime": theirs,
-                     "regime_as_paper": str(f["regime"]) == theirs})
+                     "regime_as_paper": str(f["regime"]) == theirs,
+                     "paper_trend_W": trend_value(trend, f["N"]),
+                     "N_within_by_trend": trend_n_within(trend, f["P_diss_paper_N80_W"])})
     return pd.DataFrame(rows)
 
 
@@ -279,7 +338,35 @@ def table_ii_lines(table, min_k=TABLE_II_MIN_K):
             f"The finest complete N resting on at least {min_k} realizations, against the "
             f"paper's N = {REFERENCE_N} (within {100 * TABLE_II_TOLERANCE:.0f} % and in the "
             f"paper's regime: {int(ok.sum())} of {len(rows)} liquids).", "",
-            markdown_table(rows)]
+            markdown_table(rows)] + trend_lines(rows)
+
+
+def trend_lines(rows):
+    """Where a liquid is outside the tolerance, what the paper's own convergence (its N = 40, 60,
+    80) says: its value at our N, against ours, and the N from which it is within tolerance."""
+    lines = []
+    for _, r in rows.iterrows():
+        if r["within_15pct"]:
+            continue
+        t = paper_trend(r["liquid"])
+        if not t["usable"]:
+            why = (f"order {t['p']:.2g}, outside {TREND_ORDERS[0]}-{TREND_ORDERS[1]}"
+                   if t["p"] == t["p"] else "no order: its values do not approach a limit")
+            lines.append(f"- **{r['liquid']}** ({100 * r['rel_diff_paper_N80']:+.0f} %): the "
+                         f"paper's three N give no trend to extend below N = 40 ({why}).")
+            continue
+        lo, hi = trend_n_range(r["liquid"], r["P_diss_paper_N80_W"])
+        lines.append(
+            f"- **{r['liquid']}** ({100 * r['rel_diff_paper_N80']:+.0f} %): the paper's own values "
+            f"(N = 40, 60, 80) converge with order {t['p']:.2g} toward {t['P_inf']:.3g} W; "
+            f"extended to N = {int(r['N'])} that law gives {r['paper_trend_W']:.3g} W, against "
+            f"our {r['P_diss_W']:.3g} +- {r['P_diss_ci95_W']:.2g} W, and it comes within "
+            f"{100 * TABLE_II_TOLERANCE:.0f} % of the paper's N = {REFERENCE_N} from "
+            f"N = {r['N_within_by_trend']:.0f} (N = {lo:.0f}-{hi:.0f} within the rounding "
+            "of the paper's values to 0.01 W).")
+    return (["", "Where a liquid is outside the tolerance, the paper's own convergence extended "
+             "to our N (P = P_inf - C N^-p through its N = 40, 60, 80; a law extended beyond "
+             "the range it was measured in):", ""] + lines) if lines else []
 
 
 def convergence_figure(table, path):
@@ -294,6 +381,12 @@ def convergence_figure(table, path):
         paper = PAPER_P_DISS.get(liquid, {})
         ax.plot(list(paper), list(paper.values()), "s--", color=c, mfc="none",
                 label=f"{liquid.replace('_', ' ')} (paper)")
+        trend = paper_trend(liquid)
+        if trend["usable"] and len(g):
+            n = np.geomspace(min(g["N"].min(), min(paper)), min(paper), 40)
+            ax.plot(n, [trend_value(trend, k) for k in n], ":", color=c, lw=1,
+                    label=f"{liquid.replace('_', ' ')} (paper's order-{trend['p']:.2g} law, "
+                          "extended)")
     ax.set_xscale("log")
     ticks = sorted(set(int(n) for n in table["N"]) | {20, 40, 60, 80})
     ax.set_xticks(ticks)

@@ -278,6 +278,39 @@ def regime_map(table, path):
     save_figure(fig, path)
 
 
+def frequency_response(table, path):
+    """P_diss against sigma/sigma1, one line per amplitude A/L, error bars the 95 % CI of the
+    realizations' mean, the marker the case's regime; one panel per liquid and N (the sweep's
+    response curve beside the regime map)."""
+    groups = list(table.groupby(["liquid", "N"]))
+    fig, axes = _grid(len(groups))
+    for ax, ((liquid, n), g) in zip(axes, groups):
+        seen = set()
+        for i, (amp, ga) in enumerate(g.groupby("amplitude_ratio")):
+            ga = ga.sort_values("frequency_ratio")
+            colour = f"C{i}"
+            err = np.nan_to_num(ga["P_diss_ci95_W"].to_numpy(dtype=float))
+            ax.errorbar(ga["frequency_ratio"], ga["P_diss_W"], yerr=err, color=colour, lw=1,
+                        capsize=3, label=f"A/L = {amp:g}")
+            for regime, (marker, _) in REGIME_STYLE.items():
+                sel = ga[ga["regime"] == regime]
+                if len(sel):
+                    ax.scatter(sel["frequency_ratio"], sel["P_diss_W"], marker=marker, s=45,
+                               color=colour, edgecolor="k", linewidth=0.4, zorder=3)
+                    seen.add(regime)
+        for regime in (r for r in REGIME_STYLE if r in seen):  # the marker legend, colourless
+            ax.scatter([], [], marker=REGIME_STYLE[regime][0], s=45, color="0.6", edgecolor="k",
+                       linewidth=0.4, label=regime)
+        ax.axvline(1.0, color="k", lw=0.5, ls=":")
+        ax.set_title(f"{LABEL.get(liquid, liquid)}, N = {n}: P_diss vs forcing frequency",
+                     fontsize=9)
+        ax.set_xlabel(r"$\sigma / \sigma_1$ (linear theory)")
+        ax.set_ylabel("P_diss [W]")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    save_figure(fig, path)
+
+
 SURFACE_STYLES = ("height", "particles")
 
 

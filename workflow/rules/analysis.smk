@@ -68,6 +68,8 @@ rule regime_map:
     output:
         report("{prefix}/figures/regime_map.png", caption="../report/regime_map.rst",
                category="Figures"),
+        report("{prefix}/figures/frequency_response.png",
+               caption="../report/frequency_response.rst", category="Figures"),
     log:
         "{prefix}/logs/regime_map/regime_map.log",
     localrule: True
