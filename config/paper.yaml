@@ -14,7 +14,8 @@ model_per_liquid: {}
 output: {sample_every_periods: 0.025}
 analysis: {window_periods: 20, swirl_ratio: 0.3, swirl_persist: 3}
 threads_per_run: 16
-# One run per case, as the paper: each N = 80 run is ~350 h on 16 threads of CPU; raise K where
+# One run per case, as the paper: each N = 80 run is ~90 h on 16 threads of CPU by the
+# cost model (its speed-up beyond 2 threads is not measured); raise K where
 # the budget allows (the runs of a case share the settled state and run in parallel).
 realizations: 1
 results: results/paper
