@@ -42,8 +42,9 @@ SECONDS_PER_PARTICLE_STEP = 1.0 / 3.12e5
 # The share of a step outside the parallel kernels on one thread (Python per stage, the serial
 # part of the neighbour search): benchmarks/bench.py --profile at N = 10, 3.4 %. The thread
 # speed-up is Amdahl's law with it: 1.93 at 2 threads, where 1.86-1.96 (N = 10) and 1.86-2.0
-# (N = 20) were measured (docs/performance.md, 2026-12-20); beyond 2 threads it is not measured (no machine with more cores has been
-# available), and the waits between the ~40 parallel regions of a step grow with the threads.
+# (N = 20) were measured (docs/performance.md, 2026-12-20); beyond 2 threads it is not measured
+# (no machine with more cores has been available), and the waits between the ~40 parallel
+# regions of a step grow with the threads.
 SERIAL_FRACTION = 0.034
 # Small resolutions cost more per particle (ghosts are a larger share, per-step overheads): the
 # throughput relative to N = 10, measured with benchmarks/bench.py on one thread (N = 5: 0.85,
