@@ -15,14 +15,15 @@ import os
 import sys
 
 from solver.case import CaseError, load_raw, resolve
-from solver.runtime.info import estimated_output_bytes, info_text
+from solver.runtime.info import info_text
+from solver.runtime.preflight import (OUTPUT_SUFFIXES, check_memory, check_output_path,  # noqa: F401
+                                      set_threads)
 from solver.util.version import __version__
 
 DESCRIPTION = ("sph-slosh: 3-D delta-LES-SPH simulation of sloshing in box tanks. 'sph-slosh run "
                "CASE.yaml -o OUT.h5' runs one case, 'sph-slosh info CASE.yaml' shows what a run "
                "would do and cost. The case-file keys, outputs and exit codes are described in "
                "docs/case-file.md and docs/output.md of the project.")
-OUTPUT_SUFFIXES = (".h5", ".hdf5")
 
 
 def _parser():
@@ -80,6 +81,11 @@ def _parser():
     e.add_argument("run", help="output file of a run (.h5), or a folder of them")
     e.add_argument("--csv", required=True, help="CSV file (a folder when RUN is a folder)")
     e.add_argument("--probes", action="store_true", help="add the probe series (output.probes)")
+    for q, what in ((a, "animation"), (e, "CSV file")):
+        q.add_argument("--overwrite", action="store_true",
+                       help=f"replace an existing {what} (never the run file itself)")
+        q.add_argument("--complete-only", action="store_true",
+                       help="refuse (exit 2) a run that is not complete instead of saying so")
     c = sub.add_parser("calibrate", help="measure this machine's speed for the wall-time estimates",
                        description="Run the benchmark case (the paper's tank, water, N = 10, 0.2 s "
                                    "simulated, one thread; about 10 s) and store this machine's "
@@ -93,13 +99,14 @@ def _parser():
 def _calibrate(path):
     import json
 
+    from solver.util.safe_output import atomic_path
     from solver.runtime.cost import calibration_path, measure_speed
     path = path or calibration_path()
     sys.stderr.write("[sph-slosh] measuring (the paper's tank, N = 10, one thread) ...\n")
     d = measure_speed()
     folder = os.path.dirname(os.path.abspath(path))
     os.makedirs(folder, exist_ok=True)
-    with open(path, "w", encoding="utf-8") as fh:
+    with atomic_path(path) as tmp, open(tmp, "w", encoding="utf-8") as fh:
         json.dump(d, fh, indent=1)
     print(f"{d['fluid_particle_steps_per_s']:.4g} fluid-particle-steps/s on one thread: wall-time "
           f"factor {d['speed_factor']:.3g} against the development machine (load average "
@@ -109,21 +116,26 @@ def _calibrate(path):
 
 def _after_run(args):
     """``animate`` and ``export``: what users reach for after a run."""
+    notes = []
     try:
         if args.command == "animate":
             from solver.post.animate import AnimationError, animate
             try:
                 frames, size = animate(args.run, args.output, fps=args.fps, view=args.view,
-                                       dpi=args.dpi)
+                                       dpi=args.dpi, overwrite=args.overwrite,
+                                       complete_only=args.complete_only, notes=notes)
             except AnimationError as exc:
                 return _error(str(exc))
+            _notes(notes)
             print(f"{args.output}: {frames} frames, {size / 1e6:.2f} MB")
             return 0
         from solver.post.export import ExportError, export
         try:
-            done = export(args.run, args.csv, probes=args.probes)
+            done = export(args.run, args.csv, probes=args.probes, overwrite=args.overwrite,
+                          complete_only=args.complete_only, notes=notes)
         except ExportError as exc:
             return _error(str(exc))
+        _notes(notes)
         for path, rows, cols in done:
             print(f"{path}: {rows} rows x {cols} columns")
         return 0
@@ -131,74 +143,20 @@ def _after_run(args):
         return _error(f"{args.command}: cannot write the result ({exc})", 4)
 
 
+def _notes(notes):
+    for n in notes:
+        sys.stderr.write(f"sph-slosh: note: {n}\n")
+
+
 def _error(msg, code=2):
     sys.stderr.write(f"sph-slosh: error: {msg}\n")
     return code
 
 
-def _check_output_path(path, case=None, overwrite=False):
-    """Fail at once (CaseError -> exit 2) if the result cannot be written: a name that is not an
-    HDF5 file name, an existing result (unless ``overwrite``), missing or read-only folder (probed
-    by creating a file: permission bits alone say nothing for root), a folder given as the file,
-    or less free disk space than the run needs."""
-    import shutil
-    import tempfile
-
-    folder = os.path.dirname(os.path.abspath(path))
-    if os.path.isdir(path):
-        raise CaseError(f"output '{path}': is a folder, expected a file name")
-    if not path.lower().endswith(OUTPUT_SUFFIXES):
-        raise CaseError(f"output '{path}': allowed: a file name ending in "
-                        + " or ".join(OUTPUT_SUFFIXES) + " (the result is an HDF5 file)")
-    if not os.path.isdir(folder):
-        raise CaseError(f"output '{path}': folder '{folder}' does not exist")
-    if os.path.exists(path) and not overwrite:
-        raise CaseError(f"output '{path}': exists already; pass --overwrite to replace it, or "
-                        "choose another name")
-    try:
-        with tempfile.NamedTemporaryFile(dir=folder, prefix=".sph-slosh-probe-"):
-            pass
-    except OSError as exc:
-        raise CaseError(f"output '{path}': folder '{folder}' is not writable ({exc.strerror})")
-    if case is not None:
-        need = estimated_output_bytes(case)
-        free = shutil.disk_usage(folder).free
-        if free < 2 * need:
-            raise CaseError(f"output '{path}': {free / 1e6:.0f} MB free in '{folder}', the run needs "
-                            f"about {need / 1e6:.0f} MB (output + checkpoint, twice for safety)")
-
-
-def _check_memory(case, threads, max_memory):
-    """Refuse (CaseError -> exit 2) a run whose estimated peak memory exceeds what it may use."""
-    from solver.runtime.cost import available_memory_mb, memory_mb, parse_memory
-    need = memory_mb(case)
-    if max_memory is not None:
-        try:
-            limit, what = parse_memory(max_memory), "--max-memory"
-        except ValueError as exc:
-            raise CaseError(str(exc)) from None
-    else:
-        limit, what = available_memory_mb(), "available on this machine"
-        if limit is None:
-            return need
-    if need > limit:
-        raise CaseError(f"memory: the run needs about {need:,.0f} MB at its peak (N = "
-                        f"{case.resolution}, {case.n_fluid:,} fluid particles), {limit:,.0f} MB "
-                        f"{'allowed by' if max_memory is not None else 'are'} {what}; lower "
-                        "the resolution, or pass --max-memory SIZE if the estimate is wrong here")
-    return need
-
-
-def _set_threads(threads):
-    import numba
-
-    if threads is None:
-        return numba.get_num_threads()
-    if threads < 1:
-        raise CaseError(f"--threads: got {threads}; allowed: an integer >= 1")
-    n = min(threads, numba.config.NUMBA_NUM_THREADS)
-    numba.set_num_threads(n)
-    return n
+# (the pre-run checks live in solver.runtime.preflight, shared with the Python API)
+_check_output_path = check_output_path
+_check_memory = check_memory
+_set_threads = set_threads
 
 
 def main(argv=None):
@@ -260,8 +218,10 @@ def _run(args, case, threads, lock, wait=None):
     settle_cache = None if args.no_settle_cache else (args.settle_cache or default_dir())
     import signal
 
+    from solver.runtime.cost import memory_mb
     from solver.runtime.resume import ResumeError
     from solver.runtime.simulation import run_case
+    from solver.sph.backends import BackendUnavailable
     from solver.runtime.stop import Interrupted, StopRequest
     from solver.sph.integrate import SolverError
 
@@ -278,8 +238,16 @@ def _run(args, case, threads, lock, wait=None):
         result = run_case(case, out_path=args.output, progress=not args.quiet,
                           restart=args.restart, stop=stop, threads=threads,
                           settle_cache=settle_cache)
-    except ResumeError as exc:
+    except (ResumeError, BackendUnavailable) as exc:  # (nothing written yet for either)
         return _error(str(exc))
+    except MemoryError as exc:
+        need = memory_mb(case)
+        ckpt = args.output + ".ckpt"
+        kept = (f"the checkpoint {ckpt} is kept" if os.path.exists(ckpt) else
+                "there is no checkpoint yet")
+        return _error(f"memory: the run ran out of memory ({type(exc).__name__}) with an "
+                      f"estimated peak of {need:,.0f} MB for N = {case.resolution}; {kept}; "
+                      "lower the resolution or free memory, then rerun the same command", 2)
     except SolverError as exc:
         return _error(f"run unstable: {exc}; data up to the failure kept in {args.output} "
                       "(status = failed)", 3)

@@ -7,16 +7,69 @@ import os
 import yaml
 
 from solver.case.schema import CaseError
-from solver.util.textfile import read_text_file
+from solver.util.textfile import excerpt, read_text_file
+
+
+# The most nodes a case file (or a --set value) may expand to, aliases counted at every use: a
+# case file has a few hundred; an alias bomb ("billion laughs") has billions.
+YAML_NODES_MAX = 100_000
+
+
+def _expanded_nodes(node, memo, active):
+    """Nodes of ``node`` with every alias expanded, counted once per distinct node (memo), so the
+    count costs the size of the document, not of its expansion; a recursive alias is refused."""
+    key = id(node)
+    if key in memo:
+        return memo[key]
+    if key in active:
+        raise CaseError("an alias refers to a node that contains it (a recursive YAML alias)")
+    active.add(key)
+    if isinstance(node, yaml.SequenceNode):
+        n = 1 + sum(_expanded_nodes(c, memo, active) for c in node.value)
+    elif isinstance(node, yaml.MappingNode):
+        n = 1 + sum(_expanded_nodes(k, memo, active) + _expanded_nodes(v, memo, active)
+                    for k, v in node.value)
+    else:
+        n = 1
+    active.discard(key)
+    memo[key] = min(n, YAML_NODES_MAX + 1)
+    return memo[key]
+
+
+def load_bounded(text, loader=None, what="YAML"):
+    """Parse YAML ``text`` with ``loader`` (a SafeLoader class) after counting the nodes it
+    would expand to: more than YAML_NODES_MAX (an alias bomb) or a recursive alias is a
+    CaseError, before anything is built."""
+    loader = loader or yaml.SafeLoader
+    ld = loader(text)
+    try:
+        try:
+            node = ld.get_single_node()
+            if node is None:
+                return None
+            n = _expanded_nodes(node, {}, set())
+        except RecursionError:
+            raise CaseError(f"{what}: nested too deeply") from None
+        if n > YAML_NODES_MAX:
+            raise CaseError(f"{what}: expands to more than {YAML_NODES_MAX:,} values (YAML "
+                            "anchors and aliases repeated inside each other); allowed: up to "
+                            f"{YAML_NODES_MAX:,}")
+        try:
+            return ld.construct_document(node)
+        except RecursionError:
+            raise CaseError(f"{what}: nested too deeply") from None
+    finally:
+        ld.dispose()
 
 
 def set_by_path(raw: dict, assignment: str) -> None:
     """Apply one ``key.path=value`` override (value parsed as a YAML scalar, never evaluated)."""
-    if "=" not in assignment:
-        raise CaseError(f"--set {assignment!r}: expected key.path=value")
+    if not isinstance(assignment, str) or "=" not in assignment:
+        raise CaseError(f"--set {excerpt(assignment)}: expected key.path=value")
     path, text = assignment.split("=", 1)
     try:
-        value = yaml.safe_load(text) if text.strip() else None
+        value = load_bounded(text, yaml.SafeLoader, f"--set {path.strip()}") if text.strip() \
+            else None
     except yaml.YAMLError:
         value = text
     parts = path.strip().split(".")
@@ -57,7 +110,7 @@ def load_raw(path: str, overrides=()) -> dict:
     """Read a case file (safe YAML, each key once) and apply ``--set`` overrides."""
     text = read_text_file(path, "case file", CaseError)
     try:
-        raw = yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 (a SafeLoader subclass)
+        raw = load_bounded(text, _UniqueKeyLoader)  # a SafeLoader subclass
     except CaseError as exc:
         raise CaseError(f"case file '{path}': {exc}") from None
     except yaml.YAMLError as exc:

@@ -7,7 +7,7 @@ import copy
 import math
 import re
 
-from solver.util.textfile import InputError
+from solver.util.textfile import InputError, excerpt
 
 KERNEL_SUPPORT_MIN = 1.5  # model.kernel_support [dx]: below, a particle has almost no neighbours
 
@@ -82,7 +82,7 @@ WAVE_KEYS = ("mode", "amplitude")
 
 
 def fail(key, value, allowed):
-    raise CaseError(f"case key '{key}': got {value!r}; {allowed}")
+    raise CaseError(f"case key '{key}': got {excerpt(value)}; {allowed}")
 
 
 def _is_number(v):

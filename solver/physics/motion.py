@@ -41,17 +41,56 @@ class MotionError(InputError):
     """An invalid motion table (the message names the key and what is allowed)."""
 
 
+# A motion table's bounds: rows and bytes (a 1 kHz record of 15 minutes has 900,000 rows; every
+# row becomes a sample of the spline, 5 values of 8 bytes per column; the check counts the lines
+# of the file before it is parsed, so a huge table is refused in a second, not after minutes)
+TABLE_ROWS_MAX = 1_000_000
+TABLE_BYTES_MAX = 128 * 2**20
+
+
+def table_rows(path):
+    """Lines of a motion table (a cheap upper bound of its rows; 0 when it cannot be read)."""
+    try:
+        n = 0
+        with open(path, "rb") as fh:
+            while chunk := fh.read(1 << 20):
+                n += chunk.count(b"\n")
+        return n
+    except OSError:
+        return 0
+
+
+def table_bytes(rows, columns=7):
+    """Memory [bytes] a motion table of ``rows`` takes in a run (the table, its spline, the copy
+    the output file keeps)."""
+    return int(rows) * int(columns) * 8 * 7
+
+
 def read_table(path, key="motion.file"):
     """{column: float64 array} of a motion CSV; raises MotionError naming ``key`` and the fault
     (missing file, no header, unknown or missing column, a value that is not a number, fewer
-    than two rows, t not starting at 0 or not increasing)."""
+    than two rows, t not starting at 0 or not increasing, more than TABLE_ROWS_MAX rows)."""
+    import os
+    try:
+        size = os.path.getsize(path) if os.path.isfile(path) else 0
+    except OSError:
+        size = 0
+    if size > TABLE_BYTES_MAX:
+        raise MotionError(f"case key '{key}': '{path}' is {size / 2**20:.0f} MiB (allowed: up to "
+                          f"{TABLE_BYTES_MAX / 2**20:.0f} MiB and {TABLE_ROWS_MAX:,} rows; "
+                          "resample the record)")
+    if size and table_rows(path) > TABLE_ROWS_MAX + 1:
+        raise MotionError(f"case key '{key}': '{path}' has more than {TABLE_ROWS_MAX:,} rows "
+                          f"({table_rows(path):,} lines; allowed: up to {TABLE_ROWS_MAX:,}; "
+                          "resample the record)")
     text = read_text_file(path, f"case key '{key}': motion table", MotionError)
-    rows = [r for r in csv.reader(io.StringIO(text, newline="")) if r and any(c.strip() for c in r)
-            and not r[0].lstrip().startswith("#")]
-    if not rows:
+    rows = (r for r in csv.reader(io.StringIO(text, newline="")) if r and any(c.strip() for c in r)
+            and not r[0].lstrip().startswith("#"))
+    first = next(rows, None)
+    if first is None:
         raise MotionError(f"case key '{key}': '{path}' is empty (allowed: a header row t, x, y, "
                           "z, roll, pitch, yaw (any of them but t) and rows of numbers)")
-    header = [c.strip() for c in rows[0]]
+    header = [c.strip() for c in first]
     for c in header:
         if c not in COLUMNS:
             raise MotionError(f"case key '{key}': unknown column '{c}' in '{path}' (allowed: "
@@ -64,8 +103,9 @@ def read_table(path, key="motion.file"):
     if len(header) < 2:
         raise MotionError(f"case key '{key}': '{path}' has no motion column (allowed: any of x, "
                           "y, z, roll, pitch, yaw beside t)")
-    data = []
-    for n, r in enumerate(rows[1:], start=2):
+    from array import array
+    cols = [array("d") for _ in header]  # 8 bytes a value, not a Python list of lists
+    for n, r in enumerate(rows, start=2):
         if len(r) != len(header):
             raise MotionError(f"case key '{key}': line {n} of '{path}' has {len(r)} values, the "
                               f"header {len(header)}")
@@ -73,14 +113,16 @@ def read_table(path, key="motion.file"):
             vals = [float(v) for v in r]
         except ValueError:
             raise MotionError(f"case key '{key}': line {n} of '{path}': not a number "
-                              f"({', '.join(r)})") from None
+                              f"({', '.join(r)[:120]})") from None
         if not all(math.isfinite(v) for v in vals):
             raise MotionError(f"case key '{key}': line {n} of '{path}': a value is not finite")
-        data.append(vals)
+        for c, v in zip(cols, vals):
+            c.append(v)
+    del text
+    data = cols[0]
     if len(data) < 2:
         raise MotionError(f"case key '{key}': '{path}' needs at least two rows of numbers")
-    arr = np.asarray(data, dtype=float)
-    table = {c: arr[:, i].copy() for i, c in enumerate(header)}
+    table = {c: np.frombuffer(col, dtype=np.float64).copy() for c, col in zip(header, cols)}
     t = table["t"]
     if t[0] != 0.0:
         raise MotionError(f"case key '{key}': the table must start at t = 0 (it starts at "

@@ -14,6 +14,9 @@ import shutil
 import h5py
 import numpy as np
 
+from solver.util.safe_output import atomic_path, check_new_output
+from solver.util.textfile import InputError
+
 VIEWS = {"iso": (28, -60), "top": (90, -90), "side": (8, -90)}  # (elevation, azimuth) [deg]
 FORMATS = (".gif", ".mp4")
 
@@ -22,14 +25,22 @@ class AnimationError(ValueError):
     """A run or an option that cannot be animated (exit code 2)."""
 
 
-def read_frames(path):
-    """(case dict, [(t [s], positions)], (t, x_tank, y_tank)) of an output file."""
+def read_frames(path, complete_only=False, notes=None):
+    """(case dict, [(t [s], positions)], (t, x_tank, y_tank)) of an output file.  A run that is
+    not complete is refused with ``complete_only``, else a line about it goes to ``notes``."""
     import yaml
+
+    from solver.runtime.output import incomplete_note
     try:
         f = h5py.File(path, "r")
     except OSError as exc:
         raise AnimationError(f"'{path}': not a readable HDF5 file ({exc})") from None
     with f:
+        note = incomplete_note(f, path)
+        if note and complete_only:
+            raise AnimationError(f"{note}; refused (--complete-only)")
+        if note and notes is not None:
+            notes.append(note)
         case = yaml.safe_load(f.attrs.get("case_yaml", "")) or {}
         snaps = sorted(((float(g.attrs["t"]), np.asarray(g["position"]))
                         for g in (f["snapshots"].values() if "snapshots" in f else ())),
@@ -45,12 +56,17 @@ def read_frames(path):
     return case, snaps, motion
 
 
-def animate(path, out, fps=4.0, view="iso", dpi=80):
-    """Write the animation of output file ``path`` to ``out`` (.gif or .mp4); returns
-    (frames, bytes written)."""
+def animate(path, out, fps=4.0, view="iso", dpi=80, overwrite=False, complete_only=False,
+            notes=None):
+    """Write the animation of output file ``path`` to ``out`` (.gif or .mp4; an existing file only
+    with ``overwrite``, atomically); returns (frames, bytes written)."""
     ext = os.path.splitext(out)[1].lower()
     if ext not in FORMATS:
         raise AnimationError(f"-o '{out}': allowed: a file name ending in .gif or .mp4")
+    try:
+        check_new_output(out, (path,), overwrite, what="-o")
+    except InputError as exc:
+        raise AnimationError(str(exc)) from None
     if view not in VIEWS:
         raise AnimationError(f"--view: got '{view}'; allowed: {', '.join(VIEWS)}")
     if not fps > 0:
@@ -64,7 +80,7 @@ def animate(path, out, fps=4.0, view="iso", dpi=80):
 
     from solver.post.plots import _frame, draw_height_surface
     from solver.sph.surface import case_height_field
-    case, snaps, (tt, xt, yt) = read_frames(path)
+    case, snaps, (tt, xt, yt) = read_frames(path, complete_only, notes)
     fields = [case_height_field(pos, case) for _, pos in snaps]
     lim = 1e-6
     for _, _, hf in fields:
@@ -82,7 +98,7 @@ def animate(path, out, fps=4.0, view="iso", dpi=80):
     writer = (animation.PillowWriter(fps=fps) if ext == ".gif"
               else animation.FFMpegWriter(fps=fps))
     name = case.get("name", os.path.splitext(os.path.basename(path))[0])
-    with writer.saving(fig, out, dpi):
+    with atomic_path(out) as tmp, writer.saving(fig, tmp, dpi):
         for (t, pos), field in zip(snaps, fields):
             ax.cla()
             draw_height_surface(ax, pos, case, vmax=lim, field=field)

@@ -14,6 +14,9 @@ import re
 import h5py
 import numpy as np
 
+from solver.util.safe_output import atomic_path, check_new_output
+from solver.util.textfile import InputError
+
 # The unit of each time series (docs/output.md, "/timeseries"): exact names first, then patterns.
 UNITS = {
     "t": "s", "dt": "s", "dt_limit": "-", "step": "-", "n_reflections": "-",
@@ -42,8 +45,10 @@ class ExportError(ValueError):
     """A file or folder that cannot be exported (exit code 2)."""
 
 
-def _columns(path, probes):
+def _columns(path, probes, complete_only=False, notes=None):
     import yaml
+
+    from solver.runtime.output import incomplete_note
     try:
         f = h5py.File(path, "r")
     except OSError as exc:
@@ -51,6 +56,11 @@ def _columns(path, probes):
     with f:
         if "timeseries" not in f or "t" not in f["timeseries"]:
             raise ExportError(f"'{path}': no time series (not an sph-slosh output?)")
+        note = incomplete_note(f, path)
+        if note and complete_only:
+            raise ExportError(f"{note}; refused (--complete-only)")
+        if note and notes is not None:
+            notes.append(note)
         ts = f["timeseries"]
         names = ["t"] + sorted(k for k in ts if k != "t")
         cols = [(f"{k} [{unit_of(k) or '?'}]", ts[k][()]) for k in names]
@@ -64,11 +74,13 @@ def _columns(path, probes):
     return [(h, v) for h, v in cols if len(v) == n]
 
 
-def export_csv(path, out, probes=False):
-    """Write the time series of output file ``path`` to CSV file ``out``; returns (rows, columns)."""
-    cols = _columns(path, probes)
+def export_csv(path, out, probes=False, complete_only=False, notes=None):
+    """Write the time series of output file ``path`` to CSV file ``out`` (atomically: a temporary
+    name in the same folder, then a rename); returns (rows, columns).  A run that is not complete
+    is refused with ``complete_only``, else a line about it is appended to ``notes``."""
+    cols = _columns(path, probes, complete_only, notes)
     data = np.column_stack([v for _, v in cols])
-    with open(out, "w", newline="", encoding="utf-8") as fh:
+    with atomic_path(out) as tmp, open(tmp, "w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
         w.writerow([h for h, _ in cols])
         for row in data:
@@ -76,9 +88,20 @@ def export_csv(path, out, probes=False):
     return data.shape
 
 
-def export(source, csv_out, probes=False):
+def _check_target(target, run, overwrite):
+    if not target.lower().endswith(".csv"):
+        raise ExportError(f"--csv '{target}': allowed: a file name ending in .csv (or a folder)")
+    try:
+        check_new_output(target, (run,), overwrite, what="--csv")
+    except InputError as exc:
+        raise ExportError(str(exc)) from None
+
+
+def export(source, csv_out, probes=False, overwrite=False, complete_only=False, notes=None):
     """``source`` a run file: write ``csv_out``.  ``source`` a folder: write ``csv_out``/<run>.csv
-    for every ``*.h5`` in it (``csv_out`` a folder, created).  Returns [(csv path, rows, cols)]."""
+    for every ``*.h5`` in it (``csv_out`` a folder, created).  Returns [(csv path, rows, cols)].
+    An existing CSV file is replaced only with ``overwrite``; a run file never; every target is
+    checked before the first is written.  ``complete_only``/``notes``: as in export_csv."""
     if os.path.isdir(source):
         runs = sorted(f for f in os.listdir(source) if f.endswith((".h5", ".hdf5")))
         if not runs:
@@ -86,14 +109,20 @@ def export(source, csv_out, probes=False):
         if os.path.exists(csv_out) and not os.path.isdir(csv_out):
             raise ExportError(f"--csv '{csv_out}': with a folder of runs, give a folder for the "
                               "CSV files")
+        jobs = [(os.path.join(source, r), os.path.join(csv_out, os.path.splitext(r)[0] + ".csv"))
+                for r in runs]
+        if os.path.isdir(csv_out):
+            for run, target in jobs:
+                _check_target(target, run, overwrite)
+        if complete_only:  # refuse before the first CSV is written
+            for run, _ in jobs:
+                _columns(run, False, True)
         os.makedirs(csv_out, exist_ok=True)
-        done = []
-        for r in runs:
-            target = os.path.join(csv_out, os.path.splitext(r)[0] + ".csv")
-            done.append((target, *export_csv(os.path.join(source, r), target, probes)))
-        return done
+        return [(target, *export_csv(run, target, probes, complete_only, notes))
+                for run, target in jobs]
     if not os.path.exists(source):
         raise ExportError(f"'{source}': not found")
     if os.path.isdir(csv_out):
         csv_out = os.path.join(csv_out, os.path.splitext(os.path.basename(source))[0] + ".csv")
-    return [(csv_out, *export_csv(source, csv_out, probes))]
+    _check_target(csv_out, source, overwrite)
+    return [(csv_out, *export_csv(source, csv_out, probes, complete_only, notes))]

@@ -120,18 +120,40 @@ def memory_mb(case):
     cells = ((case.length + 2 * r) / r + 1) * ((case.width + 2 * r) / r + 1) * (
         (case.height + 2 * r) / r + 1)
     series = sample_count(case) * SERIES_COUNT * SERIES_VALUE_BYTES
-    return MEMORY_BASE_MB + particles + (cells * CELL_BYTES + series) / 1e6
+    table = 0
+    if getattr(case, "motion", None) is not None:  # a motion table, its spline and its copy
+        from solver.physics.motion import table_bytes, table_rows
+        table = table_bytes(table_rows(case.motion["file"]), 1 + len(case.motion["columns"]))
+    return MEMORY_BASE_MB + particles + (cells * CELL_BYTES + series + table) / 1e6
 
 
-def available_memory_mb():
-    """Memory this process may still take [MB]: MemAvailable, capped by a cgroup limit; None
-    where neither can be read."""
-    avail = None
+def _proc_status_mb(*keys):
+    """{key: MB} of /proc/self/status lines (VmSize, VmRSS, VmData, ...); empty off Linux."""
+    out = {}
+    try:
+        with open("/proc/self/status", encoding="ascii") as fh:
+            for line in fh:
+                k, _, v = line.partition(":")
+                if k in keys:
+                    out[k] = int(v.split()[0]) / 1024.0
+    except (OSError, ValueError, IndexError):
+        pass
+    return out
+
+
+def memory_limits_mb():
+    """[(MB this process may still take, what sets it, hard)] for every limit that can be read:
+    MemAvailable (not hard: an estimate may be wrong and --max-memory overrides it), a cgroup
+    limit, ``ulimit -v`` (RLIMIT_AS) and RLIMIT_DATA (hard: the kernel enforces them).  A
+    process limit counts what the process has mapped already: left = limit - VmSize + VmRSS, as
+    the peak estimates include the resident baseline."""
+    limits = []
     try:
         with open("/proc/meminfo", encoding="ascii") as fh:
             for line in fh:
                 if line.startswith("MemAvailable:"):
-                    avail = int(line.split()[1]) / 1024.0
+                    limits.append((int(line.split()[1]) / 1024.0, "available on this machine",
+                                   False))
                     break
     except (OSError, ValueError, IndexError):
         pass
@@ -147,10 +169,29 @@ def available_memory_mb():
                 used = int(fh.read().strip())
             left = (int(text) - used) / 1e6
             if left < 1e9:  # (a huge number means no limit)
-                avail = left if avail is None else min(avail, left)
+                limits.append((left, "left under the cgroup's memory limit", True))
         except (OSError, ValueError):
             continue
-    return avail
+    try:
+        import resource
+    except ImportError:  # not POSIX
+        return limits
+    vm = _proc_status_mb("VmSize", "VmRSS", "VmData")
+    for rl, name, mapped in ((resource.RLIMIT_AS, "ulimit -v (RLIMIT_AS)", "VmSize"),
+                             (resource.RLIMIT_DATA, "ulimit -d (RLIMIT_DATA)", "VmData")):
+        soft, _ = resource.getrlimit(rl)
+        if soft == resource.RLIM_INFINITY or soft < 0:
+            continue
+        left = soft / 2**20 - vm.get(mapped, 0.0) + vm.get("VmRSS", 0.0)
+        limits.append((max(left, 0.0), f"left under {name}", True))
+    return limits
+
+
+def available_memory_mb():
+    """Memory this process may still take [MB]: the smallest of MemAvailable, a cgroup limit and
+    the process limits (memory_limits_mb); None where none can be read."""
+    limits = memory_limits_mb()
+    return min(v for v, _, _ in limits) if limits else None
 
 
 def parse_memory(text):

@@ -130,11 +130,16 @@ def _info_estimate_lines(case, est, threads, jobs):
         lines.append(f"cuda estimate       ~{format_seconds(g['wall_s'])} on one GPU at an assumed "
                      f"{g['fps']:.3g} fluid-particle steps/s (not measured yet: "
                      "benchmarks/gpu_check.sh measures it; docs/backends.md)")
-    from solver.runtime.cost import available_memory_mb
-    avail = available_memory_mb()
-    lines.append(f"memory estimate     ~{est['memory_mb']:,.0f} MB peak"
-                 + (f" ({avail:,.0f} MB available here" + (": 'run' would refuse it, see "
-                    "--max-memory)" if est["memory_mb"] > avail else ")") if avail else ""))
+    from solver.runtime.cost import memory_limits_mb
+    limits = memory_limits_mb()
+    if limits:
+        avail, what, hard = min(limits, key=lambda x: x[0])
+        refuse = (": 'run' would refuse it" + ("" if hard else ", see --max-memory")
+                  if est["memory_mb"] > avail else "")
+        lines.append(f"memory estimate     ~{est['memory_mb']:,.0f} MB peak ({avail:,.0f} MB "
+                     f"{what}{refuse})")
+    else:
+        lines.append(f"memory estimate     ~{est['memory_mb']:,.0f} MB peak")
     for w in case_warnings(case):
         lines.append(f"warning: {w}")
     return lines

@@ -29,6 +29,7 @@ class OutputFile:
     def __init__(self, path, case, attrs):
         self.path = path
         self.broken = None  # the reason of a failed write: nothing more is written then
+        self.refused = None  # the reason of a write refused before it started (the file is whole)
         ensure_room(path, 0)
         self.f = h5py.File(path, "w")
         self.f.attrs["status"] = "running"
@@ -60,6 +61,7 @@ class OutputFile:
         self = cls.__new__(cls)
         self.path = path
         self.broken = None
+        self.refused = None
         ensure_room(path, 0)
         self.f = h5py.File(path, "r+")
         try:
@@ -101,13 +103,15 @@ class OutputFile:
         self.n_snap = n_snapshots
 
     def _room(self, nbytes):
-        """Check before a write (storage.ensure_room); a failure marks the file broken."""
-        if self.broken:
-            raise OutputError(self.path, f"not written after an earlier failure ({self.broken})")
+        """Check before a write (storage.ensure_room); a failure refuses every later write (the
+        file stays the consistent one of its last flush; only ``close`` may still mark it)."""
+        if self.broken or self.refused:
+            why = self.broken or self.refused
+            raise OutputError(self.path, f"not written after an earlier failure ({why})")
         try:
             ensure_room(self.path, nbytes)
         except OutputError as exc:
-            self.broken = exc.reason
+            self.refused = exc.reason
             raise
 
     def _failed(self, exc):
@@ -203,6 +207,26 @@ class OutputFile:
         if self.broken:
             _ABANDONED.append(self.f)  # never released: releasing would write to it
             raise OutputError(self.path, f"not finalised after an earlier failure ({self.broken})")
+        if self.refused:
+            # a write was refused before it started (storage.ensure_room): the file is whole.
+            # Its status can still be set if the small closing write fits (docs/output.md: a
+            # partial file stopped by an I/O error says `interrupted`); otherwise leave it as
+            # its last flush had it (`running`), never risking a half-written file.
+            try:
+                ensure_room(self.path, 0, margin=CLOSE_MARGIN_BYTES)
+            except OutputError:
+                _ABANDONED.append(self.f)
+                raise OutputError(self.path, f"not finalised after an earlier failure "
+                                             f"({self.refused})") from None
+            try:
+                self.f.attrs["status"] = "interrupted" if status == "complete" else status
+                for k, v in attrs.items():
+                    self.f.attrs[k] = v
+                self.f.close()
+            except (RuntimeError, OSError) as exc:
+                raise self._failed(exc) from None
+            raise OutputError(self.path, f"closed as {status} without its last samples "
+                                         f"({self.refused})")
         self.flush()
         self.set_attrs(status=status, **attrs)
         try:
@@ -214,6 +238,7 @@ class OutputFile:
 
 
 _ABANDONED = []  # h5py files whose writes failed (see OutputFile.close)
+CLOSE_MARGIN_BYTES = 64 * 1024  # room a close that only sets attributes needs (measured: a few kB)
 
 
 def write_xdmf(h5_path, as_path=None):
@@ -272,3 +297,31 @@ def read_timeseries(path):
     """All time series of an output file as a dict of numpy arrays."""
     with h5py.File(path, "r") as f:
         return {k: f["timeseries"][k][()] for k in f["timeseries"]}
+
+
+def incomplete_note(f, path):
+    """One line saying that the open output file ``f`` (h5py) does not hold a complete run: its
+    status and how far its series go; None for a complete run.  ``path`` names it."""
+    status = f.attrs.get("status", "unknown")
+    status = status.decode() if isinstance(status, bytes) else str(status)
+    if status == "complete":
+        return None
+    ts = f["timeseries"] if "timeseries" in f else None
+    t_end = float(ts["t"][-1]) if ts is not None and "t" in ts and ts["t"].shape[0] else None
+    end, period = None, None
+    try:
+        import yaml
+        case = yaml.safe_load(f.attrs.get("case_yaml", "")) or {}
+        end, period = float(case["end_time"]), float(case["period"])
+    except Exception:  # noqa: BLE001 (a foreign or damaged file: say less)
+        pass
+    kind = ("a partial run" if status in ("running", "interrupted") else
+            "a failed run" if status == "failed" else f"a run with status '{status}'")
+    reach = ("no samples yet" if t_end is None else
+             f"its series end at t = {t_end:.6g} s" + (f" ({t_end / period:.2f} T)" if period
+                                                         else "")
+             + (f" of {end:.6g} s" if end else ""))
+    reason = f.attrs.get("reason", "")
+    reason = reason.decode() if isinstance(reason, bytes) else str(reason)
+    return (f"'{path}' is {kind} (status {status}" + (f": {reason[:160]}" if reason else "")
+            + f"); {reach}")

@@ -4,8 +4,29 @@ from __future__ import annotations
 import os
 
 
+MESSAGE_MAX = 600  # characters of an input error's message; longer ones keep head and tail
+
+
 class InputError(ValueError):
-    """Invalid user input: one line naming the key or the file and what is allowed."""
+    """Invalid user input: one line naming the key or the file and what is allowed (never longer
+    than MESSAGE_MAX characters: a long middle, a value pasted into it, is cut)."""
+
+    def __init__(self, msg=""):
+        msg = str(msg)
+        if len(msg) > MESSAGE_MAX:
+            msg = msg[:MESSAGE_MAX - 200] + " [...] " + msg[-193:]
+        super().__init__(msg)
+
+
+def excerpt(value, limit=80):
+    """repr(value) cut to about ``limit`` characters, built without expanding the whole value
+    (a huge or deeply shared structure costs no more than its excerpt)."""
+    import reprlib
+    r = reprlib.Repr()
+    r.maxlevel, r.maxlist, r.maxdict, r.maxtuple, r.maxset = 3, 6, 6, 6, 6
+    r.maxstring, r.maxother, r.maxlong = limit, limit, limit
+    text = r.repr(value)
+    return text if len(text) <= limit + 5 else text[:limit] + "..."
 
 
 def read_text_file(path, what, error=InputError):
