@@ -56,6 +56,30 @@ def _parser():
                         "~/.cache/sph-slosh/settled)")
     g.add_argument("--no-settle-cache", action="store_true",
                    help="settle from the lattice and store nothing")
+    f = sub.add_parser("refine", help="continue a run at a finer resolution from one of its "
+                       "instants", description="Refine a run: from the state PARENT.h5 holds at "
+                       "--at TIME (a snapshot on a sample instant), build the state at the finer "
+                       "--resolution (the same liquid volume on the finer lattice, velocity and "
+                       "pressure interpolated, mass and momentum exact) and run it to the parent's "
+                       "end time, continuing its series and energy budget (docs/case-file.md).")
+    f.add_argument("parent", help="a complete run file (.h5) of the same case at a coarser N")
+    f.add_argument("--resolution", type=int, required=True, metavar="N",
+                   help="the finer resolution (layers of particles over the depth)")
+    f.add_argument("--at", type=float, required=True, metavar="SECONDS",
+                   help="the parent's instant to refine from [s]; one of its snapshots")
+    f.add_argument("-o", "--output", required=True, help="output HDF5 file (.h5 or .hdf5)")
+    f.add_argument("--threads", type=int, default=None, help="numba threads (default: all cores)")
+    f.add_argument("--set", action="append", default=[], metavar="KEY.PATH=VALUE",
+                   help="override a key of the refined case, e.g. --set end_time=60")
+    f.add_argument("--quiet", action="store_true", help="no progress line")
+    f.add_argument("--backend", choices=("cpu", "cuda"), default=None,
+                   help="where the stages run (overrides model.backend)")
+    f.add_argument("--restart", action="store_true",
+                   help="ignore (delete) a checkpoint of an earlier attempt")
+    f.add_argument("--overwrite", action="store_true", help="replace an existing output file")
+    f.add_argument("--max-memory", metavar="SIZE", default=None,
+                   help="memory the run may use, e.g. 2000M or 64G")
+    f.set_defaults(settle_cache=None, no_settle_cache=True)
     i = sub.add_parser("info", help="derived numbers, model choices and cost, before running")
     i.add_argument("case", help="case file (YAML)")
     i.add_argument("--set", action="append", default=[], metavar="KEY.PATH=VALUE")
@@ -143,6 +167,34 @@ def _after_run(args):
         return _error(f"{args.command}: cannot write the result ({exc})", 4)
 
 
+def _refine_raw(args, overrides):
+    """The raw case of ``sph-slosh refine``: the parent's case at the finer resolution, starting
+    from the parent at ``--at``, with the ``--set`` overrides."""
+    import h5py
+    import yaml
+
+    from solver.case import set_by_path
+    from solver.runtime.refine import raw_of_case
+    try:
+        with h5py.File(args.parent, "r") as fh:
+            parent = yaml.safe_load(fh.attrs["case_yaml"])
+    except FileNotFoundError:
+        raise CaseError(f"parent '{args.parent}': not found") from None
+    except (OSError, KeyError, yaml.YAMLError) as exc:
+        raise CaseError(f"parent '{args.parent}': not a readable sph-slosh run file "
+                        f"({type(exc).__name__})") from None
+    raw = raw_of_case(parent)
+    if args.resolution is not None:
+        raw["resolution"] = args.resolution
+    raw["name"] = f"{parent['name']}_N{raw['resolution']}"
+    raw["start_from"] = {"run": os.path.abspath(args.parent), "time": args.at}
+    if any(o.split("=", 1)[0].strip() == "duration_periods" for o in overrides):
+        raw.pop("end_time")
+    for o in overrides:
+        set_by_path(raw, o)
+    return raw
+
+
 def _notes(notes):
     for n in notes:
         sys.stderr.write(f"sph-slosh: note: {n}\n")
@@ -173,9 +225,15 @@ def main(argv=None):
         overrides = list(args.set)
         if getattr(args, "backend", None):
             overrides.append(f"model.backend={args.backend}")
-        case = resolve(load_raw(args.case, overrides))
+        if args.command == "refine":
+            case = resolve(_refine_raw(args, overrides))
+        else:
+            case = resolve(load_raw(args.case, overrides))
+        if case.start_from is not None:  # the parent run and the instant, checked now
+            from solver.runtime.refine import read_parent
+            read_parent(case.start_from["run"], case.start_from["time"], case)
         wait = None
-        if args.command == "run" and case.model["backend"] == "cpu":
+        if args.command in ("run", "refine") and case.model["backend"] == "cpu":
             from solver.runtime.threads import decide  # before numba starts its threads
             wait = decide(args.threads)
         threads = _set_threads(args.threads)

@@ -122,6 +122,11 @@ def load_raw(path: str, overrides=()) -> dict:
         raise CaseError(f"case file '{path}': top level must be a mapping, got {type(raw).__name__}")
     for a in overrides:
         set_by_path(raw, a)
+    sf = raw.get("start_from")
+    if isinstance(sf, dict) and isinstance(sf.get("run"), str) and not os.path.isabs(sf["run"]):
+        # the parent run's path is relative to the case file, as a motion table's
+        sf["run"] = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(path)),
+                                                  sf["run"]))
     motion = raw.get("motion")
     if isinstance(motion, dict) and isinstance(motion.get("file"), str) \
             and not os.path.isabs(motion["file"]):

@@ -75,6 +75,8 @@ class Case:
     # a tabulated rigid motion (solver/physics/motion.py) instead of the harmonic forcing:
     # {file, sha256, columns, interpolation, pivot, t_end}, or None
     motion: dict | None
+    # a refined start (solver/runtime/refine.py): {run (absolute path), time [s]}, or None
+    start_from: dict | None = None
 
     @property
     def moving(self):

@@ -3,6 +3,7 @@ defaults, the derived numbers and the ``auto`` decisions (docs/case-file.md)."""
 from __future__ import annotations
 
 import math
+import os
 
 from solver.case import decisions
 from solver.case.motion_table import resolve_motion
@@ -97,6 +98,26 @@ def _initial_wave(wave, H):
     return {"mode": [int(mode[0]), int(mode[1])], "amplitude": float(a)}
 
 
+def _start_from(raw, end_time):
+    """``start_from: {run: PATH, time: SECONDS}``: the run starts from that run's state at that
+    instant, refined to this case's resolution (solver.runtime.refine checks the run itself)."""
+    sf = raw.get("start_from")
+    if sf is None:
+        return None
+    if not isinstance(sf, dict):
+        fail("start_from", sf, "allowed: a mapping {run: PATH, time: SECONDS}")
+    check_mapping("start_from", sf, ("run", "time"))
+    for k in ("run", "time"):
+        if k not in sf:
+            raise CaseError(f"case key 'start_from.{k}': missing (required)")
+    if not isinstance(sf["run"], str) or not sf["run"].strip():
+        fail("start_from.run", sf["run"], "allowed: the path of a complete run file (.h5)")
+    t = check_value("start_from.time", sf["time"], "number", ">=0")
+    if t >= end_time:
+        fail("start_from.time", t, f"allowed: before the end of the run ({end_time:.6g} s)")
+    return {"run": os.path.abspath(sf["run"]), "time": float(t)}
+
+
 def _motion(raw, forcing, tank, end_time):
     if raw.get("motion") is None:
         return None
@@ -125,6 +146,7 @@ def resolve(raw: dict) -> Case:
     output = apply_schema("output", raw.get("output") or {}, OUTPUT_SCHEMA)
     output["probes"] = validate_probes(output["probes"], L, W, D)
     motion = _motion(raw, forcing, (L, W, D), end_time)
+    start_from = _start_from(raw, end_time)
     amplitude = float(forcing["amplitude"])
 
     nx, ny, nz, dx_h, dy_h, dz, dx = lattice(L, W, H, N)
@@ -166,4 +188,5 @@ def resolve(raw: dict) -> Case:
         motion=motion, nx=nx, ny=ny, nz=nz, dx_h=dx_h, dy_h=dy_h, dz=dz, dx=dx, h=h,
         sigma1=sigma1, T1=T1, sigma1_numerical=sigma1 / (1.0 + period_error),
         period_error_expected=period_error, c0=c0, u_max=u_max, boundary=boundary,
-        shifting=shifting, nu_delta_cap=cap, turbulence=turbulence, decisions=dec)
+        shifting=shifting, nu_delta_cap=cap, turbulence=turbulence, decisions=dec,
+        start_from=start_from)

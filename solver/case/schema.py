@@ -61,7 +61,7 @@ OUTPUT_SCHEMA = {
 PROBE_KEYS = {"elevation": ("name", "type", "x", "y"), "pressure": ("name", "type", "position")}
 
 TOP_KEYS = ("tank", "fill_height", "liquid", "forcing", "resolution", "duration_periods",
-            "end_time", "initial_wave", "model", "output", "name", "motion")
+            "end_time", "initial_wave", "model", "output", "name", "motion", "start_from")
 TANK_KEYS = ("length", "width", "height")
 FORCING_SCHEMA = {
     "amplitude": ("number", ">=0", 0.0),

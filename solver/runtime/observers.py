@@ -31,7 +31,10 @@ class Recorder:
         p_n, p_n72, resid72 = dg.derived_powers(s)
         E_M = s[S["E_K"]] + s[S["E_P"]]
         if self.E_M0 is None:
-            self.E_M0 = E_M
+            # a refined start continues its parent's budget: the jump of E_M the refinement
+            # made is taken out (E_M0 moves with it), so E_diss_balance carries on unbroken
+            cont = getattr(self, "E_M0_continue", None)
+            self.E_M0 = E_M if cont is None else cont[0] + E_M - cont[1]
         w = state.works
         W_NF = w.get("W_NF", 0.0)
         x_tank = solver.forcing.position(state.t)
@@ -221,7 +224,7 @@ def write_snapshot(out, case, solver, state):
     nf = state.pos.shape[0]
     p = pressure(case.c0 * case.c0, state.rho, case.rho0)
     out.add_snapshot(state.t, state.pos, state.vel, p, state.rho,
-                     extra={"lambda": solver.lam[:nf].copy()})
+                     extra={"lambda": solver.lam[:nf].copy(), "mass": state.mass})
 
 
 def root_attrs(case, state, n_settle, backend):

@@ -114,12 +114,17 @@ def _start(case, out_path, restart, stop, threads, log_stream, settle_cache, pro
     solver = Solver(case, backend or case.model["backend"])
     paths = output_paths(out_path) if out_path is not None else (None, None, None)
     ck = open_checkpoint(case, paths[2], restart, threads, log_stream)
-    if ck is None:
+    parent = None
+    if ck is None and case.start_from is not None:  # a refined start (solver.runtime.refine)
+        state, out, loop, parent = _refined_start(case, solver, paths, out_path, log_stream)
+    elif ck is None:
         loop = LoopCounters()
         state = settling_start(case)
         out = (OutputFile(paths[1], case, root_attrs(case, state, 0, solver.backend.name))
                if out_path is not None else None)
     else:
+        if case.start_from is not None:
+            _check_parent_unchanged(case, paths[1])
         state, out, loop = resume(case, solver, ck, paths[1], log_stream)
     ctx = RunContext(case, solver, state, loop, out, paths, ck is not None, stop, threads,
                      settle_cache, progress, log_stream)
@@ -127,15 +132,62 @@ def _start(case, out_path, restart, stop, threads, log_stream, settle_cache, pro
     if ck is not None and loop.phase == "run":
         ctx.rec.series = {k: list(v) for k, v in ck["series"].items()}
         ctx.rec.E_M0 = ck["loop"]["E_M0"]
+    if parent is not None:
+        ctx.rec.series = {k: list(v) for k, v in parent["series"].items()}
+        ctx.rec.E_M0_continue = (parent["E_M0"], parent["E_M"])
     ctx.prog = Progress(case, case.output["progress_every_seconds"], stream=log_stream,
                         enabled=progress)
     eps = 1e-9 * case.period
     # snapshots still to write (one at exactly the checkpoint time is written after resuming)
+    fresh = ck is None and parent is None  # (a refined start begins at the parent's instant)
     ctx.snaps = Snapshots(case, out, solver, [t for t in snapshot_times(case)[0]
-                                              if ck is None or loop.phase == "settling"
+                                              if fresh or loop.phase == "settling"
                                               or t > state.t - eps])
     ctx.ckpt = Checkpointer(ctx, state.t)
     return ctx
+
+
+def _refined_start(case, solver, paths, out_path, log_stream):
+    """(state, output file, loop counters, parent) of a run that starts from another run's state
+    refined to this case's resolution; the output holds the parent's samples before the instant."""
+    from solver.runtime.refine import parent_attrs, read_parent, refined_state
+    sf = case.start_from
+    parent = read_parent(sf["run"], sf["time"], case)
+    state, report = refined_state(case, parent)
+    log_stream.write(
+        f"[sph-slosh] refined from {sf['run']} at t = {parent['t']:.6g} s "
+        f"({parent['t'] / case.period:.3f} T): N = {parent['resolution']} -> {case.resolution}, "
+        f"{report['refine_parent_n']:,} -> {report['refine_n']:,} particles; E_K "
+        f"{report['refine_E_K_coarse']:.5g} -> {report['refine_E_K_fine']:.5g} J, E_P "
+        f"{report['refine_E_P_coarse']:.6g} -> {report['refine_E_P_fine']:.6g} J\n")
+    loop = LoopCounters("run", parent["t"], 0, 0.0)
+    out = None
+    if out_path is not None:
+        attrs = dict(root_attrs(case, state, 0, solver.backend.name), **parent_attrs(parent),
+                     **report)
+        attrs["n_fluid"] = len(state.pos)
+        out = OutputFile(paths[1], case, attrs)
+        n = parent["index"]
+        for k in range(n):
+            out.add_sample({key: v[k] for key, v in parent["series"].items()})
+        out.flush()
+    return state, out, loop, parent
+
+
+def _check_parent_unchanged(case, partial):
+    """A refined run resumed from its checkpoint: its parent must be the file it started from."""
+    import h5py
+
+    from solver.runtime.refine import RefineError, file_sha256
+    try:
+        with h5py.File(partial, "r") as f:
+            recorded = f.attrs.get("parent_sha256")
+    except OSError:
+        return  # (the partial file is rebuilt from the checkpoint; nothing to compare)
+    run = case.start_from["run"]
+    if recorded is not None and (not os.path.isfile(run) or file_sha256(run) != recorded):
+        raise RefineError(f"start_from.run '{run}': changed or gone since this run started from "
+                          "it (its SHA-256 differs); restore it, or start again with --restart")
 
 
 def _steps(ctx):

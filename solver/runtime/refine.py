@@ -1,0 +1,231 @@
+"""A run that starts from another run's state at a finer resolution (``sph-slosh refine``, the
+case key ``start_from``; docs/case-file.md, docs/model.md "Refinement of a running flow").
+
+The parent is a complete run file; the instant is one of its snapshots that is also one of its
+samples (the series give the energy budget there).  The fine state fills the liquid the parent's
+particles occupy with the fine case's lattice (solver.sph.refine), its velocity and pressure
+interpolated by first-order MLS; total mass and momentum are those of the parent exactly.  The
+new run continues the parent's series (its samples before the instant are copied, so the output
+covers t = 0 to the end), its integrated works (W_NF, E_V, E_V_turb, E_N, ...), its forcing (a
+function of the absolute time) and its energy budget: the jump of the mechanical energy that the
+refinement makes is recorded (``refine_*`` attributes) and taken out of E_diss_balance, so the
+budget still closes from t = 0.
+"""
+from __future__ import annotations
+
+import hashlib
+import math
+import os
+
+import h5py
+import numpy as np
+
+from solver.case import CaseError
+from solver.physics.constants import G
+from solver.sph.integrate import INTEGRATED, State
+
+MATCH_KEYS = ("length", "width", "height", "depth", "liquid_name", "rho0", "nu", "amplitude",
+              "period", "ramp_periods", "forcing_phase", "forcing_direction", "motion",
+              "initial_wave")
+
+
+TIME_TOLERANCE = 0.005  # [periods]: how far start_from.time may be from the instant it names
+
+
+class RefineError(CaseError):
+    """A parent or an instant that cannot be refined (exit code 2, nothing written)."""
+
+
+def file_sha256(path):
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        while chunk := fh.read(1 << 22):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def raw_of_case(d):
+    """The raw case (case-file keys) of a resolved case dict (an output's ``case_yaml``): what
+    resolve() turns back into the same case.  A kernel support the parent chose automatically
+    is ``auto`` again, so that the fine resolution decides its own."""
+    from solver.physics.liquids import LIQUIDS
+    lq = LIQUIDS.get(d["liquid_name"])
+    liquid = (d["liquid_name"] if lq and lq["density"] == d["rho0"]
+              and lq["kinematic_viscosity"] == d["nu"] else
+              {"name": d["liquid_name"], "density": d["rho0"], "kinematic_viscosity": d["nu"]})
+    direction = {0.0: "x", 90.0: "y"}.get(float(d.get("forcing_direction", 0.0)),
+                                          d.get("forcing_direction"))
+    model = dict(d["model"])
+    if "set by the user" not in str(d.get("decisions", {}).get("kernel_support", "set by the user")):
+        model["kernel_support"] = "auto"
+    raw = {"name": d["name"], "tank": {"length": d["length"], "width": d["width"],
+                                       "height": d["height"]},
+           "fill_height": d["depth"], "liquid": liquid,
+           "forcing": {"amplitude": d["amplitude"], "period": d["period"],
+                       "ramp_periods": d["ramp_periods"],
+                       "transverse_perturbation": d["transverse_perturbation"],
+                       "perturbation_periods": d["perturbation_periods"],
+                       "realization": d.get("realization", 0), "phase": d.get("forcing_phase", 0.0),
+                       "direction": direction},
+           "resolution": d["resolution"], "end_time": d["end_time"], "model": model,
+           "output": dict(d["output"])}
+    if d.get("initial_wave"):
+        raw["initial_wave"] = d["initial_wave"]
+    if d.get("motion"):
+        m = d["motion"]
+        raw["motion"] = {"file": m["file"], "pivot": m["pivot"],
+                         "interpolation": m["interpolation"]}
+    return raw
+
+
+def _instants(f, period):
+    """[(t, snapshot key, sample index)] of the snapshots that fall on a sample instant."""
+    t = f["timeseries"]["t"][()]
+    eps = 1e-9 * period
+    out = []
+    for key in sorted(f["snapshots"]):
+        ts = float(f["snapshots"][key].attrs["t"])
+        k = int(np.searchsorted(t, ts - eps))
+        if k < len(t) and abs(t[k] - ts) < eps:
+            out.append((ts, key, k))
+    return out
+
+
+def read_parent(path, time, fine=None):
+    """What refinement needs of the parent run ``path`` at ``time`` [s]: {case (dict), pos, vel,
+    pressure, density, mass (or None), series (the samples before the instant), index, works,
+    E_M0, E_M, E_K, E_P, t, step, n_reflections, sha256, resolution}.  RefineError (one line)
+    for a parent that is missing, damaged, partial, of another tank, liquid or forcing than
+    ``fine`` (a resolved Case), not coarser than it, or an instant it does not hold."""
+    import yaml
+    path = os.fspath(path)
+    if not os.path.isfile(path):
+        raise RefineError(f"start_from.run '{path}': not found")
+    try:
+        f = h5py.File(path, "r")
+    except OSError as exc:
+        raise RefineError(f"start_from.run '{path}': not a readable HDF5 file ({exc})") from None
+    with f:
+        try:
+            status = f.attrs["status"]
+            case = yaml.safe_load(f.attrs["case_yaml"])
+            period = float(case["period"])
+            inst = _instants(f, period)
+        except (KeyError, OSError, ValueError, TypeError, yaml.YAMLError) as exc:
+            raise RefineError(f"start_from.run '{path}': not a whole sph-slosh run file "
+                              f"({type(exc).__name__}: {exc})") from None
+        if status != "complete":
+            raise RefineError(f"start_from.run '{path}': status '{status}'; allowed: a complete "
+                              "run (let it finish, or resume it)")
+        held = ", ".join(f"{t:.6g} s ({t / period:.4g} T)" for t, _, _ in inst) or "none"
+        # a time typed to a few digits finds its instant: the nearest within 0.005 T
+        match = sorted((x for x in inst if abs(x[0] - time) <= TIME_TOLERANCE * period),
+                       key=lambda x: abs(x[0] - time))
+        if not match:
+            raise RefineError(f"start_from.time: {time:.6g} s is not an instant '{path}' holds; "
+                              f"allowed: one of its snapshots on a sample instant: {held}")
+        t, key, k = match[0]
+        g = f["snapshots"][key]
+        try:
+            snap = {n: g[n][()] for n in ("position", "velocity", "pressure", "density")}
+            snap["mass"] = g["mass"][()] if "mass" in g else None
+            ts = f["timeseries"]
+            series = {n: ts[n][:k] for n in ts}
+            row = {n: float(ts[n][k]) for n in ts}
+            E_M0 = float(ts["E_M"][0])
+            sha = file_sha256(path)
+        except (KeyError, OSError, ValueError) as exc:
+            raise RefineError(f"start_from.run '{path}': snapshot {key} or its series damaged "
+                              f"({type(exc).__name__}: {exc})") from None
+        probes = {f"probes/{n}": f["probes"][n][:k] for n in f["probes"]} if "probes" in f else {}
+    if fine is not None:
+        _check_match(path, case, fine)
+        if fine.end_time <= t + 1e-9 * period:
+            raise RefineError(f"end_time: {fine.end_time:.6g} s; allowed: after the instant "
+                              f"refined from ({t:.6g} s)")
+    works = {n: row[n] for n in INTEGRATED if n in row}
+    return {"case": case, "pos": snap["position"], "vel": snap["velocity"],
+            "pressure": snap["pressure"], "density": snap["density"], "mass": snap["mass"],
+            "series": dict(series, **probes), "index": k, "works": works, "E_M0": E_M0,
+            "E_M": row["E_M"], "E_K": row["E_K"], "E_P": row["E_P"], "t": t,
+            "step": int(row.get("step", 0)), "n_reflections": int(row.get("n_reflections", 0)),
+            "sha256": sha, "resolution": int(case["resolution"]), "path": os.path.abspath(path)}
+
+
+def _check_match(path, parent, fine):
+    d = fine.to_dict()
+    for k in MATCH_KEYS:
+        a, b = parent.get(k), d.get(k)
+        same = (math.isclose(a, b, rel_tol=1e-12, abs_tol=0.0) if isinstance(a, float)
+                and isinstance(b, float) else a == b)
+        if not same:
+            raise RefineError(f"start_from.run '{path}': its {k} is {a!r}, this case's {b!r}; "
+                              "allowed: a run of the same tank, liquid and tank motion")
+    if int(parent["resolution"]) >= fine.resolution:
+        raise RefineError(f"resolution: {fine.resolution}; allowed: finer than the parent's "
+                          f"N = {parent['resolution']} (start_from.run '{path}')")
+
+
+def parent_masses(parent):
+    """The parent's particle masses: the snapshot's, or (a snapshot written before masses were
+    stored) the hydrostatic lattice's, which a run keeps unchanged (no initial wave)."""
+    if parent["mass"] is not None:
+        return np.asarray(parent["mass"], dtype=np.float64)
+    if parent["case"].get("initial_wave"):
+        raise RefineError(f"start_from.run '{parent['path']}': its snapshots carry no masses and "
+                          "its initial wave changed them; rerun the parent with this version")
+    from solver.case import resolve
+    from solver.sph.initial import hydrostatic_state
+    pc = resolve(raw_of_case(parent["case"]))
+    m = hydrostatic_state(pc)[3]
+    if len(m) != len(parent["pos"]):
+        raise RefineError(f"start_from.run '{parent['path']}': {len(parent['pos'])} particles in "
+                          f"the snapshot, {len(m)} in its lattice")
+    return m
+
+
+def refined_state(case, parent):
+    """(State at the parent's instant on the fine case's lattice, report dict)."""
+    from solver.sph import refine as rf
+    box = (case.length, case.width, case.height)
+    X = np.asarray(parent["pos"], dtype=np.float64)
+    U = np.asarray(parent["vel"], dtype=np.float64)
+    rho_c = np.asarray(parent["density"], dtype=np.float64)
+    m_c = parent_masses(parent)
+    vol_c = m_c / rho_c
+    h_c = float(parent["case"]["h"])
+    fine_vol = case.dx_h * case.dy_h * case.dz
+    cand = rf.candidate_lattice(case.nx, case.ny, case.dx_h, case.dy_h, case.dz, case.height)
+    try:
+        pts, colour, threshold = rf.fill_liquid(X, vol_c, h_c, box, cand, fine_vol)
+    except ValueError as exc:
+        raise RefineError(str(exc)) from None
+    fields = np.column_stack([U, np.asarray(parent["pressure"], dtype=np.float64)])
+    vals, mls_share = rf.interpolate(pts, X, vol_c, fields, h_c, box)
+    rho = case.rho0 + vals[:, 3] / (case.c0 * case.c0)  # the linear EOS, inverted
+    M = float(m_c.sum())
+    mass = rho * fine_vol
+    mass *= M / mass.sum()
+    vel = vals[:, :3].copy()
+    P_c = (m_c[:, None] * U).sum(axis=0)
+    vel += (P_c - (mass[:, None] * vel).sum(axis=0)) / M
+    state = State(np.ascontiguousarray(pts), np.ascontiguousarray(vel), rho, mass,
+                  parent["t"], parent["step"], dict(parent["works"]), parent["n_reflections"])
+    e_k_c, e_p_c = 0.5 * float((m_c * (U * U).sum(axis=1)).sum()), G * float((m_c * X[:, 2]).sum())
+    e_k_f = 0.5 * float((mass * (vel * vel).sum(axis=1)).sum())
+    e_p_f = G * float((mass * pts[:, 2]).sum())
+    report = {"refine_parent_n": len(X), "refine_n": len(pts), "refine_colour_threshold": threshold,
+              "refine_mls_share": mls_share, "refine_mass_coarse": M,
+              "refine_mass_fine": float(mass.sum()),
+              "refine_momentum_error": float(np.abs((mass[:, None] * vel).sum(axis=0) - P_c).max()),
+              "refine_E_K_coarse": e_k_c, "refine_E_K_fine": e_k_f,
+              "refine_E_P_coarse": e_p_c, "refine_E_P_fine": e_p_f,
+              "refine_volume_coarse": float(vol_c.sum()),
+              "refine_volume_fine": float((mass / rho).sum())}
+    return state, report
+
+
+def parent_attrs(parent):
+    return {"parent_path": parent["path"], "parent_sha256": parent["sha256"],
+            "parent_time": parent["t"], "parent_resolution": parent["resolution"],
+            "parent_samples": parent["index"]}

@@ -1,0 +1,248 @@
+"""Refinement of a particle state (docs/model.md, "Refinement of a running flow"): the liquid a
+coarse state occupies, filled with a finer lattice, and the coarse fields interpolated onto it.
+
+1. **Where the liquid is.** The coarse particles' colour function
+   c(x) = sum_j V_j W(|x - x_j|, h_c) (Wendland C2, the coarse smoothing length, V_j = m_j/rho_j)
+   with every particle within the support of a wall mirrored across it (so a wall layer is
+   liquid up to the wall, as the ghost-fluid walls make it for the solver) is about 1 inside
+   the liquid, 1/2 on its surface and 0 outside, splashes and droplets included.
+2. **How many fine particles.** The candidates are the nodes of the fine case's lattice over the
+   whole tank (the same spacings dx_h, dy_h, dz and half-spacing offsets from the walls as the
+   fine case's initial lattice); the n = round(V / V') nodes of largest colour are kept, V the
+   coarse liquid volume sum_j V_j and V' the fine particle volume: the kept set fills the same
+   volume, its boundary is an iso-surface of c (at about 1/2), and no threshold is tuned.
+3. **The fields.** Velocity and pressure at every kept node by a first-order moving-least-squares
+   fit over the coarse neighbours (weights V_j W_j; exact for linear fields, such as the
+   hydrostatic pressure and a rigid translation), falling back to the Shepard average where the
+   fit is ill-conditioned (fewer than about four neighbours around a splash).
+Mass and momentum are made exact by the caller (solver.runtime.refine).
+"""
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from solver.sph.kernels import wendland_alpha
+
+MLS_MIN_PIVOT = 1e-3  # smallest Cholesky pivot of the MLS moment matrix (against its largest
+# diagonal entry) for which the fit is used; below it, the Shepard average
+
+
+@nb.njit(cache=True)
+def _cells(pos, lo, cell, dims):
+    """Counting sort of ``pos`` into cells of size ``cell`` from ``lo``: (start, order)."""
+    n = pos.shape[0]
+    ncell = dims[0] * dims[1] * dims[2]
+    key = np.empty(n, np.int64)
+    for i in range(n):
+        c = np.empty(3, np.int64)
+        for d in range(3):
+            k = int((pos[i, d] - lo[d]) / cell)
+            c[d] = min(max(k, 0), dims[d] - 1)
+        key[i] = (c[0] * dims[1] + c[1]) * dims[2] + c[2]
+    start = np.zeros(ncell + 1, np.int64)
+    for i in range(n):
+        start[key[i] + 1] += 1
+    for c in range(ncell):
+        start[c + 1] += start[c]
+    fill = start[:-1].copy()
+    order = np.empty(n, np.int64)
+    for i in range(n):
+        order[fill[key[i]]] = i
+        fill[key[i]] += 1
+    return start, order
+
+
+@nb.njit(cache=True, parallel=True)
+def _colour(points, src, vol, lo, cell, dims, start, order, h, alpha):
+    out = np.zeros(points.shape[0])
+    two_h2 = (2.0 * h) ** 2
+    for i in nb.prange(points.shape[0]):
+        ci = np.empty(3, np.int64)
+        for d in range(3):
+            ci[d] = min(max(int((points[i, d] - lo[d]) / cell), 0), dims[d] - 1)
+        s = 0.0
+        for a in range(max(ci[0] - 1, 0), min(ci[0] + 2, dims[0])):
+            for b in range(max(ci[1] - 1, 0), min(ci[1] + 2, dims[1])):
+                for c in range(max(ci[2] - 1, 0), min(ci[2] + 2, dims[2])):
+                    k = (a * dims[1] + b) * dims[2] + c
+                    for m in range(start[k], start[k + 1]):
+                        j = order[m]
+                        r2 = 0.0
+                        for d in range(3):
+                            r2 += (points[i, d] - src[j, d]) ** 2
+                        if r2 < two_h2:
+                            q = math.sqrt(r2) / h
+                            s += vol[j] * alpha * (1.0 - 0.5 * q) ** 4 * (2.0 * q + 1.0)
+        out[i] = s
+    return out
+
+
+@nb.njit(cache=True)
+def _cholesky_solve(A, B, min_pivot):
+    """Solve A X = B in place (B becomes X) for a symmetric 4x4 A by Cholesky; False (B
+    unusable) when a pivot falls below ``min_pivot`` times the largest diagonal entry (an
+    ill-conditioned moment matrix: too few or coplanar neighbours)."""
+    n, k = A.shape[0], B.shape[1]
+    scale = 0.0
+    for e in range(n):
+        scale = max(scale, A[e, e])
+    if scale <= 0.0:
+        return False
+    Lm = np.zeros((n, n))
+    for e in range(n):
+        for f in range(e + 1):
+            s = A[e, f]
+            for g in range(f):
+                s -= Lm[e, g] * Lm[f, g]
+            if e == f:
+                if s <= min_pivot * scale:
+                    return False
+                Lm[e, e] = math.sqrt(s)
+            else:
+                Lm[e, f] = s / Lm[f, f]
+    for f in range(k):  # forward, then backward substitution, column by column
+        for e in range(n):
+            s = B[e, f]
+            for g in range(e):
+                s -= Lm[e, g] * B[g, f]
+            B[e, f] = s / Lm[e, e]
+        for e in range(n - 1, -1, -1):
+            s = B[e, f]
+            for g in range(e + 1, n):
+                s -= Lm[g, e] * B[g, f]
+            B[e, f] = s / Lm[e, e]
+    return True
+
+
+@nb.njit(cache=True, parallel=True)
+def _mls(points, src, vol, fields, lo, cell, dims, start, order, h, alpha, min_pivot):
+    """First-order MLS values of ``fields`` (n_src, k) at ``points``; returns (values, used_mls)."""
+    n, k = points.shape[0], fields.shape[1]
+    out = np.zeros((n, k))
+    used = np.zeros(n, np.bool_)
+    two_h2 = (2.0 * h) ** 2
+    for i in nb.prange(n):
+        ci = np.empty(3, np.int64)
+        for d in range(3):
+            ci[d] = min(max(int((points[i, d] - lo[d]) / cell), 0), dims[d] - 1)
+        A = np.zeros((4, 4))
+        B = np.zeros((4, k))
+        wsum = 0.0
+        shep = np.zeros(k)
+        best_r2, best_j = 1e300, -1
+        for a in range(max(ci[0] - 1, 0), min(ci[0] + 2, dims[0])):
+            for b in range(max(ci[1] - 1, 0), min(ci[1] + 2, dims[1])):
+                for c in range(max(ci[2] - 1, 0), min(ci[2] + 2, dims[2])):
+                    kc = (a * dims[1] + b) * dims[2] + c
+                    for m in range(start[kc], start[kc + 1]):
+                        j = order[m]
+                        dv = np.empty(4)
+                        dv[0] = 1.0
+                        r2 = 0.0
+                        for d in range(3):
+                            dv[d + 1] = (src[j, d] - points[i, d]) / h
+                            r2 += (src[j, d] - points[i, d]) ** 2
+                        if r2 < best_r2:
+                            best_r2, best_j = r2, j
+                        if r2 >= two_h2:
+                            continue
+                        q = math.sqrt(r2) / h
+                        w = vol[j] * alpha * (1.0 - 0.5 * q) ** 4 * (2.0 * q + 1.0)
+                        wsum += w
+                        for e in range(4):
+                            for f in range(4):
+                                A[e, f] += w * dv[e] * dv[f]
+                            for f in range(k):
+                                B[e, f] += w * dv[e] * fields[j, f]
+                        for f in range(k):
+                            shep[f] += w * fields[j, f]
+        if wsum > 0.0:
+            if _cholesky_solve(A, B, min_pivot):  # B holds the solution now
+                for f in range(k):
+                    out[i, f] = B[0, f]
+                used[i] = True
+            else:
+                for f in range(k):
+                    out[i, f] = shep[f] / wsum
+        elif best_j >= 0:  # no neighbour within the support: the nearest coarse value
+            for f in range(k):
+                out[i, f] = fields[best_j, f]
+    return out, used
+
+
+def _grid(src, h, box):
+    cell = 2.0 * h
+    lo = np.array([-cell, -cell, -cell])
+    hi = np.asarray(box, dtype=float) + cell
+    dims = np.maximum(np.ceil((hi - lo) / cell).astype(np.int64), 1)
+    start, order = _cells(np.ascontiguousarray(src, dtype=np.float64), lo, cell, dims)
+    return lo, cell, dims, start, order
+
+
+def mirrored(pos, vol, box, reach):
+    """``pos``/``vol`` with the images of the particles within ``reach`` of each wall of the box
+    (and of its edges and corners), mirrored across it: the liquid seen through the walls."""
+    images = [pos]
+    vols = [vol]
+    L = np.asarray(box, dtype=float)
+    for sx in (-1, 0, 1):
+        for sy in (-1, 0, 1):
+            for sz in (-1, 0, 1):
+                if sx == sy == sz == 0:
+                    continue
+                p = pos.copy()
+                keep = np.ones(len(pos), bool)
+                for d, s in enumerate((sx, sy, sz)):
+                    if s == -1:
+                        keep &= pos[:, d] < reach
+                        p[:, d] = -pos[:, d]
+                    elif s == 1:
+                        keep &= pos[:, d] > L[d] - reach
+                        p[:, d] = 2.0 * L[d] - pos[:, d]
+                images.append(p[keep])
+                vols.append(vol[keep])
+    return np.concatenate(images), np.concatenate(vols)
+
+
+def candidate_lattice(nx, ny, dx_h, dy_h, dz, height):
+    """The fine case's lattice nodes over the whole tank height (the initial lattice's spacings
+    and half-spacing offsets, continued up to the roof)."""
+    nz = int(math.floor(height / dz + 1e-9))
+    xs = (np.arange(nx) + 0.5) * dx_h
+    ys = (np.arange(ny) + 0.5) * dy_h
+    zs = (np.arange(nz) + 0.5) * dz
+    X, Y, Z = np.meshgrid(xs, ys, zs, indexing="ij")
+    return np.ascontiguousarray(np.stack([X.ravel(), Y.ravel(), Z.ravel()], axis=1))
+
+
+def fill_liquid(pos, vol, h, box, candidates, fine_volume):
+    """(kept fine nodes, their colour, colour threshold): the round(sum vol / fine_volume)
+    candidates of largest colour (ties broken by the lattice order, so the result is
+    deterministic)."""
+    pos = np.ascontiguousarray(pos, dtype=np.float64)
+    vol = np.asarray(vol, dtype=np.float64)
+    src, svol = mirrored(pos, vol, box, 2.0 * h)
+    lo, cell, dims, start, order = _grid(src, h, box)
+    c = _colour(candidates, src, svol, lo, cell, dims, start, order, h, wendland_alpha(h))
+    n = int(round(vol.sum() / fine_volume))
+    if not 0 < n <= len(candidates):
+        raise ValueError(f"refinement: the coarse liquid's volume {vol.sum():.4g} m^3 gives "
+                         f"{n} fine particles of {fine_volume:.3g} m^3 for {len(candidates)} "
+                         "lattice nodes in the tank")
+    keep = np.sort(np.argsort(-c, kind="stable")[:n])
+    return candidates[keep], c[keep], float(np.sort(c)[::-1][n - 1])
+
+
+def interpolate(points, pos, vol, fields, h, box):
+    """First-order MLS values of ``fields`` (n_coarse, k) of the coarse particles at ``points``;
+    returns (values (n, k), share of the points where the MLS fit was used)."""
+    pos = np.ascontiguousarray(pos, dtype=np.float64)
+    lo, cell, dims, start, order = _grid(pos, h, box)
+    vals, used = _mls(np.ascontiguousarray(points, dtype=np.float64), pos,
+                      np.asarray(vol, dtype=np.float64),
+                      np.ascontiguousarray(fields, dtype=np.float64), lo, cell, dims, start, order,
+                      h, wendland_alpha(h), MLS_MIN_PIVOT)
+    return vals, float(used.mean()) if len(used) else 1.0
