@@ -296,7 +296,7 @@ def _run(args, case, threads, lock, wait=None):
         result = run_case(case, out_path=args.output, progress=not args.quiet,
                           restart=args.restart, stop=stop, threads=threads,
                           settle_cache=settle_cache)
-    except (ResumeError, BackendUnavailable) as exc:  # (nothing written yet for either)
+    except (ResumeError, BackendUnavailable, CaseError) as exc:  # (nothing written yet)
         return _error(str(exc))
     except MemoryError as exc:
         need = memory_mb(case)

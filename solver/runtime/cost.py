@@ -237,7 +237,10 @@ def step_counts(case):
     dt_visc = d.dt_viscous(case.nu)
     dt = min(dt_ac, dt_visc)
     sample = case.output["sample_every_periods"] * case.period
-    whole, rest = divmod(case.end_time, sample)
+    span = case.end_time
+    if getattr(case, "start_from", None) is not None:  # a refined start: no settling, and only
+        settle, span = 0, case.end_time - case.start_from["time"]  # from the parent's instant on
+    whole, rest = divmod(span, sample)
     if rest < 1e-9 * case.period:
         rest = 0.0
     steps = int(whole) * math.ceil(sample / dt - 1e-9) + (math.ceil(rest / dt - 1e-9) if rest else 0)

@@ -53,7 +53,12 @@ def _info_case_lines(case, disc, ghosts, est):
     dt = min(dt_ac, dt_visc)
     n_snaps = snapshot_count(case)
     cadence = snapshot_cadence(case)
-    return [
+    sf = case.start_from
+    start = ([f"start from     {sf['run']} at t = {sf['time']:.6g} s ({sf['time'] / case.period:.4g} T), "
+              f"refined to N = {case.resolution} (the parent's liquid on this lattice, about "
+              f"{case.n_fluid} particles; no settling; the estimates cover the run from there)"]
+             if sf else [])
+    return start + [
         f"case           {case.name}: {case.liquid_name} (rho0 = {case.rho0} kg/m^3, nu = {case.nu:.4g} m^2/s)",
         f"tank           L x W x D = {case.length} x {case.width} x {case.height} m, fill H = {case.depth} m",
         f"resolution     N = H/dz = {case.resolution}: lattice {case.nx} x {case.ny} x {case.nz} = "

@@ -1,0 +1,215 @@
+"""Refinement of a running flow (``sph-slosh refine``, case key ``start_from``): the interpolation
+is exact where it must be, the refined state holds the parent's mass and momentum exactly, the
+refined run continues the parent's series and energy budget, resumes bitwise, and bad parents or
+instants are refused in one line.  Tiny cases (a small tank, N = 5 -> 8)."""
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import h5py
+import numpy as np
+import pytest
+import yaml
+from conftest import assert_same_outputs, make_raw, quiet_env, run_cmd
+
+RAW = make_raw(resolution=5, duration_periods=3, forcing={"amplitude": 0.006, "ramp_periods": 1},
+               output={"sample_every_periods": 0.05, "snapshot_every_periods": 0.5})
+
+
+def _cli(*args, timeout=600):
+    return subprocess.run([sys.executable, "-m", "solver", *map(str, args)], capture_output=True,
+                          text=True, timeout=timeout, env=quiet_env())
+
+
+@pytest.fixture(scope="module")
+def parent(tmp_path_factory):
+    d = tmp_path_factory.mktemp("refine")
+    case = d / "parent.yaml"
+    case.write_text(yaml.safe_dump(RAW))
+    out = d / "parent.h5"
+    r = subprocess.run(run_cmd(case, out), capture_output=True, text=True, timeout=600,
+                       env=quiet_env())
+    assert r.returncode == 0, r.stderr
+    with h5py.File(out, "r") as f:
+        period = yaml.safe_load(f.attrs["case_yaml"])["period"]
+    return out, period
+
+
+def _refine(parent, out, at_periods, *extra, end_periods=2.0):
+    path, period = parent
+    return _cli("refine", path, "--resolution", 8, "--at", at_periods * period, "-o", out,
+                "--threads", 1, "--quiet", "--set", f"end_time={end_periods * period}", *extra)
+
+
+# --- the interpolation and the fill, without a run ---------------------------------------------
+
+def test_mls_is_exact_for_linear_fields_and_the_fill_keeps_the_volume():
+    from solver.sph import refine as rf
+    dx, n = 0.05, 20
+    xs = (np.arange(n) + 0.5) * dx
+    X, Y, Z = np.meshgrid(xs, xs, xs[:10], indexing="ij")
+    pos = np.stack([X.ravel(), Y.ravel(), Z.ravel()], axis=1)
+    vol = np.full(len(pos), dx ** 3)
+    box, h = (1.0, 1.0, 1.0), 1.65 * dx
+    fine = 1.0 / 30
+    cand = rf.candidate_lattice(30, 30, fine, fine, fine, 1.0)
+    pts, colour, threshold = rf.fill_liquid(pos, vol, h, box, cand, fine ** 3)
+    assert len(pts) == round(vol.sum() / fine ** 3) == 30 * 30 * 15
+    assert pts[:, 2].max() < 0.5 < pts[:, 2].max() + fine  # exactly the layers below the surface
+    assert 0.3 < threshold < 0.7
+    fields = np.column_stack([1.0 + 2.0 * pos[:, 0] - pos[:, 2], 3.0 * pos[:, 1], 0.0 * pos[:, 0]])
+    vals, share = rf.interpolate(pts, pos, vol, fields, h, box)
+    assert share == 1.0
+    assert np.abs(vals[:, 0] - (1.0 + 2.0 * pts[:, 0] - pts[:, 2])).max() < 1e-12
+    assert np.abs(vals[:, 1] - 3.0 * pts[:, 1]).max() < 1e-12
+    assert np.abs(vals[:, 2]).max() == 0.0
+
+
+def test_the_refined_state_holds_mass_and_momentum_exactly(parent):
+    from solver.case import resolve
+    from solver.runtime.refine import raw_of_case, read_parent, refined_state
+    path, period = parent
+    with h5py.File(path, "r") as f:
+        raw = raw_of_case(yaml.safe_load(f.attrs["case_yaml"]))
+    raw["resolution"] = 8
+    raw["start_from"] = {"run": str(path), "time": 1.5 * period}
+    case = resolve(raw)
+    par = read_parent(path, 1.5 * period, case)
+    state, rep = refined_state(case, par)
+    from solver.runtime.refine import parent_masses
+    m = parent_masses(par)
+    assert abs(state.mass.sum() - m.sum()) <= 1e-12 * m.sum()
+    p_c = (m[:, None] * par["vel"]).sum(axis=0)
+    assert np.abs((state.mass[:, None] * state.vel).sum(axis=0) - p_c).max() <= 1e-12 * m.sum()
+    assert len(state.pos) == rep["refine_n"] and rep["refine_parent_n"] == len(m)
+    assert abs(rep["refine_volume_fine"] / rep["refine_volume_coarse"] - 1.0) < 0.01
+    assert 0.7 < rep["refine_E_K_fine"] / rep["refine_E_K_coarse"] < 1.1  # smoothed, not made
+    assert state.t == par["t"] and state.works["W_NF"] == par["works"]["W_NF"]
+
+
+# --- the refined run ------------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def refined(parent, tmp_path_factory):
+    out = tmp_path_factory.mktemp("refined") / "r.h5"
+    r = _refine(parent, out, 1.5)
+    assert r.returncode == 0, r.stderr
+    assert "refined from" in r.stderr
+    return out
+
+
+def test_the_refined_run_continues_the_parents_series_and_budget(parent, refined):
+    from solver.runtime.refine import file_sha256
+    path, period = parent
+    with h5py.File(path, "r") as fp, h5py.File(refined, "r") as fr:
+        assert fr.attrs["status"] == "complete"
+        assert fr.attrs["parent_sha256"] == file_sha256(path)
+        assert fr.attrs["parent_resolution"] == 5
+        assert abs(fr.attrs["parent_time"] - 1.5 * period) < 1e-9
+        k = int(fr.attrs["parent_samples"])
+        tp, tr = fp["timeseries/t"][()], fr["timeseries/t"][()]
+        assert np.all(np.diff(tr) > 0) and abs(tr[-1] - 2.0 * period) < 1e-9
+        for name in ("t", "E_K", "W_NF", "E_diss", "F_x"):  # the parent's samples, bitwise
+            assert np.array_equal(fp["timeseries"][name][:k], fr["timeseries"][name][:k]), name
+        # the works carry on at the instant: the refined run's first sample is the parent's
+        for name in ("W_NF", "E_diss", "E_V", "E_N"):
+            assert fr["timeseries"][name][k] == fp["timeseries"][name][k], name
+        # the budget closes from t = 0 as well as the parent's does (E_diss against W_NF - dE_M)
+        def closure(f):
+            ts = f["timeseries"]
+            return abs(ts["E_diss_balance"][-1] - ts["E_diss"][-1]) / max(ts["E_diss"][-1], 1e-12)
+        assert closure(fr) < max(0.02, 3 * closure(fp))
+        first = sorted(fr["snapshots"])[0]
+        assert abs(fr["snapshots"][first].attrs["t"] - 1.5 * period) < 1e-9
+        assert fr["snapshots"][first]["mass"].shape[0] == fr.attrs["refine_n"]
+        assert fr.attrs["refine_mass_fine"] == pytest.approx(fr.attrs["refine_mass_coarse"],
+                                                             rel=1e-12)
+
+
+def test_a_stopped_refined_run_resumes_bitwise(parent, refined, tmp_path):
+    path, period = parent
+    out = tmp_path / "r.h5"
+    cmd = [sys.executable, "-m", "solver", "refine", str(path), "--resolution", "8", "--at",
+           str(1.5 * period), "-o", str(out), "--threads", "1", "--quiet", "--set",
+           f"end_time={2.0 * period}", "--set", "output.checkpoint_every_seconds=0.3"]
+    p = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True, env=quiet_env())
+    t0 = time.time()
+    while not os.path.exists(str(out) + ".ckpt"):
+        assert p.poll() is None and time.time() - t0 < 300
+        time.sleep(0.02)
+    p.send_signal(signal.SIGTERM)
+    p.communicate(timeout=120)
+    assert p.returncode == 143
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=quiet_env())
+    assert r.returncode == 0 and "resuming from the checkpoint" in r.stderr, r.stderr
+    # (the checkpoint cadence is not part of the solution: the same series, bitwise)
+    assert_same_outputs(out, refined, attrs=("steps", "parent_sha256", "refine_n"))
+
+
+# --- what is refused -------------------------------------------------------------------------------
+
+def test_bad_refinements_are_one_line_and_write_nothing(parent, tmp_path):
+    path, period = parent
+    cases = [
+        (("refine", path, "--resolution", 5, "--at", 1.5 * period), "finer than"),
+        (("refine", path, "--resolution", 8, "--at", 1.23 * period), "allowed: one of its snapshots"),
+        (("refine", path, "--resolution", 8, "--at", 1.5 * period, "--set", "liquid=glycerin"),
+         "same tank, liquid"),
+        (("refine", path, "--resolution", 8, "--at", 1.5 * period, "--set",
+          "tank.width=0.31"), "same tank"),
+        (("refine", tmp_path / "missing.h5", "--resolution", 8, "--at", 1.0), "not found"),
+    ]
+    for args, expect in cases:
+        r = _cli(*args, "-o", tmp_path / "x.h5")
+        errors = [ln for ln in r.stderr.splitlines() if ln.startswith("sph-slosh: error")]
+        assert r.returncode == 2 and len(errors) == 1 and expect in errors[0], r.stderr
+        assert "Traceback" not in r.stderr
+    assert sorted(os.listdir(tmp_path)) == []
+    import shutil
+    partial = tmp_path / "partial.h5"
+    shutil.copy(path, partial)
+    with h5py.File(partial, "r+") as f:
+        f.attrs["status"] = "running"
+    r = _cli("refine", partial, "--resolution", 8, "--at", 1.5 * period, "-o", tmp_path / "x.h5")
+    assert r.returncode == 2 and "allowed: a complete run" in r.stderr
+    assert not (tmp_path / "x.h5").exists()
+
+
+def test_a_parent_that_changed_under_a_stopped_refined_run_is_refused(parent, tmp_path):
+    import shutil
+    src, period = parent
+    path = tmp_path / "parent.h5"
+    shutil.copy(src, path)
+    out = tmp_path / "r.h5"
+    cmd = ["refine", path, "--resolution", 8, "--at", 1.5 * period, "-o", out, "--threads", 1,
+           "--quiet", "--set", f"end_time={2.0 * period}",
+           "--set", "output.checkpoint_every_seconds=0.3"]
+    p = subprocess.Popen([sys.executable, "-m", "solver", *map(str, cmd)], stderr=subprocess.PIPE,
+                         text=True, env=quiet_env())
+    t0 = time.time()
+    while not os.path.exists(str(out) + ".ckpt"):
+        assert p.poll() is None and time.time() - t0 < 300
+        time.sleep(0.02)
+    p.send_signal(signal.SIGTERM)
+    p.communicate(timeout=120)
+    with h5py.File(path, "r+") as f:
+        f.attrs["note"] = "edited"
+    r = _cli(*cmd)
+    assert r.returncode == 2 and "changed or gone" in r.stderr, r.stderr
+
+
+def test_a_case_file_with_start_from_runs_like_refine_and_info_estimates_it(parent, refined,
+                                                                           tmp_path):
+    path, period = parent
+    raw = dict(RAW, resolution=8, start_from={"run": os.path.relpath(path, tmp_path),
+                                              "time": 1.5 * period})
+    raw.pop("duration_periods")
+    raw["end_time"] = 2.0 * period
+    case = tmp_path / "fine.yaml"
+    case.write_text(yaml.safe_dump(raw))
+    r = _cli("info", case)
+    assert r.returncode == 0 and "start from" in r.stdout and "settling 0 s" in r.stdout
+    r = _cli("info", case, "--set", f"start_from.time={1.23 * period}")
+    assert r.returncode == 2 and "not an instant" in r.stderr
