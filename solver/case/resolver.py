@@ -98,6 +98,9 @@ def _initial_wave(wave, H):
     return {"mode": [int(mode[0]), int(mode[1])], "amplitude": float(a)}
 
 
+REFINE_METHODS = ("lattice", "split")  # docs/model.md, "Refinement of a running flow"
+
+
 def _start_from(raw, end_time):
     """``start_from: {run: PATH, time: SECONDS}``: the run starts from that run's state at that
     instant, refined to this case's resolution (solver.runtime.refine checks the run itself)."""
@@ -106,7 +109,7 @@ def _start_from(raw, end_time):
         return None
     if not isinstance(sf, dict):
         fail("start_from", sf, "allowed: a mapping {run: PATH, time: SECONDS}")
-    check_mapping("start_from", sf, ("run", "time"))
+    check_mapping("start_from", sf, ("run", "time", "method"))
     for k in ("run", "time"):
         if k not in sf:
             raise CaseError(f"case key 'start_from.{k}': missing (required)")
@@ -115,7 +118,13 @@ def _start_from(raw, end_time):
     t = check_value("start_from.time", sf["time"], "number", ">=0")
     if t >= end_time:
         fail("start_from.time", t, f"allowed: before the end of the run ({end_time:.6g} s)")
-    return {"run": os.path.abspath(sf["run"]), "time": float(t)}
+    method = sf.get("method", "lattice")
+    if method not in REFINE_METHODS:
+        fail("start_from.method", method, "allowed: " + ", ".join(REFINE_METHODS))
+    out = {"run": os.path.abspath(sf["run"]), "time": float(t)}
+    if method != "lattice":  # (the default is not written: the case hash stays as it was)
+        out["method"] = method
+    return out
 
 
 def _motion(raw, forcing, tank, end_time):

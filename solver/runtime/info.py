@@ -12,7 +12,7 @@ def estimated_output_bytes(case):
     from solver.runtime.schedule import sample_count, snapshot_count
     n = case.n_fluid
     series = 80 * 8 * sample_count(case)
-    return int(3 * series + snapshot_count(case) * n * 11 * 8 + 2 * n * 11 * 8 + 1e6)
+    return int(3 * series + snapshot_count(case) * n * 10 * 8 + 2 * n * 11 * 8 + 1e6)
 
 
 def info_text(case, threads=1, jobs=1):
@@ -83,7 +83,7 @@ def _info_case_lines(case, disc, ghosts, est):
         f"= {case.stokes_layer / case.dx:.3f} dx",
         f"snapshots      {'<= ' if n_snaps > 1 else ''}{n_snaps} ("
         + (f"every {cadence / case.period:.4g} T, " if cadence else "")
-        + f"the final state included), {n_snaps * case.n_fluid * 88 / 1e6:.3g} MB; "
+        + f"the final state included), {n_snaps * case.n_fluid * 80 / 1e6:.3g} MB; "
         f"{sample_count(case)} samples; output + checkpoints ~{estimated_output_bytes(case) / 1e6:.3g} MB",
     ]
 

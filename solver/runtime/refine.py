@@ -164,6 +164,10 @@ def _check_match(path, parent, fine):
     if int(parent["resolution"]) >= fine.resolution:
         raise RefineError(f"resolution: {fine.resolution}; allowed: finer than the parent's "
                           f"N = {parent['resolution']} (start_from.run '{path}')")
+    if fine.start_from and fine.start_from.get("method") == "split" \
+            and fine.resolution % int(parent["resolution"]):
+        raise RefineError(f"start_from.method: split needs a resolution that is a multiple of "
+                          f"the parent's N = {parent['resolution']} (got {fine.resolution})")
 
 
 def parent_masses(parent):
@@ -195,17 +199,29 @@ def refined_state(case, parent):
     vol_c = m_c / rho_c
     h_c = float(parent["case"]["h"])
     fine_vol = case.dx_h * case.dy_h * case.dz
-    cand = rf.candidate_lattice(case.nx, case.ny, case.dx_h, case.dy_h, case.dz, case.height)
-    try:
-        pts, colour, threshold = rf.fill_liquid(X, vol_c, h_c, box, cand, fine_vol)
-    except ValueError as exc:
-        raise RefineError(str(exc)) from None
+    method = case.start_from.get("method", "lattice")
+    M = float(m_c.sum())
+    if method == "split":
+        k = case.resolution // int(parent["resolution"])
+        pc = parent["case"]
+        pts, owner = rf.split_children(X, k, (pc["dx_h"], pc["dy_h"], pc["dz"]), box,
+                                       (case.dx_h, case.dy_h, case.dz))
+        threshold = float("nan")
+    else:
+        cand = rf.candidate_lattice(case.nx, case.ny, case.dx_h, case.dy_h, case.dz,
+                                    case.height)
+        try:
+            pts, colour, threshold = rf.fill_liquid(X, vol_c, h_c, box, cand, fine_vol)
+        except ValueError as exc:
+            raise RefineError(str(exc)) from None
     fields = np.column_stack([U, np.asarray(parent["pressure"], dtype=np.float64)])
     vals, mls_share = rf.interpolate(pts, X, vol_c, fields, h_c, box)
     rho = case.rho0 + vals[:, 3] / (case.c0 * case.c0)  # the linear EOS, inverted
-    M = float(m_c.sum())
-    mass = rho * fine_vol
-    mass *= M / mass.sum()
+    if method == "split":  # each child carries 1/k^3 of its parent's mass
+        mass = m_c[owner] / k ** 3
+    else:
+        mass = rho * fine_vol
+        mass *= M / mass.sum()
     vel = vals[:, :3].copy()
     P_c = (m_c[:, None] * U).sum(axis=0)
     vel += (P_c - (mass[:, None] * vel).sum(axis=0)) / M
@@ -214,7 +230,7 @@ def refined_state(case, parent):
     e_k_c, e_p_c = 0.5 * float((m_c * (U * U).sum(axis=1)).sum()), G * float((m_c * X[:, 2]).sum())
     e_k_f = 0.5 * float((mass * (vel * vel).sum(axis=1)).sum())
     e_p_f = G * float((mass * pts[:, 2]).sum())
-    report = {"refine_parent_n": len(X), "refine_n": len(pts), "refine_colour_threshold": threshold,
+    report = {"refine_method": method, "refine_parent_n": len(X), "refine_n": len(pts), "refine_colour_threshold": threshold,
               "refine_mls_share": mls_share, "refine_mass_coarse": M,
               "refine_mass_fine": float(mass.sum()),
               "refine_momentum_error": float(np.abs((mass[:, None] * vel).sum(axis=0) - P_c).max()),

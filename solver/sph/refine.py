@@ -236,6 +236,19 @@ def fill_liquid(pos, vol, h, box, candidates, fine_volume):
     return candidates[keep], c[keep], float(np.sort(c)[::-1][n - 1])
 
 
+def split_children(pos, k, spacing, box, fine_spacing):
+    """(children positions, parent index) of splitting every particle into k^3 children on a
+    k x k x k sub-lattice of the coarse spacings ``spacing`` (dx_h, dy_h, dz) around it, kept
+    half a fine spacing inside the walls (the option start_from.method: split)."""
+    off = ((np.arange(k) + 0.5) / k - 0.5)
+    O = np.stack(np.meshgrid(off, off, off, indexing="ij"), axis=-1).reshape(-1, 3)
+    O = O * np.asarray(spacing, dtype=float)
+    kids = (pos[:, None, :] + O[None, :, :]).reshape(-1, 3)
+    lo = 0.5 * np.asarray(fine_spacing, dtype=float)
+    kids = np.clip(kids, lo, np.asarray(box, dtype=float) - lo)
+    return np.ascontiguousarray(kids), np.repeat(np.arange(len(pos)), k ** 3)
+
+
 def interpolate(points, pos, vol, fields, h, box):
     """First-order MLS values of ``fields`` (n_coarse, k) of the coarse particles at ``points``;
     returns (values (n, k), share of the points where the MLS fit was used)."""
