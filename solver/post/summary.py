@@ -156,6 +156,11 @@ def run_columns(attrs, case):
         "kernel_support": float((case.get("model") or {}).get("kernel_support", math.nan)),
         "period_error_expected": float(case.get("period_error_expected", math.nan)),
         "sigma_ratio_numerical": float(case.get("sigma_ratio_numerical", math.nan)),
+        # a refined run (sph-slosh refine, start_from): from which N, at which instant, which file
+        "refined_from_N": float(attrs.get("parent_resolution", math.nan)),
+        "refined_at_T": (float(attrs["parent_time"]) / float(case["period"])
+                         if "parent_time" in attrs else math.nan),
+        "parent_run": os.path.basename(str(attrs.get("parent_path", ""))),
     }
 
 
