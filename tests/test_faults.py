@@ -3,7 +3,7 @@ checkpoint or partial file, memory the machine does not have, files that are not
 signals.  Every test runs tiny cases through the command line (docs/output.md, "Reliability").
 
 Resumed runs are compared BITWISE with an uninterrupted run of the same command (see
-test_resilience.py for why that holds, and why the kernels are loaded from the cache first).
+test_resilience.py for why that holds).
 """
 import os
 import resource

@@ -3,8 +3,8 @@
 Resumed runs are compared with an uninterrupted run of the same command and thread count
 BITWISE: every pair loop is a gather loop with a fixed order, the reductions split the same way
 for the same thread count, and the checkpoint restores the neighbour list exactly (it is a
-function of the saved reference positions) - provided both runs execute the same compiled code
-(see the ``reference`` fixture: freshly compiled and cache-loaded kernels may differ at round-off).
+function of the saved reference positions), and every run executes the same compiled code (the
+fast-math kernels always run as loaded from numba's cache: tests/test_compile_cache.py).
 """
 import os
 import random
@@ -31,10 +31,8 @@ def reference(tmp_path_factory):
     d = tmp_path_factory.mktemp("ref")
     case = d / "case.yaml"
     case.write_text(yaml.safe_dump(RAW))
-    # Warm numba's cache first: kernels compiled in this process and the same kernels loaded from
-    # the cache can differ in the last bits (parallel code is optimised differently when loaded,
-    # numba/numba#10617 on GitHub; measured here: 5e-15 of E_K after one period).  Every run compared
-    # below then loads the same cached code, as a resumed run normally does.
+    # Warm numba's cache first, so that the runs below time their checkpoints without compiling
+    # (compiled or loaded, the kernels give the same bits: tests/test_compile_cache.py).
     warm = d / "warm.yaml"
     warm.write_text(yaml.safe_dump(dict(RAW, duration_periods=0.1)))
     r = subprocess.run(_cmd(warm, d / "warm.h5"), capture_output=True, text=True, timeout=600,

@@ -22,6 +22,7 @@ import math
 import numba as nb
 import numpy as np
 
+from solver.sph.fromcache import run_from_cache
 from solver.sph.kernels import wendland_constants, wendland_pair
 from solver.sph.rowread import pair_at
 
@@ -253,6 +254,7 @@ def loop_a_row(i, start, end, idx, jd, kc, w_dx, les_coef, delta_coef, delta_con
         nu_delta[i] = delta_const if delta_const > 0.0 else min(delta_coef * nd, nu_delta_cap)
 
 
+@run_from_cache  # fast-math: run as cached, never as compiled here (fromcache.py)
 @nb.njit(cache=True, parallel=True, fastmath=True)
 def loop_a_gradients(nf, start, end, idx, jd, kc, w_dx,
                      les_coef, delta_coef, delta_const, nu_delta_cap, shift_coef,
@@ -294,6 +296,7 @@ def vicinity_row(p, nf, start, end, idx, jd, kc, lam, parent, near):
                 near[j if j < nf else parent[j - nf]] = True
 
 
+@run_from_cache  # fast-math: run as cached, never as compiled here (fromcache.py)
 @nb.njit(cache=True, parallel=True, fastmath=True)
 def mark_surface_vicinity(nf, start, end, idx, jd, kc, lam, parent, near):
     """near[i] = True for every fluid i within 2h of a particle with lambda <= 0.75 (the
@@ -371,6 +374,7 @@ def shifting_row(i, start, end, idx, jd, kc, lam, lmat, normal, shift_raw, n_nei
     shift[i, 2] = sz
 
 
+@run_from_cache  # fast-math: run as cached, never as compiled here (fromcache.py)
 @nb.njit(cache=True, parallel=True, fastmath=True)
 def loop_a2_shifting(nf, start, end, idx, jd, kc, lam, lmat, normal, shift_raw, n_neigh, u_cap,
                      vicinity, near_surface, lambda_normal, enabled, shift):
@@ -508,6 +512,7 @@ def loop_b_row(i, start, gstart, end, idx, jd, kc, mu, rho_off, body, drho_dt, a
     pow_wall[i] = gh[10]
 
 
+@run_from_cache  # fast-math: run as cached, never as compiled here (fromcache.py)
 @nb.njit(cache=True, parallel=True, fastmath=True)
 def loop_b_rates(nf, start, gstart, end, idx, jd, kc, mu, rho_off, body, drho_dt, acc, wall_acc, pow_visc,
                  pow_turb, pow_diff, pow_shift_c, pow_shift_m, pow_wall):
