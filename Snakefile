@@ -18,27 +18,35 @@ configfile: DEFAULT_CONFIG
 
 
 # The campaign's matrix and the matrices of its sections (workflow/rules/common.smk), checked
-# before any job starts.
-check_campaign_config(config)
-R = config["results"]
-LIQUIDS = config["liquids"]
-NS = config["resolutions"]
-RUNSPEC = expand_matrix(config)  # {run: (liquid, N, sweep point, realization)}, docs/campaign.md
+# before any job starts. CFG is a checked copy of `config` with the schema's defaults (Snakemake's
+# `config` is left as read); parsing writes nothing (a dry run changes nothing on disk).
+CFG = campaign_config(config)
+R = CFG["results"]
+LIQUIDS = CFG["liquids"]
+NS = CFG["resolutions"]
+RUNSPEC = expand_matrix(CFG)  # {run: (liquid, N, sweep point, realization)}, docs/campaign.md
 RUNS = list(RUNSPEC)
 REP = representative_runs(RUNSPEC)  # (liquid, N) -> the run the single-run figures show
 REP_RUNS = list(REP.values())
 # Matrices of their own, each under <results>/<name>: the regime map (snakemake regimes), the
 # settings comparison (snakemake settings) and the convergence campaign (snakemake convergence).
 RR, SETR, CR = f"{R}/regimes", f"{R}/settings", f"{R}/convergence"
-SUBCONFIGS = section_configs(config, workflow.basedir)  # {prefix: config or None}
-MATRICES = campaign_matrices(config, RUNSPEC, SUBCONFIGS)  # {prefix: (config, {run: spec})}
-set_aside_damaged(MATRICES)  # a truncated run file is redone, not summarised
+SUBCONFIGS = section_configs(CFG, workflow.basedir)  # {prefix: config or None}
+MATRICES = campaign_matrices(CFG, RUNSPEC, SUBCONFIGS)  # {prefix: (config, {run: spec})}
 RCONFIG = SUBCONFIGS[RR]
-INSTANTS = paper_instants(config)  # also the default of output.snapshot_periods
+INSTANTS = paper_instants(CFG, workflow)  # also the default of CFG's output.snapshot_periods
+CASES = resolve_matrices(MATRICES)  # {prefix: {run: (spec, raw, case)}}: each case resolved once
 PY = job_python(workflow)  # the shell jobs' interpreter
 SRC = workflow.basedir  # the repository root: the jobs import the solver package from here
-SETTLE = settle_cache_option(config, R)  # --settle-cache DIR / --no-settle-cache
-REQ = cluster_requests(config, RUNSPEC, MATRICES, workflow)  # {(prefix, run): request}
+SETTLE = settle_cache_option(CFG, R)  # --settle-cache DIR / --no-settle-cache
+REQ = cluster_requests(CFG, MATRICES, CASES, workflow)  # {(prefix, run): request}
+
+
+# A run file damaged after its run is redone: run_case's input function finds it while the DAG
+# is planned (reading only) and forces its job; it is set aside as <run>.h5.damaged only when the
+# workflow really runs, here, before any job starts (common.smk, "Damaged run files").
+onstart:
+    set_aside_damaged(DAMAGED)
 
 
 wildcard_constraints:
@@ -65,7 +73,7 @@ rule all:
         f"{R}/tables/regimes.csv",
         expand(f"{R}/figures/surface/{{run}}_t{{inst}}.png", run=REP_RUNS, inst=INSTANTS),
         f"{R}/figures/free_surface.png",
-        [f"{R}/figures/regime_map.png"] if config.get("sweep") else [],
+        [f"{R}/figures/regime_map.png"] if CFG.get("sweep") else [],
     default_target: True
 
 

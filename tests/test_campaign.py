@@ -363,3 +363,174 @@ def test_snakemake_killed_9_orphan_and_rerun_never_corrupt_the_run(tmp_path):
         assert f.attrs["status"] == "complete" and len(f["timeseries/t"]) > 100
     table = pd.read_csv(tmp_path / "results" / "tables" / "dissipation.csv")
     assert table["status"].tolist() == ["complete"]
+
+
+# -- a campaign shorter than its figures' instants; dry runs and damaged run files ----------------
+def _short_config(work):
+    """One liquid, N = 4, 2.5 periods, one realization, and the schema's default surface instants
+    (the seed paper's 10.5 ... 63.25 T): every instant of its figures lies beyond the run's end."""
+    shutil.copytree(os.path.join(REPO, ".test", "config"), work / "config")
+    cfg = work / "config" / "config.yaml"
+    text = cfg.read_text()
+    for old, new in (("liquids: [water, glycerin]", "liquids: [water]"),
+                     ("resolutions: [4, 5]", "resolutions: [4]"),
+                     ("duration_periods: 3", "duration_periods: 2.5"),
+                     (", surface_instants: [1.5, 2.5, 10.5]", "")):
+        assert old in text, old
+        text = text.replace(old, new)
+    cfg.write_text(text)
+
+
+@pytest.fixture(scope="module")
+def short_campaign(tmp_path_factory):
+    work = tmp_path_factory.mktemp("short_campaign")
+    _short_config(work)
+    r = snakemake(work, "--cores", "1", "-q")
+    assert r.returncode == 0, r.stderr[-3000:]
+    return work, r.stderr
+
+
+def test_a_campaign_shorter_than_its_figures_instants_runs_to_the_end(short_campaign):
+    """(issue 34, item 6) It used to stop in surface_panels ('cannot write empty image'): the
+    instants not reached are panels that say where the run ends, and a line says they get no
+    surface views."""
+    work, err = short_campaign
+    res = work / "results"
+    table = pd.read_csv(res / "tables" / "dissipation.csv")
+    assert table["status"].tolist() == ["complete"] and table["P_diss_W"].gt(0).all()
+    for fig in ("energy_histories", "force_histories", "force_orbits", "energy_budget",
+                "pdiss_vs_re", "free_surface"):
+        assert (res / "figures" / f"{fig}.png").stat().st_size > 5_000, fig
+    assert not (res / "figures" / "surface").exists()  # no instant within the run: no views
+    assert "analysis.surface_instants 10.5, 20.5, 53.75, 58, 63.25 T lie beyond duration_periods = 2.5" in err
+    log = (res / "logs" / "surface_panels" / "surface_panels.log").read_text()
+    assert log.count("not reached: the run ends at 2.5 T") == 5, log
+
+
+def test_figures_degrade_on_runs_that_end_early(short_campaign, tmp_path):
+    """The figures of runs cut short (inside the forcing ramp, before the analysis window), of no
+    run at all and of no instant say so instead of failing."""
+    from solver.post import plots
+    from solver.post.runs import read_run
+
+    work, _ = short_campaign
+    path = work / "results" / "runs" / "water_N4.h5"
+    s, _, case = read_run(str(path))
+    tt = s["t"] / case["period"]
+    assert plots.run_end(str(path)) == (pytest.approx(2.5), "complete")
+    assert plots.not_reached_note(10.5, 2.5, "complete") == "not reached: the run ends at 2.5 T"
+    assert plots.not_reached_note(10.5, 1.2, "failed") == "not reached: the run fails at 1.2 T"
+    for cut, window, note in ((0.3, 0.0, "within the forcing ramp"), (1.2, 0.7, "not 1.5 T"),
+                              (2.5, 1.5, "")):
+        m = tt <= cut + 1e-9
+        w, why = plots.orbit_window(tt[m], case, 1.5)
+        assert w == pytest.approx(window) and note in why, (cut, w, why)
+        runs = {("water", 4): ({k: v[m] for k, v in s.items()}, case)}
+        for fig in (plots.energy_histories, plots.force_histories, plots.energy_budget):
+            fig(runs, tmp_path / f"{fig.__name__}_{cut}.png")
+        plots.force_orbits(runs, tmp_path / f"orbits_{cut}.png", window_periods=1.5)
+    for fig in (plots.energy_histories, plots.force_histories, plots.force_orbits,
+                plots.energy_budget):
+        fig({}, tmp_path / f"{fig.__name__}_none.png")  # every run failed before its first sample
+        assert (tmp_path / f"{fig.__name__}_none.png").stat().st_size > 1000
+    plots.free_surface_panels({}, [], ["water"], tmp_path / "no_instant.png")
+    plots.free_surface_panels({}, [10.5], ["water"], tmp_path / "not_reached.png",
+                              {(10.5, "water"): "not reached: the run ends at 2.5 T"})
+    assert (tmp_path / "no_instant.png").exists() and (tmp_path / "not_reached.png").exists()
+
+
+def _tree(root):
+    """{path: (size, mtime_ns)} of every file and folder under root, Snakemake's own .snakemake
+    folder aside (a dry run refreshes Snakemake's IO cache there)."""
+    out = {}
+    for dirpath, dirs, files in os.walk(root):
+        dirs[:] = [d for d in dirs if not (dirpath == str(root) and d == ".snakemake")]
+        for name in dirs + files:
+            p = os.path.join(dirpath, name)
+            st = os.lstat(p)
+            out[os.path.relpath(p, root)] = (st.st_size, st.st_mtime_ns)
+    return out
+
+
+def test_a_dry_run_changes_nothing_and_a_damaged_run_file_is_redone(short_campaign, tmp_path):
+    """(issue 34, item 11) `snakemake -n` with a truncated run file lists its run (forced) and
+    everything after it, and leaves every file as it was; the real run then moves the file to
+    .damaged, redoes the run, and the next dry run has nothing to do."""
+    import h5py
+
+    work = tmp_path / "campaign"
+    shutil.copytree(short_campaign[0], work)  # (copy2: the mtimes are kept)
+    run = work / "results" / "runs" / "water_N4.h5"
+    size = run.stat().st_size
+    with open(run, "r+b") as fh:
+        fh.truncate(size // 3)
+    before = _tree(work)
+    r = snakemake(work, "-n", "--cores", "1")
+    assert r.returncode == 0, r.stderr[-3000:]
+    out = r.stdout + r.stderr
+    assert "run file results/runs/water_N4.h5 cannot be read" in out
+    assert "a dry run changes nothing" in out
+    jobs = _jobs(out)
+    assert jobs["run_case"] == 1 and jobs["summarise"] == 1 and jobs["tables"] == 1
+    assert _tree(work) == before  # names, sizes and mtimes: nothing renamed, nothing written
+    r = snakemake(work, "--cores", "1", "-q")
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert "moved to results/runs/water_N4.h5.damaged, the run is redone" in r.stderr
+    assert (work / "results" / "runs" / "water_N4.h5.damaged").stat().st_size == size // 3
+    assert (work / "results" / "runs" / "water_N4.xdmf.damaged").exists()
+    with h5py.File(run, "r") as f:
+        assert f.attrs["status"] == "complete" and len(f["timeseries/t"]) > 40
+    assert pd.read_csv(work / "results" / "tables" / "dissipation.csv")["status"].tolist() == \
+        ["complete"]
+    r = snakemake(work, "-n", "--cores", "1")
+    assert r.returncode == 0 and "Nothing to be done" in r.stdout + r.stderr, r.stderr[-3000:]
+
+
+PARSE_ONLY = r'''
+import collections, json, sys
+from pathlib import Path
+import solver.case, solver.post.matrix as matrix
+calls = collections.Counter()
+def counting(resolve):
+    def wrapped(raw, *a, **k):
+        calls[raw.get("name")] += 1
+        return resolve(raw, *a, **k)
+    return wrapped
+matrix.resolve = counting(matrix.resolve)
+solver.case.resolve = counting(solver.case.resolve)
+from snakemake.api import SnakemakeApi
+from snakemake.settings.types import (ConfigSettings, DeploymentSettings, OutputSettings,
+                                      ResourceSettings, StorageSettings, WorkflowSettings)
+with SnakemakeApi(OutputSettings(quiet=None)) as api:
+    wf = api.workflow(resource_settings=ResourceSettings(cores=1), config_settings=ConfigSettings(),
+                      storage_settings=StorageSettings(), workflow_settings=WorkflowSettings(),
+                      deployment_settings=DeploymentSettings(), snakefile=Path(sys.argv[1]),
+                      workdir=Path(sys.argv[2]))._workflow  # parses the Snakefile, no DAG
+    runs = [r for _cfg, rr in wf.globals["MATRICES"].values() for r in rr]
+    print("PARSED " + json.dumps({"config": wf.config, "calls": {r: calls[r] for r in runs},
+                                  "snapshot_periods": wf.globals["CFG"]["output"].get("snapshot_periods")}))
+'''
+
+
+def test_parsing_resolves_each_case_once_and_leaves_config_as_read(tmp_path):
+    """(issue 34, item 11) The Snakefile works on a copy of `config` (the schema's defaults and the
+    snapshot instants go into the copy) and resolves each case of the matrix once. (Parses the
+    workflow through Snakemake's API: Snakemake's `config` is not visible from outside.)"""
+    import json
+
+    import yaml
+
+    shutil.copytree(os.path.join(REPO, ".test", "config"), tmp_path / "config")
+    (tmp_path / "parse.py").write_text(PARSE_ONLY)
+    r = subprocess.run([sys.executable, str(tmp_path / "parse.py"), SNAKEFILE, str(tmp_path)],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-3000:]
+    (line,) = [ln for ln in r.stdout.splitlines() if ln.startswith("PARSED ")]
+    parsed = json.loads(line[len("PARSED "):])
+    as_read = yaml.safe_load((tmp_path / "config" / "config.yaml").read_text())
+    assert parsed["config"] == as_read  # no defaults filled in, no snapshot_periods added
+    assert parsed["snapshot_periods"] == [1.5, 2.5]  # ... they are in the Snakefile's copy
+    # every run of the campaign and of its sections (here the repository's convergence file)
+    calls = parsed["calls"]
+    assert {f"{l}_N{n}" for l in ("water", "glycerin") for n in (4, 5)} <= set(calls)
+    assert set(calls.values()) == {1}, calls

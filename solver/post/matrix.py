@@ -147,8 +147,10 @@ def apply_variant(raw, knobs, name="?"):
     return raw
 
 
-def check_config(config):
-    """Resolve every case of the matrix once (raises CaseError naming the key) before any job."""
+def check_config(config, resolve_cases=True):
+    """Check the matrix of a campaign config (ValueError naming the key) and, with
+    ``resolve_cases``, resolve every case once (raises CaseError naming the key) before any job;
+    returns resolved_cases(config) then, else None."""
     liquids = config.get("liquids") or []
     resolutions = config.get("resolutions") or []
     if not liquids or not resolutions:
@@ -170,8 +172,18 @@ def check_config(config):
         if not isinstance(knobs, dict):
             raise ValueError(f"campaign key 'variants.{name}': got {knobs!r}; allowed: a mapping "
                              "of model keys (and sound_speed_factor)")
-    for spec in expand_matrix(config).values():
-        resolve(case_raw_spec(config, spec))
+    return resolved_cases(config) if resolve_cases else None
+
+
+def resolved_cases(config, runs=None):
+    """{run: (spec, raw case, resolved case)} of every run of the matrix (``runs`` =
+    expand_matrix(config) unless given), each case resolved once; raises CaseError naming the key.
+    The raw case is case_raw_spec's mapping, exactly as a case file gets it."""
+    out = {}
+    for run, spec in (expand_matrix(config) if runs is None else runs).items():
+        raw = case_raw_spec(config, spec)
+        out[run] = (spec, raw, resolve(copy.deepcopy(raw)))
+    return out
 
 
 def write_case(config, liquid, n, path):

@@ -1,4 +1,5 @@
-"""Campaign figures: the seed paper's Figs. 2-7 from our runs.
+"""Campaign figures: the seed paper's Figs. 2-7 from our runs (Fig. 3, the free surface, is in
+solver.post.surface_figures; its names are re-exported here).
 
 Every function takes already-read runs: ``runs`` maps (liquid, N) to (series, case dict) as
 returned by :func:`solver.post.runs.read_run`; figures are written with the Agg backend.
@@ -15,11 +16,10 @@ import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 
 from solver.physics.constants import G  # noqa: E402
+from solver.post.figure_base import LABEL, text_figure  # noqa: E402,F401
 from solver.post.orbits import ORBIT_QUANTILE, orbit_geometry  # noqa: E402
 from solver.post.stages import transient_stages  # noqa: E402
 
-LABEL = {"water": "water", "sunflower_oil": "sunflower oil", "castor_oil": "castor oil",
-         "glycerin": "glycerin"}
 
 
 def _grid(n):
@@ -62,9 +62,16 @@ def finish_log_panel(fig, ax, path):
     save_figure(fig, path)
 
 
+NO_RUNS = "no run to show: every run ended before its first sample (see the tables' status)"
+
+
 def _per_liquid(runs, path, draw, legend_size=8):
-    """One panel per liquid; ``draw(fig, ax, liquid)`` plots it and returns its title."""
+    """One panel per liquid; ``draw(fig, ax, liquid)`` plots it and returns its title (a text
+    figure without any run)."""
     liquids = _liquids(runs)
+    if not liquids:
+        text_figure(path, NO_RUNS)
+        return
     fig, axes = _grid(len(liquids))
     for ax, liquid in zip(axes, liquids):
         ax.set_title(draw(fig, ax, liquid))
@@ -169,10 +176,26 @@ def sense_arrow(ax, fx, fy, window_mask):
                             "mutation_scale": 14})
 
 
+def orbit_window(tt, case, window_periods):
+    """(window in periods, note) of a run's force orbit: the last ``window_periods`` of the run,
+    cut where the run ended before that window was over the forcing ramp (a failed run); 0 with
+    a note when the run never left the ramp."""
+    ramp = float(case.get("ramp_periods", 0.0) or 0.0)
+    end = float(tt[-1]) if len(tt) else 0.0
+    after_ramp = end - max(ramp, float(tt[0]) if len(tt) else 0.0)
+    if after_ramp <= 0:
+        return 0.0, f"no orbit: the run ends at {end:.3g} T, within the forcing ramp ({ramp:g} T)"
+    if window_periods > after_ramp + 1e-9:
+        return after_ramp, (f"the run ends at {end:.3g} T: its last {after_ramp:.3g} T after the "
+                            f"ramp, not {window_periods:g} T")
+    return float(window_periods), ""
+
+
 def force_orbits(runs, path, window_periods=20.0):
     """Fig. 5 analogue: (F_x, F_y)/(m g) orbits coloured by t/T, finest resolution; the
-    parallelogram of the last ``window_periods`` (orbits.orbit_geometry, dashed), an arrow in
-    the sense of rotation (the signed-area measure) and the orbit measures in the title."""
+    parallelogram of the last ``window_periods`` (orbits.orbit_geometry, dashed; shorter when the
+    run ended earlier, none when it never left the forcing ramp, and the legend says so), an
+    arrow in the sense of rotation (the signed-area measure) and the orbit measures."""
     def draw(fig, ax, liquid):
         n, s, case, tt = _finest_run(runs, liquid)
         m, _ = _ref_energy(case)
@@ -182,19 +205,27 @@ def force_orbits(runs, path, window_periods=20.0):
         ax.add_collection(lc)
         ax.autoscale()
         fig.colorbar(lc, ax=ax, label="t / T")
-        geom = orbit_geometry(s["t"], fx, fy, case["period"], window_periods)
-        win = tt >= tt[-1] - window_periods
+        window, note = orbit_window(tt, case, window_periods)
+        if window <= 0:
+            ax.plot([], [], " ", label=note)
+            ax.set_xlabel("$F_x / mg$")
+            ax.set_ylabel("$F_y / mg$")
+            return f"{_label(liquid, n, case)}: force orbit (seen from above)"
+        if note:
+            ax.plot([], [], " ", label=note)
+        geom = orbit_geometry(s["t"], fx, fy, case["period"], window)
+        win = tt >= tt[-1] - window
         corners = parallelogram_corners(geom, fx, fy, win)
         if corners is not None:
             ax.plot(corners[:, 0], corners[:, 1], "k--", lw=0.8,
-                    label=f"last {window_periods:g} T: height {geom['height']:.3f}, "
+                    label=f"last {window:.3g} T: height {geom['height']:.3f}, "
                           f"lean {geom['lean_deg']:+.1f} deg")
             sense_arrow(ax, fx, fy, win)
             ax.plot([], [], color="crimson", lw=1.2,
                     label=f"sense (area): {geom['sense_area']}; from lean: {geom['sense_lean']}")
         else:
             ax.plot([], [], " ", label=f"planar: height {geom['height']:.3f} (last "
-                                      f"{window_periods:g} T)")
+                                      f"{window:.3g} T)")
         ax.set_xlabel("$F_x / mg$")
         ax.set_ylabel("$F_y / mg$")
         ax.set_aspect("equal", adjustable="datalim")
@@ -311,121 +342,8 @@ def frequency_response(table, path):
     save_figure(fig, path)
 
 
-SURFACE_STYLES = ("height", "particles")
-
-
-def snapshot_at(path, instant, tolerance=0.01):
-    """(position, velocity, t / T, case dict) of the snapshot of an output file nearest to
-    ``instant`` periods, or None when none lies within ``tolerance`` periods of it."""
-    import h5py
-    import yaml
-    with h5py.File(path, "r") as f:
-        case = yaml.safe_load(f.attrs["case_yaml"])
-        period = float(case["period"])
-        best = None
-        for g in (f["snapshots"].values() if "snapshots" in f else ()):
-            d = abs(float(g.attrs["t"]) / period - instant)
-            if best is None or d < best[0]:
-                best = (d, g)
-        if best is None or best[0] > tolerance:
-            return None
-        g = best[1]
-        return (np.asarray(g["position"]), np.asarray(g["velocity"]),
-                float(g.attrs["t"]) / period, case)
-
-
-def _tank_outline(ax, case):
-    L, W, Ht = case["length"], case["width"], case["height"]
-    for a, b in (((0, 0), (L, 0)), ((L, 0), (L, W)), ((L, W), (0, W)), ((0, W), (0, 0))):
-        for z in (0.0, Ht):
-            ax.plot([a[0], b[0]], [a[1], b[1]], [z, z], color="0.4", lw=0.6)
-        ax.plot([a[0], a[0]], [a[1], a[1]], [0.0, Ht], color="0.4", lw=0.6)
-
-
-def _frame(ax, case, labels=True):
-    ax.set_xlim(0, case["length"])
-    ax.set_ylim(0, case["width"])
-    ax.set_zlim(0, case["height"])
-    ax.set_box_aspect((case["length"], case["width"], case["height"]))
-    if labels:
-        ax.set_xlabel("x [m]")
-        ax.set_ylabel("y [m]")
-        ax.set_zlabel("z [m]")
-    else:
-        ax.set_xticklabels([])
-        ax.set_yticklabels([])
-        ax.set_zticklabels([])
-
-
-def draw_height_surface(ax, pos, case, vmax=None, field=None):
-    """The reconstructed free surface (solver.surface: the gauges' column rule on the lattice's
-    columns; ``field`` = its (xs, ys, heights) where already computed) as a shaded surface
-    coloured by the elevation above the still level, inside the tank outline. Dry columns are
-    drawn at the floor. Returns (elevation limit used, heights)."""
-    from matplotlib.colors import LightSource
-
-    from solver.sph.surface import case_height_field
-    xs, ys, hf = field if field is not None else case_height_field(pos, case)
-    z = np.where(np.isfinite(hf), hf, 0.0)
-    eta = z - case["depth"]
-    lim = vmax if vmax else max(float(np.max(np.abs(eta))), 1e-6)
-    X, Y = np.meshgrid(xs, ys, indexing="ij")
-    rgb = LightSource(azdeg=315, altdeg=40).shade(eta, cmap=plt.get_cmap("coolwarm"),
-                                                  blend_mode="soft", vmin=-lim, vmax=lim)
-    ax.plot_surface(X, Y, z, facecolors=rgb, rstride=1, cstride=1, linewidth=0,
-                    antialiased=False, shade=False)
-    _tank_outline(ax, case)
-    return lim, hf
-
-
-def free_surface_view(pos, vel, t_over_T, case, path, title="", style="height"):
-    """Fig. 3 analogue, tank frame: ``style`` 'height' (default) draws the reconstructed free
-    surface shaded and coloured by elevation (draw_height_surface); 'particles' every particle
-    coloured by speed."""
-    if style not in SURFACE_STYLES:
-        raise ValueError(f"style: {style!r}; allowed: {', '.join(SURFACE_STYLES)}")
-    fig = plt.figure(figsize=(6.0, 5.0))
-    ax = fig.add_subplot(projection="3d")
-    if style == "height":
-        lim, _ = draw_height_surface(ax, pos, case)
-        sm = plt.cm.ScalarMappable(cmap="coolwarm", norm=plt.Normalize(-lim, lim))
-        fig.colorbar(sm, ax=ax, shrink=0.6, label=r"$\eta$ = height - H [m]")
-    else:
-        speed = np.linalg.norm(vel, axis=1)
-        sc = ax.scatter(pos[:, 0], pos[:, 1], pos[:, 2], c=speed, s=3, cmap="plasma")
-        fig.colorbar(sc, ax=ax, shrink=0.6, label="|u| [m/s]")
-    _frame(ax, case)
-    ax.set_title(title or f"t = {t_over_T:.2f} T")
-    save_figure(fig, path, dpi=110)
-
-
-def free_surface_panels(panels, instants, liquids, path):
-    """Fig. 3 layout: one row per instant (in periods), one column per liquid, the reconstructed
-    free surface in each (``panels[(instant, liquid)]`` = (pos, case, title) or None: 'not
-    reached'); one colour scale for the whole figure (the largest elevation drawn)."""
-    from solver.sph.surface import case_height_field
-    fields = {k: case_height_field(v[0], v[1]) for k, v in panels.items() if v is not None}
-    lim = 1e-6
-    for k, (_, _, hf) in fields.items():
-        if np.isfinite(hf).any():
-            lim = max(lim, float(np.nanmax(np.abs(hf - panels[k][1]["depth"]))))
-    fig = plt.figure(figsize=(3.1 * len(liquids), 2.6 * len(instants)))
-    for r, inst in enumerate(instants):
-        for c, liquid in enumerate(liquids):
-            ax = fig.add_subplot(len(instants), len(liquids), r * len(liquids) + c + 1,
-                                 projection="3d")
-            v = panels.get((inst, liquid))
-            if v is None:
-                ax.set_axis_off()
-                ax.text2D(0.5, 0.5, f"{LABEL.get(liquid, liquid)}\nt = {inst:g} T\nnot reached",
-                          transform=ax.transAxes, ha="center", va="center", fontsize=8)
-                continue
-            draw_height_surface(ax, v[0], v[1], vmax=lim, field=fields[(inst, liquid)])
-            _frame(ax, v[1], labels=False)
-            ax.set_title(v[2], fontsize=8)
-    sm = plt.cm.ScalarMappable(cmap="coolwarm", norm=plt.Normalize(-lim, lim))
-    fig.subplots_adjust(left=0.02, right=0.9, bottom=0.02, top=0.96, wspace=0.02, hspace=0.12)
-    cax = fig.add_axes([0.92, 0.3, 0.015, 0.4])
-    fig.colorbar(sm, cax=cax, label=r"$\eta$ = height - H [m]")
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+# the free-surface figures (Fig. 3), in their own module; their names are plots' too
+from solver.post.surface_figures import (SURFACE_STYLES, _frame, _tank_outline,  # noqa: E402,F401
+                                         draw_height_surface, free_surface_panels,
+                                         free_surface_view, not_reached_note, run_end,
+                                         snapshot_at)

@@ -29,26 +29,36 @@ def run_file_problem(path):
     return None
 
 
-def set_aside_damaged_runs(matrices):
-    """Move every existing run file of the matrices ({prefix: (config, runs)}) that cannot be read
-    to ``<run>.h5.damaged`` (its XDMF sidecar too), so that the campaign reruns it; one message
-    per file moved.  A run file only appears when its run has ended (the solver renames it into
-    place), so an unreadable one was damaged afterwards."""
-    moved = []
+def damaged_runs(matrices):
+    """{path: why} of every existing run file of the matrices ({prefix: (config, runs)}) that
+    cannot serve as a finished run (reads only; the campaign checks each run file as Snakemake
+    plans its job, workflow/rules/common.smk). A run file only appears when its run has ended
+    (the solver renames it into place), so an unreadable one was damaged afterwards."""
+    out = {}
     for prefix, (_cfg, runs) in matrices.items():
         for run in runs:
             path = os.path.join(prefix, "runs", f"{run}.h5")
-            if not os.path.exists(path):
-                continue
-            why = run_file_problem(path)
-            if why is None:
-                continue
-            os.replace(path, path + ".damaged")
-            xdmf = os.path.splitext(path)[0] + ".xdmf"
-            if os.path.exists(xdmf):
-                os.replace(xdmf, xdmf + ".damaged")
-            moved.append(f"run file {path} {why}: moved to {path}.damaged, the run is redone")
-    return moved
+            if os.path.exists(path):
+                why = run_file_problem(path)
+                if why is not None:
+                    out[path] = why
+    return out
+
+
+def set_aside_run_file(path, why):
+    """Move the damaged run file ``path`` to ``<run>.h5.damaged`` (its XDMF sidecar too), so
+    that the campaign reruns it; returns the message that says so."""
+    os.replace(path, path + ".damaged")
+    xdmf = os.path.splitext(path)[0] + ".xdmf"
+    if os.path.exists(xdmf):
+        os.replace(xdmf, xdmf + ".damaged")
+    return f"run file {path} {why}: moved to {path}.damaged, the run is redone"
+
+
+def set_aside_damaged_runs(matrices):
+    """Move every existing run file of the matrices ({prefix: (config, runs)}) that cannot be read
+    to ``<run>.h5.damaged`` (set_aside_run_file); one message per file moved."""
+    return [set_aside_run_file(path, why) for path, why in damaged_runs(matrices).items()]
 
 
 def read_run(path):

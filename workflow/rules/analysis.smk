@@ -55,6 +55,7 @@ rule figures:
     params:
         figures=FIGURES,  # the names of the outputs, in order
         shown=REP,  # (liquid, N) -> the realization shown
+        window=CFG["analysis"]["window_periods"],  # the force orbits' window (the tables')
     localrule: True
     conda:
         "../envs/sph-slosh.yaml"
@@ -89,7 +90,7 @@ rule surface_views:
         f"{R}/logs/surface_views/{{run}}.log",
     params:
         instants=INSTANTS,
-        style=config["analysis"].get("surface_view", "height"),
+        style=CFG["analysis"].get("surface_view", "height"),
     localrule: True
     conda:
         "../envs/sph-slosh.yaml"
@@ -98,7 +99,8 @@ rule surface_views:
 
 
 rule surface_panels:
-    # the seed paper's Fig. 3 layout: one row per instant, one column per liquid (finest N)
+    # the seed paper's Fig. 3 layout: one row per instant, one column per liquid (finest N); an
+    # instant the run does not reach is a panel that says where the run ends
     input:
         [f"{R}/runs/{REP[(liquid, max(NS))]}.h5" for liquid in LIQUIDS],
     output:
@@ -107,7 +109,7 @@ rule surface_panels:
     log:
         f"{R}/logs/surface_panels/surface_panels.log",
     params:
-        instants=INSTANTS,
+        instants=CFG["analysis"]["surface_instants"],  # every one: those not reached say so
         liquids=LIQUIDS,
     localrule: True
     conda:

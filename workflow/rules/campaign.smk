@@ -25,8 +25,10 @@ rule run_case:
     # On a cluster a run longer than cluster.max_runtime_hours is killed at its time limit (the
     # solver checkpoints on SIGTERM and every output.checkpoint_every_seconds) and the retry
     # (profiles/slurm: retries) resumes it from the checkpoint: REQ[...]["submissions"] of them.
+    # A run file damaged after its run (unreadable) forces this job (run_case_input; the
+    # file is set aside as <run>.h5.damaged first, common.smk "Damaged run files").
     input:
-        "{prefix}/cases/{run}.yaml",
+        run_case_input,
     output:
         h5="{prefix}/runs/{run}.h5",
         xdmf="{prefix}/runs/{run}.xdmf",

@@ -2,6 +2,9 @@
 # of the campaign and of its sections, the solver's command lines, the cluster requests and the
 # input functions of the rules. Functions and constants only (the linter wants functions and rules
 # in separate files); the Snakefile calls the set-up functions in order, once, at parse time.
+# Parsing changes nothing on disk (a dry run, `snakemake -n`, must not) and leaves Snakemake's
+# `config` as it was read: the set-up works on a validated copy, CFG of the Snakefile.
+import copy
 import math
 import os
 import re
@@ -14,9 +17,8 @@ from snakemake.exceptions import WorkflowError
 from snakemake.utils import validate
 
 from solver import __version__ as SOLVER_VERSION
-from solver.post.matrix import (case_raw, case_raw_spec, check_config, expand_matrix,
-                                 representative_runs, run_name)
-from solver.post.runs import set_aside_damaged_runs
+from solver.post.matrix import check_config, expand_matrix, representative_runs, resolved_cases
+from solver.post.runs import run_file_problem, set_aside_run_file
 from solver.post.study import stability_matrix, study_matrix
 
 # the schema of a campaign config and of each section's (snakemake.utils.validate fills defaults)
@@ -94,18 +96,18 @@ def job_python(workflow):
     return "python" if DeploymentMethod.CONDA in methods else sys.executable
 
 
-def scheduler_requests(config, runs):
-    """{run: (resolved case, solver.runtime.cost.scheduler_request dict)} for every run of a matrix
-    (expand_matrix); raises WorkflowError for a case whose memory request does not fit one node."""
-    from solver.case import resolve
+def scheduler_requests(config, cases):
+    """{run: (resolved case, solver.runtime.cost.scheduler_request dict, spec)} for every run of a
+    matrix, from its cases resolved once at parse time ({run: (spec, raw, case)},
+    resolve_matrices); raises WorkflowError for a case whose memory request does not fit one
+    node."""
     from solver.runtime.cost import scheduler_request
 
     cluster = config["cluster"]
     node_mb = cluster["node_memory_gb"] * 1000.0
     max_min = cluster["max_runtime_hours"] * 60.0
     out = {}
-    for run, spec in runs.items():
-        case = resolve(case_raw_spec(config, spec))
+    for run, (spec, _raw, case) in cases.items():
         req = scheduler_request(case, config["threads_per_run"], cluster)
         if req["mem_mb"] > node_mb:
             raise WorkflowError(
@@ -219,17 +221,29 @@ def requests_table(requests, threads):
 # The campaign's set-up: the Snakefile calls these once, at parse time, in this order.
 
 
+def _invalid(exc, section):
+    where = "" if section is None else f" ({section} section)"
+    return WorkflowError(f"invalid campaign config{where}: {exc}")
+
+
 def check_campaign_config(cfg, section=None):
     """Validate a campaign config (or a section's, named by ``section``) against the schema (which
-    fills the defaults), then its analysis window and every case of its matrix: a WorkflowError
-    before any job starts."""
+    fills the defaults, in ``cfg``), then its analysis window and its matrix: a WorkflowError
+    before any job starts. (Its cases are resolved once, later: resolve_matrices.)"""
     validate(cfg, CONFIG_SCHEMA)
     check_windows(cfg)
     try:
-        check_config(cfg)
+        check_config(cfg, resolve_cases=False)
     except ValueError as exc:
-        where = "" if section is None else f" ({section} section)"
-        raise WorkflowError(f"invalid campaign config{where}: {exc}")
+        raise _invalid(exc, section)
+
+
+def campaign_config(config):
+    """The campaign's config: a checked copy of Snakemake's ``config`` with the schema's defaults
+    filled in (check_campaign_config); ``config`` itself is not changed."""
+    cfg = copy.deepcopy(config)
+    check_campaign_config(cfg)
+    return cfg
 
 
 def section_configs(config, basedir):
@@ -257,37 +271,95 @@ def campaign_matrices(config, runspec, subconfigs):
     return matrices
 
 
-def set_aside_damaged(matrices):
-    """Set aside every truncated run file of the matrices (it is redone, not summarised), saying
-    so on stderr."""
-    for msg in set_aside_damaged_runs(matrices):
-        print(f"sph-slosh campaign: {msg}", file=sys.stderr)
-
-
-def paper_instants(config):
+def paper_instants(config, workflow):
     """The seed paper's instants (analysis.surface_instants) that the run reaches; they are
-    stored as snapshots in every run (the default of output.snapshot_periods)."""
+    stored as snapshots in every run of the campaign (the default of output.snapshot_periods, set
+    in the campaign's ``config``, the Snakefile's copy). The instants beyond duration_periods get
+    no surface view (a line says so) and are 'not reached' panels of free_surface.png."""
     duration = config["duration_periods"]
-    instants = [x for x in config["analysis"]["surface_instants"] if x <= duration]
+    configured = config["analysis"]["surface_instants"]
+    instants = [x for x in configured if x <= duration]
     config["output"].setdefault("snapshot_periods", instants)
+    beyond = [x for x in configured if x > duration]
+    if beyond and workflow.exec_mode.name == "DEFAULT":
+        print(f"sph-slosh campaign: analysis.surface_instants {', '.join(f'{x:g}' for x in beyond)}"
+              f" T lie beyond duration_periods = {duration:g}: no surface views at them; "
+              "free_surface.png marks them 'not reached'", file=sys.stderr)
     return instants
 
 
-def cluster_requests(config, runspec, matrices, workflow):
-    """{(prefix, run): request} of run_case (runtime per submission, submissions, memory) for
-    every run of the campaign (config, runspec) and of the other matrices, once at parse time;
-    the campaign's table is printed once per invocation (not again by the job-level Snakemake on
-    a cluster node)."""
-    results = config["results"]
-    requests = scheduler_requests(config, runspec)  # {run: (case, request, spec)}
-    out = {(results, run): req for run, (_case, req, _spec) in requests.items()}
+def resolve_matrices(matrices):
+    """{prefix: {run: (spec, raw case, resolved case)}}: every case of the matrices resolved once
+    at parse time (the cluster requests and the case_file jobs use it); a WorkflowError naming
+    the key (and the section) for a case that does not resolve."""
+    out = {}
     for prefix, (cfg, runs) in matrices.items():
-        if prefix != results:
-            out.update({(prefix, run): req for run, (_c, req, _s)
-                        in scheduler_requests(cfg, runs).items()})
+        section = None if prefix == next(iter(matrices)) else prefix.rsplit("/", 1)[-1]
+        try:
+            out[prefix] = resolved_cases(cfg, runs)
+        except ValueError as exc:
+            raise _invalid(exc, section)
+    return out
+
+
+def cluster_requests(config, matrices, cases, workflow):
+    """{(prefix, run): request} of run_case (runtime per submission, submissions, memory) for
+    every run of the campaign (config) and of the other matrices, from their resolved ``cases``
+    (resolve_matrices), once at parse time; the campaign's table is printed once per invocation
+    (not again by the job-level Snakemake on a cluster node)."""
+    results = config["results"]
+    out, requests = {}, None
+    for prefix, (cfg, _runs) in matrices.items():
+        reqs = scheduler_requests(cfg, cases[prefix])  # {run: (case, request, spec)}
+        out.update({(prefix, run): req for run, (_c, req, _s) in reqs.items()})
+        if prefix == results:
+            requests = reqs
     if workflow.exec_mode.name == "DEFAULT":
         print(requests_table(requests, config["threads_per_run"]), file=sys.stderr)
     return out
+
+
+# Damaged run files. A run file that exists but cannot be read (truncated or overwritten after
+# its run) would look up to date to Snakemake. Nothing is renamed at parse time: while Snakemake
+# plans the DAG, run_case's input function reads the run file of each run the targets need
+# (reading only: a dry run changes nothing) and, when it is damaged, forces that job, as
+# `--forcerun FILE` would; the job, its summary, the tables and the figures are then rerun, and a
+# dry run lists them. When the workflow really runs, its onstart handler moves each such file
+# to <run>.h5.damaged (with a line) before any job starts, and the forced job redoes the run.
+# Forcing is not recorded in Snakemake's metadata, so the next invocation sees an ordinary
+# complete run. (A marker input or a parameter that changed with the damage would be recorded
+# with the redone run, and rerun it once more afterwards; a marker the downstream rules depend
+# on would not see a file damaged after its marker was written.)
+DAMAGED = {}  # {run file: why}: the damaged run files of the planned DAG, forced to rerun
+
+
+def force_damaged_run(path):
+    """Force the run job of the run file ``path`` when it exists and cannot be read (a line on
+    stderr says so; DAMAGED keeps it for set_aside_damaged). Only in the Snakemake that plans the
+    jobs (not the job-level one of a cluster node: its file was set aside already)."""
+    if workflow.exec_mode.name != "DEFAULT" or path in DAMAGED or not os.path.exists(path):
+        return
+    why = run_file_problem(path)
+    if why is None:
+        return
+    dag = getattr(workflow, "dag", None) or getattr(workflow, "_dag", None)
+    forced = getattr(dag, "forcefiles", None)
+    if not isinstance(forced, set):  # a Snakemake whose DAG this does not know
+        raise WorkflowError(f"run file {path} {why}: move it aside (or delete it) and run the same "
+                            f"command again, or rerun it with --forcerun {path}")
+    forced.add(path)
+    DAMAGED[path] = why
+    print(f"sph-slosh campaign: run file {path} {why}: its run is redone (the run is set aside "
+          f"as {path}.damaged when the workflow runs; a dry run changes nothing)", file=sys.stderr)
+
+
+def set_aside_damaged(damaged):
+    """onstart (the workflow really runs, its DAG planned): move each damaged run file that
+    force_damaged_run found to <run>.h5.damaged, before its forced job starts; a line each."""
+    for path in damaged:
+        why = run_file_problem(path) if os.path.exists(path) else None
+        if why is not None:
+            print(f"sph-slosh campaign: {set_aside_run_file(path, why)}", file=sys.stderr)
 
 
 def alternatives(names):
@@ -296,12 +368,12 @@ def alternatives(names):
 
 
 def study_config(config):
-    """The config's `study:` section ({} without one), completed in place: its tank, fill height
-    and forcing are the campaign's unless it gives its own."""
-    study = config.get("study") or {}
+    """The config's `study:` section ({} without one), a copy: its tank, fill height and forcing
+    are the campaign's unless it gives its own."""
+    study = copy.deepcopy(config.get("study") or {})
     if study:
         for k in ("tank", "fill_height", "forcing"):
-            study.setdefault(k, config[k])
+            study.setdefault(k, copy.deepcopy(config[k]))
     return study
 
 
@@ -335,20 +407,27 @@ def solver_run_shell(output="{output:q}"):
 
 
 # Input functions of the rules (called by Snakemake with the job's wildcards; they read the
-# Snakefile's MATRICES, REQ, SETR and CR and study.smk's ALL_STUDY).
+# Snakefile's CFG, MATRICES, CASES, REQ, SETR and CR and study.smk's ALL_STUDY).
+
+
+def run_case_input(wildcards):
+    """run_case's input, the run's case file; first, the run file is checked (reading only) and
+    its job forced when it is damaged (force_damaged_run)."""
+    force_damaged_run(f"{wildcards.prefix}/runs/{wildcards.run}.h5")
+    return f"{wildcards.prefix}/cases/{wildcards.run}.yaml"
 
 
 def run_case_raw(wildcards):
-    """The raw case of a campaign run (only this case: a change elsewhere reruns nothing)."""
-    cfg, runspec = MATRICES[wildcards.prefix]
-    return case_raw_spec(cfg, runspec[wildcards.run])
+    """The raw case of a campaign run (only this case: a change elsewhere reruns nothing), as
+    resolved at parse time (CASES, resolve_matrices)."""
+    return CASES[wildcards.prefix][wildcards.run][1]
 
 
 def run_threads(wildcards):
     """run_case's threads: the matrix's threads_per_run (a section such as the convergence file
     may set its own), else the campaign's."""
     cfg, _ = MATRICES[wildcards.prefix]
-    return int(cfg.get("threads_per_run", config["threads_per_run"]))
+    return int(cfg.get("threads_per_run", CFG["threads_per_run"]))
 
 
 def run_runtime(wildcards):
@@ -420,5 +499,5 @@ def convergence_targets(wildcards):
                           [f"{CR}/convergence.csv", f"{CR}/convergence.md",
                            f"{CR}/figures/convergence.png"],
                           f"snakemake convergence: no convergence config (config key "
-                          f"convergence_config = {config.get('convergence_config')!r}: "
+                          f"convergence_config = {CFG.get('convergence_config')!r}: "
                           "file not found)")

@@ -1,5 +1,5 @@
 # Speed/accuracy study and stability map: `snakemake study --cores 2`.
-STUDY = study_config(config)  # its tank and forcing: the campaign's unless it gives its own
+STUDY = study_config(CFG)  # its tank and forcing: the campaign's unless it gives its own
 SR = f"{R}/study"
 SMAT, XMAT = study_matrices(STUDY)  # {name: (knobs, raw case)}: the study, the stability map
 ALL_STUDY = {**SMAT, **XMAT}

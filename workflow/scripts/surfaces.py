@@ -1,24 +1,19 @@
 # Snakemake script: free-surface views of one run at the paper's instants (seed paper Fig. 3).
+# (Only the instants within duration_periods are outputs; one the run does not reach, because
+# it failed earlier, is a figure that says where the run ends.)
 from _bootstrap import sm  # first: the job's log, this repository's solver on sys.path
 
 from pathlib import Path
 
-import matplotlib
+from solver.post import plots
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-from solver.post import plots  # noqa: E402
-
+end_T, status = plots.run_end(sm.input[0])
 for inst, out in zip(sm.params.instants, sm.output):
     snap = plots.snapshot_at(sm.input[0], inst)
     if snap is None:
-        fig, ax = plt.subplots(figsize=(5, 2))
-        ax.axis("off")
-        ax.text(0.5, 0.5, f"{Path(sm.input[0]).stem}: t = {inst:g} T\n"
-                          "not reached (run ended or failed earlier)", ha="center", va="center")
-        fig.savefig(out, dpi=100)
-        plt.close(fig)
+        note = plots.not_reached_note(inst, end_T, status)
+        print(f"surface_views: t = {inst:g} T: {note}")
+        plots.text_figure(out, f"{Path(sm.input[0]).stem}: t = {inst:g} T\n{note}", size=(5, 2))
         continue
     pos, vel, t_T, case = snap
     plots.free_surface_view(pos, vel, t_T, case, out, f"{case['name']}: t = {inst:g} T",
