@@ -534,3 +534,37 @@ def test_parsing_resolves_each_case_once_and_leaves_config_as_read(tmp_path):
     calls = parsed["calls"]
     assert {f"{l}_N{n}" for l in ("water", "glycerin") for n in (4, 5)} <= set(calls)
     assert set(calls.values()) == {1}, calls
+
+
+def test_a_cascade_refines_the_coarse_run_and_the_tables_mark_it(tmp_path):
+    """(issue 35) Campaign key refine: the coarse run at N = 4 (with a snapshot at the switch) and
+    the N = 6 run refined from it at 1.5 T; the refined run's file names its parent, the tables
+    keep it as a row of its own, marked with the N it came from and the wall time of its path."""
+    shutil.copytree(os.path.join(REPO, ".test", "config"), tmp_path / "config")
+    cfg = tmp_path / "config" / "config.yaml"
+    text = cfg.read_text()
+    for old, new in (("liquids: [water, glycerin]", "liquids: [water]"),
+                     ("resolutions: [4, 5]", "resolutions: [6]\nrefine: {water: {from: 4, at_periods: 1.5}}"),
+                     ("duration_periods: 3", "duration_periods: 2.5"),
+                     ("window_periods: 1.5", "window_periods: 0.5")):
+        assert old in text, old
+        text = text.replace(old, new)
+    cfg.write_text(text)
+    r = snakemake(tmp_path, "-n")
+    assert r.returncode == 0, r.stderr[-3000:]
+    r = snakemake(tmp_path, "--cores", "1", "-q")
+    assert r.returncode == 0, r.stderr[-3000:]
+    import h5py
+    res = tmp_path / "results"
+    with h5py.File(res / "runs" / "water_N6_rf4.h5", "r") as f:
+        assert f.attrs["status"] == "complete" and f.attrs["parent_resolution"] == 4
+        assert os.path.samefile(f.attrs["parent_path"], res / "runs" / "water_N4.h5")
+    with h5py.File(res / "runs" / "water_N4.h5", "r") as f:  # the switch is one of its snapshots
+        period = float(__import__("yaml").safe_load(f.attrs["case_yaml"])["period"])
+        assert any(abs(g.attrs["t"] - 1.5 * period) < 1e-9 for g in f["snapshots"].values())
+    table = pd.read_csv(res / "tables" / "dissipation.csv").set_index("case")
+    assert set(table.index) == {"water_N4", "water_N6_rf4"}
+    assert table.loc["water_N6_rf4", "refined_from_N"] == 4
+    assert abs(table.loc["water_N6_rf4", "refined_at_T"] - 1.5) < 1e-9
+    assert table.loc["water_N6_rf4", "wall_path_seconds"] > table.loc["water_N6_rf4", "wall_seconds"]
+    assert pd.isna(table.loc["water_N4", "refined_from_N"])

@@ -17,10 +17,12 @@ from solver.physics.liquids import LIQUIDS
 
 
 def run_name(liquid, n, frequency_ratio=None, amplitude_ratio=None, realization=None,
-             variant=None):
-    """{liquid}_N{N}[_v-{variant}][_f{ratio}][_a{ratio}][_r{k}]: the name of one run (and of its
-    case)."""
+             variant=None, refined_from=None):
+    """{liquid}_N{N}[_rf{N0}][_v-{variant}][_f{ratio}][_a{ratio}][_r{k}]: the name of one run (and
+    of its case); _rf{N0}: refined from the run at N0 (campaign key ``refine``)."""
     name = f"{liquid}_N{n}"
+    if refined_from is not None:
+        name += f"_rf{refined_from}"
     if variant is not None:
         name += f"_v-{variant}"
     if frequency_ratio is not None:
@@ -35,7 +37,17 @@ def run_name(liquid, n, frequency_ratio=None, amplitude_ratio=None, realization=
 def case_name(spec):
     """The case a run belongs to (its realizations pooled): the run name without _r{k}."""
     return run_name(spec["liquid"], spec["N"], spec.get("frequency_ratio"),
-                    spec.get("amplitude_ratio"), variant=spec.get("variant"))
+                    spec.get("amplitude_ratio"), variant=spec.get("variant"),
+                    refined_from=spec.get("refined_from"))
+
+
+def refine_of(config, liquid):
+    """The cascade of one liquid (campaign key ``refine``: {liquid or 'all': {from, at_periods}}),
+    or None: a coarse run at N = from, and every finer N of the liquid refined from it at
+    at_periods (sph-slosh refine, docs/campaign.md)."""
+    per = config.get("refine") or {}
+    r = per.get(liquid, per.get("all"))
+    return None if r is None else {"from": int(r["from"]), "at_periods": float(r["at_periods"])}
 
 
 def realizations_of(config, liquid, n=None):
@@ -66,8 +78,13 @@ def expand_matrix(config):
     variants = list(config.get("variants") or {}) or [None]
     runs = {}
     for liquid in config.get("liquids") or []:
-        for n in resolutions_of(config, liquid):
+        cascade = refine_of(config, liquid)
+        ns = resolutions_of(config, liquid)
+        if cascade is not None and cascade["from"] not in ns:  # the coarse run is a row too
+            ns = sorted(set(ns) | {cascade["from"]})
+        for n in ns:
             k_max = realizations_of(config, liquid, n)
+            rf = cascade["from"] if cascade is not None and n > cascade["from"] else None
             for v in variants:
                 for f in fr:
                     for a in ar:
@@ -76,7 +93,10 @@ def expand_matrix(config):
                                     "amplitude_ratio": a, "realization": k}
                             if v is not None:
                                 spec["variant"] = v
-                            runs[run_name(liquid, n, f, a, k, v)] = spec
+                            if rf is not None:
+                                spec["refined_from"] = rf
+                                spec["parent"] = run_name(liquid, rf, f, a, k, v)
+                            runs[run_name(liquid, n, f, a, k, v, rf)] = spec
     return runs
 
 
@@ -108,7 +128,29 @@ def case_raw_spec(config, spec):
         forcing["amplitude"] = float(spec["amplitude_ratio"]) * raw["tank"]["length"]
     if spec.get("realization"):
         forcing["realization"] = int(spec["realization"])
+    cascade = refine_of(config, spec["liquid"])
+    if cascade is not None:
+        if spec.get("refined_from") is not None:  # refined from the coarse run of this point
+            raw["name"] = run_name(spec["liquid"], spec["N"], spec.get("frequency_ratio"),
+                                   spec.get("amplitude_ratio"), spec.get("realization"),
+                                   spec.get("variant"), spec["refined_from"])
+            raw["start_from"] = {"run": f"../runs/{spec['parent']}.h5",
+                                 "time": cascade["at_periods"] * _period_of(raw)}
+        elif spec["N"] == cascade["from"]:  # the coarse run: a snapshot at the switch
+            out = raw["output"]
+            out["snapshot_periods"] = sorted(set(out.get("snapshot_periods") or [])
+                                             | {cascade["at_periods"]})
     return raw
+
+
+def _period_of(raw):
+    """The forcing period of a raw case [s] (``auto``: the linear theory's mode (1,0))."""
+    period = raw["forcing"].get("period", "auto")
+    if period == "auto":
+        from solver.physics.linear import natural_frequency
+        return 2 * math.pi / natural_frequency(raw["tank"]["length"], raw["tank"]["width"],
+                                               raw["fill_height"], 1, 0)
+    return float(period)
 
 
 def case_raw(config, liquid, n):
@@ -165,6 +207,27 @@ def check_config(config, resolve_cases=True):
             if liquid not in liquids:
                 raise ValueError(f"campaign key '{key}.{liquid}': not one of the campaign's "
                                  "liquids (" + ", ".join(liquids) + ")")
+    for liquid, r in (config.get("refine") or {}).items():
+        if liquid != "all" and liquid not in liquids:
+            raise ValueError(f"campaign key 'refine.{liquid}': not one of the campaign's liquids "
+                             "(" + ", ".join(liquids) + ") or 'all'")
+        if not isinstance(r, dict) or set(r) != {"from", "at_periods"}:
+            raise ValueError(f"campaign key 'refine.{liquid}': got {r!r}; allowed: a mapping "
+                             "{from: N, at_periods: T}")
+        at, dur = float(r["at_periods"]), float(config.get("duration_periods", 0))
+        if not 0 < at < dur:
+            raise ValueError(f"campaign key 'refine.{liquid}.at_periods': got {at:g}; allowed: "
+                             f"0 < at_periods < duration_periods = {dur:g}")
+        every = float((config.get("output") or {}).get("sample_every_periods", 0.025))
+        if abs(at / every - round(at / every)) > 1e-6:
+            raise ValueError(f"campaign key 'refine.{liquid}.at_periods': got {at:g}; allowed: "
+                             f"a multiple of output.sample_every_periods = {every:g} (the switch "
+                             "is a sample instant of the coarse run)")
+        for lq in (liquids if liquid == "all" else [liquid]):
+            if not any(int(n) > int(r["from"]) for n in resolutions_of(config, lq)):
+                raise ValueError(f"campaign key 'refine.{liquid}.from': {r['from']}; allowed: a "
+                                 f"resolution below one of {lq}'s resolutions "
+                                 f"({', '.join(map(str, resolutions_of(config, lq)))})")
     for name, knobs in (config.get("variants") or {}).items():
         if not re.fullmatch(r"[A-Za-z0-9_.+-]+", str(name)):
             raise ValueError(f"campaign key 'variants.{name}': not a valid variant name; allowed: "

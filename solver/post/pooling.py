@@ -21,7 +21,11 @@ def pool_case(rows):
                                      "Re", "Re_paper_printed", "P_diss_paper_W", "window_T",
                                      "boundary", "turbulence", "kernel_support",
                                      "period_error_expected", "sigma_ratio_numerical",
-                                     "n_fluid")}
+                                     "n_fluid", "refined_from_N", "refined_at_T")}
+    # the wall time of the path to this case's numbers: a refined run's own and, when the
+    # summaries give it, its coarse run's up to the switch (wall_path_seconds)
+    out["wall_path_seconds"] = ensemble_stats([r.get("wall_path_seconds", r.get("wall_seconds"))
+                                               for r in done])["mean"]
     out["n_realizations"] = len(done)
     out["status"] = ("complete" if len(done) == len(rows) else
                      str(first.get("status")) if len(rows) == 1 else

@@ -66,9 +66,28 @@ def summarise_run(path, liquid, n, window_periods=20.0, swirl_ratio=0.3, swirl_p
         "wall_seconds": wall,
         **run_columns(attrs, case),
     })
+    row["wall_path_seconds"] = wall + parent_wall_to_switch(attrs)
     if status != "complete":
         row["note"] = str(attrs.get("reason", status))
     return row
+
+
+def parent_wall_to_switch(attrs):
+    """A refined run's share of its parent's wall time: the parent's wall_seconds times the
+    share of its steps taken before the switch (0 for a run that is not refined, nan where the
+    parent file is gone)."""
+    path = attrs.get("parent_path")
+    if not path:
+        return 0.0
+    try:
+        import h5py
+        with h5py.File(str(path), "r") as f:
+            steps = float(f.attrs["steps"])
+            k = int(attrs["parent_samples"])
+            at = float(f["timeseries/step"][k]) if k < f["timeseries/step"].shape[0] else steps
+            return float(f.attrs["wall_seconds"]) * at / steps
+    except (OSError, KeyError, ValueError, ZeroDivisionError):
+        return math.nan
 
 
 def matrix_columns(liquid, n, spec):

@@ -47,7 +47,8 @@ DISSIPATION_COLUMNS = ("liquid", "N", "case", "variant", "frequency_ratio", "amp
                        "orbit_height", "swirl_growth_per_T", "orbit_senses_agree",
                        "t_end_T", "window_T", "boundary", "turbulence",
                        "kernel_support", "period_error_expected", "sigma_ratio_numerical", "n_fluid",
-                       "wall_seconds", "max_rss_MB", "statistics_note", "note")
+                       "wall_seconds", "max_rss_MB", "statistics_note", "note",
+                       "refined_from_N", "refined_at_T", "wall_path_seconds")
 REGIME_COLUMNS = ("liquid", "N", "frequency_ratio", "amplitude_ratio", "regime", "swirl_fraction",
                   "regime_counts", "n_realizations", "P_diss_W", "P_diss_ci95_W", "case")
 

@@ -67,6 +67,20 @@ properties:
       uniqueItems: true
       items: {type: integer, minimum: 2}
     default: {}
+  refine:
+    description: >
+      cascades: {liquid or all: {from: N0, at_periods: T}}: a run at N0 (a row of its own, with a
+      snapshot at T) and every finer N of the liquid refined from it at T (sph-slosh refine;
+      runs named {liquid}_N{N}_rf{N0}...)
+    type: object
+    additionalProperties:
+      type: object
+      required: [from, at_periods]
+      additionalProperties: false
+      properties:
+        from: {type: integer, minimum: 2}
+        at_periods: {type: number, exclusiveMinimum: 0}
+    default: {}
   variants:
     description: >
       model variants run for every liquid and N: {name: {model key: value}} (sound_speed_factor:
@@ -188,6 +202,7 @@ properties:
       realizations_per_liquid: {type: object}
       realizations_per_resolution: {type: object}
       resolutions_per_liquid: {type: object}
+      refine: {type: object}
       threads_per_run: {type: integer, minimum: 1}
   convergence_config:
     description: >
