@@ -181,7 +181,7 @@ def convergence_section(config, basedir):
     allowed = {"liquids", "resolutions", "duration_periods", "forcing", "model",
                "model_per_liquid", "output", "analysis", "variants", "realizations",
                "realizations_per_liquid", "realizations_per_resolution", "resolutions_per_liquid",
-               "threads_per_run"}
+               "threads_per_run", "refine"}
     for k in data:
         if k not in allowed:
             raise WorkflowError(f"config file '{path}': unknown key '{k}'; allowed: "
