@@ -8,8 +8,10 @@ state was reached.
 Runs the free-decay case of solver.post.decay (initial standing wave of mode (1,0)) at N_coarse
 to the end with a snapshot at the switch time, the same case at N_fine from t = 0, and
 ``sph-slosh refine`` from the coarse run's switch instant to N_fine; fits a damped sinusoid to
-F_x over the same window (from half a period after the switch to the end) for the full and the
-refined fine runs and prints the period, the damping rate and their differences.
+the wall elevation eta_x0 over the same window (from half a period after the switch to the
+end) for the full and the refined fine runs and prints the period, the damping rate and their
+differences; the same fit to F_x and the high-frequency rms of F_x (the pressure noise a
+refined state starts with) beside them.
 """
 from __future__ import annotations
 
@@ -31,13 +33,25 @@ def _run(args, log):
         raise SystemExit(f"failed ({r.returncode}): {' '.join(map(str, args))}; see {log}")
 
 
-def fit(path, t_from):
+def fit(path, t_from, series="eta_x0"):
+    """Damped-sinusoid fit of one series over t >= t_from: the wall elevation eta_x0 (the
+    surface's motion) or the force F_x (which also carries the pressure noise)."""
     from solver.post.decay import fit_damped
     with h5py.File(path, "r") as f:
-        t, fx = f["timeseries/t"][()], f["timeseries/F_x"][()]
-    r = fit_damped(t, fx, t_from)
+        t, x = f["timeseries/t"][()], f[f"timeseries/{series}"][()]
+    r = fit_damped(t, x, t_from)
     return {"period_s": 2 * 3.141592653589793 / r["omega"], "gamma_per_s": r["gamma"],
             "rms": r["rms"]}
+
+
+def hf_rms(path, t_from, series="F_x", width=9):
+    """The rms of ``series`` minus its running mean over ``width`` samples, t >= t_from: the
+    high-frequency (acoustic) noise a state carries."""
+    import numpy as np
+    with h5py.File(path, "r") as f:
+        t, x = f["timeseries/t"][()], f[f"timeseries/{series}"][()]
+    keep = t >= t_from
+    return float(np.std((x - np.convolve(x, np.ones(width) / width, "same"))[keep][width:-width]))
 
 
 def main(argv=None):
@@ -78,6 +92,8 @@ def main(argv=None):
         period = yaml.safe_load(f.attrs["case_yaml"])["T1"]
     t_from = a.switch + 0.5 * period
     res = {tag: fit(p, t_from) for tag, p in paths.items()}
+    res["F_x"] = {tag: fit(p, t_from, "F_x") for tag, p in paths.items()}
+    res["F_x_hf_rms_N"] = {tag: hf_rms(p, t_from) for tag, p in paths.items()}
     with h5py.File(out, "r") as f:
         res["jump"] = {k: float(f.attrs[k]) for k in f.attrs if k.startswith("refine_E_")}
         res["wall_seconds"] = {tag: float(h5py.File(p, "r").attrs["wall_seconds"])
@@ -90,7 +106,13 @@ def main(argv=None):
         r = res[tag]
         print(f"{tag:8s} period {r['period_s']:.5f} s  gamma {r['gamma_per_s']:.5f} 1/s  "
               f"(fit rms {r['rms']:.3f})  wall {res['wall_seconds'][tag]:.0f} s")
-    print(f"refined vs full at N = {a.fine}: period {100 * dT:+.3f} %, damping rate {100 * dg:+.2f} %")
+    print(f"refined vs full at N = {a.fine} (fit to eta_x0): period {100 * dT:+.3f} %, damping "
+          f"rate {100 * dg:+.2f} %")
+    fx = res["F_x"]
+    print("fit to F_x: " + "; ".join(f"{tag} {fx[tag]['period_s']:.5f} s, {fx[tag]['gamma_per_s']:.4f} 1/s "
+                                     f"(rms {fx[tag]['rms']:.3g})" for tag in fx))
+    print("F_x high-frequency rms [N]: " + ", ".join(f"{tag} {v:.4f}"
+                                                      for tag, v in res["F_x_hf_rms_N"].items()))
     with open(os.path.join(a.outdir, "refine_decay.json"), "w") as fh:
         json.dump(res, fh, indent=1)
     return 0

@@ -31,10 +31,7 @@ class Recorder:
         p_n, p_n72, resid72 = dg.derived_powers(s)
         E_M = s[S["E_K"]] + s[S["E_P"]]
         if self.E_M0 is None:
-            # a refined start continues its parent's budget: the jump of E_M the refinement
-            # made is taken out (E_M0 moves with it), so E_diss_balance carries on unbroken
-            cont = getattr(self, "E_M0_continue", None)
-            self.E_M0 = E_M if cont is None else cont[0] + E_M - cont[1]
+            self.E_M0 = E_M
         w = state.works
         W_NF = w.get("W_NF", 0.0)
         x_tank = solver.forcing.position(state.t)
@@ -223,8 +220,13 @@ class Snapshots:
 def write_snapshot(out, case, solver, state):
     nf = state.pos.shape[0]
     p = pressure(case.c0 * case.c0, state.rho, case.rho0)
+    import json
+    # what a refinement from this snapshot needs beside the fields (solver.runtime.refine): the
+    # integrated works, the step and the reflections at this instant
     out.add_snapshot(state.t, state.pos, state.vel, p, state.rho,
-                     extra={"lambda": solver.lam[:nf].copy(), "mass": state.mass})
+                     extra={"lambda": solver.lam[:nf].copy(), "mass": state.mass},
+                     attrs={"works": json.dumps(state.works), "step": state.step,
+                            "n_reflections": state.n_reflections})
 
 
 def root_attrs(case, state, n_settle, backend):

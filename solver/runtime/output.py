@@ -172,17 +172,19 @@ class OutputFile:
             vals.clear()
         self.f.flush()
 
-    def add_snapshot(self, t, pos, vel, pressure, density, extra=None):
+    def add_snapshot(self, t, pos, vel, pressure, density, extra=None, attrs=None):
         extra = extra or {}
         self._room(arrays_bytes([pos, vel, pressure, density, *extra.values()]))
         try:
-            self._add_snapshot(t, pos, vel, pressure, density, extra)
+            self._add_snapshot(t, pos, vel, pressure, density, extra, attrs or {})
         except (RuntimeError, OSError) as exc:
             raise self._failed(exc) from None
 
-    def _add_snapshot(self, t, pos, vel, pressure, density, extra):
+    def _add_snapshot(self, t, pos, vel, pressure, density, extra, attrs):
         g = self.snaps.create_group(f"{self.n_snap:05d}")
         g.attrs["t"] = t
+        for k, v in attrs.items():
+            g.attrs[k] = v
         g.create_dataset("position", data=pos)
         g.create_dataset("velocity", data=vel)
         g.create_dataset("pressure", data=pressure)

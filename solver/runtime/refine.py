@@ -79,22 +79,28 @@ def raw_of_case(d):
 
 
 def _instants(f, period):
-    """[(t, snapshot key, sample index)] of the snapshots that fall on a sample instant."""
+    """[(t, snapshot key, k, on_grid)] of the snapshots refinement can start from: k is the number
+    of samples before the instant; a snapshot on a sample instant has the budget in the series, one
+    between samples carries it in its attributes (``works``: snapshots written since refinement
+    exists)."""
     t = f["timeseries"]["t"][()]
     eps = 1e-9 * period
     out = []
     for key in sorted(f["snapshots"]):
-        ts = float(f["snapshots"][key].attrs["t"])
+        g = f["snapshots"][key]
+        ts = float(g.attrs["t"])
         k = int(np.searchsorted(t, ts - eps))
-        if k < len(t) and abs(t[k] - ts) < eps:
-            out.append((ts, key, k))
+        on_grid = k < len(t) and abs(t[k] - ts) < eps
+        if on_grid or "works" in g.attrs:
+            out.append((ts, key, k, on_grid))
     return out
 
 
 def read_parent(path, time, fine=None):
     """What refinement needs of the parent run ``path`` at ``time`` [s]: {case (dict), pos, vel,
     pressure, density, mass (or None), series (the samples before the instant), index, works,
-    E_M0, E_M, E_K, E_P, t, step, n_reflections, sha256, resolution}.  RefineError (one line)
+    E_M0 (the budget's reference, the first sample's E_M), t, next_sample (the parent's first
+    sample instant from t on), step, n_reflections, sha256, resolution, path}.  RefineError (one line)
     for a parent that is missing, damaged, partial, of another tank, liquid or forcing than
     ``fine`` (a resolved Case), not coarser than it, or an instant it does not hold."""
     import yaml
@@ -117,21 +123,29 @@ def read_parent(path, time, fine=None):
         if status != "complete":
             raise RefineError(f"start_from.run '{path}': status '{status}'; allowed: a complete "
                               "run (let it finish, or resume it)")
-        held = ", ".join(f"{t:.6g} s ({t / period:.4g} T)" for t, _, _ in inst) or "none"
+        held = ", ".join(f"{x[0]:.6g} s ({x[0] / period:.4g} T)" for x in inst) or "none"
         # a time typed to a few digits finds its instant: the nearest within 0.005 T
         match = sorted((x for x in inst if abs(x[0] - time) <= TIME_TOLERANCE * period),
                        key=lambda x: abs(x[0] - time))
         if not match:
             raise RefineError(f"start_from.time: {time:.6g} s is not an instant '{path}' holds; "
-                              f"allowed: one of its snapshots on a sample instant: {held}")
-        t, key, k = match[0]
+                              f"allowed: one of its snapshots: {held}")
+        t, key, k, on_grid = match[0]
         g = f["snapshots"][key]
         try:
             snap = {n: g[n][()] for n in ("position", "velocity", "pressure", "density")}
             snap["mass"] = g["mass"][()] if "mass" in g else None
             ts = f["timeseries"]
             series = {n: ts[n][:k] for n in ts}
-            row = {n: float(ts[n][k]) for n in ts}
+            if on_grid:
+                row = {n: float(ts[n][k]) for n in ts}
+                works = {n: row[n] for n in INTEGRATED if n in row}
+                step, refl = int(row.get("step", 0)), int(row.get("n_reflections", 0))
+            else:  # between two samples: the snapshot's own record of the budget
+                import json
+                works = json.loads(g.attrs["works"])
+                step, refl = int(g.attrs["step"]), int(g.attrs["n_reflections"])
+            next_sample = t if on_grid else (float(ts["t"][k]) if k < ts["t"].shape[0] else t)
             E_M0 = float(ts["E_M"][0])
             sha = file_sha256(path)
         except (KeyError, OSError, ValueError) as exc:
@@ -143,12 +157,10 @@ def read_parent(path, time, fine=None):
         if fine.end_time <= t + 1e-9 * period:
             raise RefineError(f"end_time: {fine.end_time:.6g} s; allowed: after the instant "
                               f"refined from ({t:.6g} s)")
-    works = {n: row[n] for n in INTEGRATED if n in row}
     return {"case": case, "pos": snap["position"], "vel": snap["velocity"],
             "pressure": snap["pressure"], "density": snap["density"], "mass": snap["mass"],
             "series": dict(series, **probes), "index": k, "works": works, "E_M0": E_M0,
-            "E_M": row["E_M"], "E_K": row["E_K"], "E_P": row["E_P"], "t": t,
-            "step": int(row.get("step", 0)), "n_reflections": int(row.get("n_reflections", 0)),
+            "t": t, "next_sample": next_sample, "step": step, "n_reflections": refl,
             "sha256": sha, "resolution": int(case["resolution"]), "path": os.path.abspath(path)}
 
 

@@ -134,7 +134,8 @@ def _start(case, out_path, restart, stop, threads, log_stream, settle_cache, pro
         ctx.rec.E_M0 = ck["loop"]["E_M0"]
     if parent is not None:
         ctx.rec.series = {k: list(v) for k, v in parent["series"].items()}
-        ctx.rec.E_M0_continue = (parent["E_M0"], parent["E_M"])
+        # the budget carries on: E_M0 moves by the jump of E_M the refinement made at t
+        ctx.rec.E_M0 = parent["E_M0"] + parent["E_M_jump"]
     ctx.prog = Progress(case, case.output["progress_every_seconds"], stream=log_stream,
                         enabled=progress)
     eps = 1e-9 * case.period
@@ -154,13 +155,15 @@ def _refined_start(case, solver, paths, out_path, log_stream):
     sf = case.start_from
     parent = read_parent(sf["run"], sf["time"], case)
     state, report = refined_state(case, parent)
+    parent["E_M_jump"] = (report["refine_E_K_fine"] + report["refine_E_P_fine"]
+                          - report["refine_E_K_coarse"] - report["refine_E_P_coarse"])
     log_stream.write(
         f"[sph-slosh] refined from {sf['run']} at t = {parent['t']:.6g} s "
         f"({parent['t'] / case.period:.3f} T): N = {parent['resolution']} -> {case.resolution}, "
         f"{report['refine_parent_n']:,} -> {report['refine_n']:,} particles; E_K "
         f"{report['refine_E_K_coarse']:.5g} -> {report['refine_E_K_fine']:.5g} J, E_P "
         f"{report['refine_E_P_coarse']:.6g} -> {report['refine_E_P_fine']:.6g} J\n")
-    loop = LoopCounters("run", parent["t"], 0, 0.0)
+    loop = LoopCounters("run", parent["next_sample"], 0, 0.0)  # on the parent's sample grid
     out = None
     if out_path is not None:
         attrs = dict(root_attrs(case, state, 0, solver.backend.name), **parent_attrs(parent),
