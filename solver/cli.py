@@ -26,6 +26,24 @@ DESCRIPTION = ("sph-slosh: 3-D delta-LES-SPH simulation of sloshing in box tanks
                "docs/case-file.md and docs/output.md of the project.")
 
 
+def _run_options(q, set_help):
+    """The options ``run`` and ``refine`` share."""
+    q.add_argument("-o", "--output", required=True, help="output HDF5 file (.h5 or .hdf5)")
+    q.add_argument("--threads", type=int, default=None, help="numba threads (default: all cores)")
+    q.add_argument("--set", action="append", default=[], metavar="KEY.PATH=VALUE", help=set_help)
+    q.add_argument("--quiet", action="store_true", help="no progress line")
+    q.add_argument("--backend", choices=("cpu", "cuda"), default=None,
+                   help="where the stages run: cpu (numba, default) or cuda (one NVIDIA GPU, "
+                        "pip install -e '.[gpu]'); overrides model.backend")
+    q.add_argument("--restart", action="store_true",
+                   help="ignore (delete) a checkpoint of an earlier attempt and start again")
+    q.add_argument("--overwrite", action="store_true",
+                   help="replace an existing output file (otherwise the run refuses to start)")
+    q.add_argument("--max-memory", metavar="SIZE", default=None,
+                   help="memory the run may use, e.g. 2000M or 64G (default: what the machine has "
+                        "available now); a case whose estimated peak is larger is refused")
+
+
 def _parser():
     p = argparse.ArgumentParser(prog="sph-slosh", description=DESCRIPTION)
     p.add_argument("--version", action="version", version=f"sph-slosh {__version__}")
@@ -35,21 +53,7 @@ def _parser():
                                    "invalid input, 3 unstable run, 4 I/O error, 130/143 stopped "
                                    "by a signal after a checkpoint).")
     r.add_argument("case", help="case file (YAML)")
-    r.add_argument("-o", "--output", required=True, help="output HDF5 file (.h5 or .hdf5)")
-    r.add_argument("--threads", type=int, default=None, help="numba threads (default: all cores)")
-    r.add_argument("--set", action="append", default=[], metavar="KEY.PATH=VALUE",
-                   help="override a case key, e.g. --set model.boundary=no-slip (repeatable)")
-    r.add_argument("--quiet", action="store_true", help="no progress line")
-    r.add_argument("--backend", choices=("cpu", "cuda"), default=None,
-                   help="where the stages run: cpu (numba, default) or cuda (one NVIDIA GPU, "
-                        "pip install -e '.[gpu]'); overrides model.backend")
-    r.add_argument("--restart", action="store_true",
-                   help="ignore (delete) a checkpoint of an earlier attempt and start from t = 0")
-    r.add_argument("--overwrite", action="store_true",
-                   help="replace an existing output file (otherwise the run refuses to start)")
-    r.add_argument("--max-memory", metavar="SIZE", default=None,
-                   help="memory the run may use, e.g. 2000M or 64G (default: what the machine has "
-                        "available now); a case whose estimated peak is larger is refused")
+    _run_options(r, "override a case key, e.g. --set model.boundary=no-slip (repeatable)")
     g = r.add_mutually_exclusive_group()
     g.add_argument("--settle-cache", metavar="DIR", default=None,
                    help="folder of cached settled states (default: $SPH_SLOSH_SETTLE_CACHE or "
@@ -58,7 +62,7 @@ def _parser():
                    help="settle from the lattice and store nothing")
     f = sub.add_parser("refine", help="continue a run at a finer resolution from one of its "
                        "instants", description="Refine a run: from the state PARENT.h5 holds at "
-                       "--at TIME (a snapshot on a sample instant), build the state at the finer "
+                       "--at TIME (one of its snapshots), build the state at the finer "
                        "--resolution (the same liquid volume on the finer lattice, velocity and "
                        "pressure interpolated, mass and momentum exact) and run it to the parent's "
                        "end time, continuing its series and energy budget (docs/case-file.md).")
@@ -67,18 +71,7 @@ def _parser():
                    help="the finer resolution (layers of particles over the depth)")
     f.add_argument("--at", type=float, required=True, metavar="SECONDS",
                    help="the parent's instant to refine from [s]; one of its snapshots")
-    f.add_argument("-o", "--output", required=True, help="output HDF5 file (.h5 or .hdf5)")
-    f.add_argument("--threads", type=int, default=None, help="numba threads (default: all cores)")
-    f.add_argument("--set", action="append", default=[], metavar="KEY.PATH=VALUE",
-                   help="override a key of the refined case, e.g. --set end_time=60")
-    f.add_argument("--quiet", action="store_true", help="no progress line")
-    f.add_argument("--backend", choices=("cpu", "cuda"), default=None,
-                   help="where the stages run (overrides model.backend)")
-    f.add_argument("--restart", action="store_true",
-                   help="ignore (delete) a checkpoint of an earlier attempt")
-    f.add_argument("--overwrite", action="store_true", help="replace an existing output file")
-    f.add_argument("--max-memory", metavar="SIZE", default=None,
-                   help="memory the run may use, e.g. 2000M or 64G")
+    _run_options(f, "override a key of the refined case, e.g. --set end_time=60 (repeatable)")
     f.set_defaults(settle_cache=None, no_settle_cache=True)
     i = sub.add_parser("info", help="derived numbers, model choices and cost, before running")
     i.add_argument("case", help="case file (YAML)")

@@ -37,6 +37,21 @@ def run_cmd(case, out, *extra):
             "--quiet", *extra]
 
 
+def run_tiny(raw, folder, name="run"):
+    """Write case ``raw`` to ``folder``/``name``.yaml, run it quietly on one thread into
+    ``folder``/``name``.h5 (asserting it completes) and return the output path."""
+    import subprocess
+
+    import yaml
+    case = folder / f"{name}.yaml"
+    case.write_text(yaml.safe_dump(raw))
+    out = folder / f"{name}.h5"
+    r = subprocess.run(run_cmd(case, out), capture_output=True, text=True, timeout=600,
+                       env=quiet_env())
+    assert r.returncode == 0, r.stderr
+    return out
+
+
 def quiet_env():
     """The environment of a solver subprocess: threads that sleep while they wait."""
     return dict(os.environ, OMP_WAIT_POLICY="passive")

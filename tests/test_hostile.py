@@ -13,7 +13,7 @@ import h5py
 import numpy as np
 import pytest
 import yaml
-from conftest import make_raw, quiet_env, run_cmd
+from conftest import make_raw, quiet_env, run_tiny
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 RAW = make_raw(resolution=4, duration_periods=0.5, forcing={"amplitude": 0.004, "ramp_periods": 1},
@@ -35,14 +35,7 @@ def _one_error_line(r, code=2):
 
 @pytest.fixture(scope="module")
 def run_file(tmp_path_factory):
-    d = tmp_path_factory.mktemp("hostile")
-    case = d / "case.yaml"
-    case.write_text(yaml.safe_dump(RAW))
-    out = d / "run.h5"
-    r = subprocess.run(run_cmd(case, out), capture_output=True, text=True, timeout=600,
-                       env=quiet_env())
-    assert r.returncode == 0, r.stderr
-    return out
+    return run_tiny(RAW, tmp_path_factory.mktemp("hostile"))
 
 
 def _digest(path):

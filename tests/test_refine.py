@@ -12,7 +12,7 @@ import h5py
 import numpy as np
 import pytest
 import yaml
-from conftest import assert_same_outputs, make_raw, quiet_env, run_cmd
+from conftest import assert_same_outputs, make_raw, quiet_env, run_tiny
 
 RAW = make_raw(resolution=5, duration_periods=3, forcing={"amplitude": 0.006, "ramp_periods": 1},
                output={"sample_every_periods": 0.05, "snapshot_every_periods": 0.5})
@@ -25,13 +25,7 @@ def _cli(*args, timeout=600):
 
 @pytest.fixture(scope="module")
 def parent(tmp_path_factory):
-    d = tmp_path_factory.mktemp("refine")
-    case = d / "parent.yaml"
-    case.write_text(yaml.safe_dump(RAW))
-    out = d / "parent.h5"
-    r = subprocess.run(run_cmd(case, out), capture_output=True, text=True, timeout=600,
-                       env=quiet_env())
-    assert r.returncode == 0, r.stderr
+    out = run_tiny(RAW, tmp_path_factory.mktemp("refine"), "parent")
     with h5py.File(out, "r") as f:
         period = yaml.safe_load(f.attrs["case_yaml"])["period"]
     return out, period
@@ -41,6 +35,18 @@ def _refine(parent, out, at_periods, *extra, end_periods=2.0):
     path, period = parent
     return _cli("refine", path, "--resolution", 8, "--at", at_periods * period, "-o", out,
                 "--threads", 1, "--quiet", "--set", f"end_time={end_periods * period}", *extra)
+
+
+def _stop_after_a_checkpoint(cmd, out):
+    """Start ``cmd`` (a run into ``out``), SIGTERM it once it has checkpointed; its exit code."""
+    p = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True, env=quiet_env())
+    t0 = time.time()
+    while not os.path.exists(str(out) + ".ckpt"):
+        assert p.poll() is None and time.time() - t0 < 300
+        time.sleep(0.02)
+    p.send_signal(signal.SIGTERM)
+    p.communicate(timeout=120)
+    return p.returncode
 
 
 # --- the interpolation and the fill, without a run ---------------------------------------------
@@ -109,7 +115,7 @@ def test_the_refined_run_continues_the_parents_series_and_budget(parent, refined
         assert fr.attrs["parent_resolution"] == 5
         assert abs(fr.attrs["parent_time"] - 1.5 * period) < 1e-9
         k = int(fr.attrs["parent_samples"])
-        tp, tr = fp["timeseries/t"][()], fr["timeseries/t"][()]
+        tr = fr["timeseries/t"][()]
         assert np.all(np.diff(tr) > 0) and abs(tr[-1] - 2.0 * period) < 1e-9
         for name in ("t", "E_K", "W_NF", "E_diss", "F_x"):  # the parent's samples, bitwise
             assert np.array_equal(fp["timeseries"][name][:k], fr["timeseries"][name][:k]), name
@@ -134,14 +140,7 @@ def test_a_stopped_refined_run_resumes_bitwise(parent, refined, tmp_path):
     cmd = [sys.executable, "-m", "solver", "refine", str(path), "--resolution", "8", "--at",
            str(1.5 * period), "-o", str(out), "--threads", "1", "--quiet", "--set",
            f"end_time={2.0 * period}", "--set", "output.checkpoint_every_seconds=0.3"]
-    p = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True, env=quiet_env())
-    t0 = time.time()
-    while not os.path.exists(str(out) + ".ckpt"):
-        assert p.poll() is None and time.time() - t0 < 300
-        time.sleep(0.02)
-    p.send_signal(signal.SIGTERM)
-    p.communicate(timeout=120)
-    assert p.returncode == 143
+    assert _stop_after_a_checkpoint(cmd, out) == 143
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=quiet_env())
     assert r.returncode == 0 and "resuming from the checkpoint" in r.stderr, r.stderr
     # (the checkpoint cadence is not part of the solution: the same series, bitwise)
@@ -186,14 +185,7 @@ def test_a_parent_that_changed_under_a_stopped_refined_run_is_refused(parent, tm
     cmd = ["refine", path, "--resolution", 8, "--at", 1.5 * period, "-o", out, "--threads", 1,
            "--quiet", "--set", f"end_time={2.0 * period}",
            "--set", "output.checkpoint_every_seconds=0.3"]
-    p = subprocess.Popen([sys.executable, "-m", "solver", *map(str, cmd)], stderr=subprocess.PIPE,
-                         text=True, env=quiet_env())
-    t0 = time.time()
-    while not os.path.exists(str(out) + ".ckpt"):
-        assert p.poll() is None and time.time() - t0 < 300
-        time.sleep(0.02)
-    p.send_signal(signal.SIGTERM)
-    p.communicate(timeout=120)
+    _stop_after_a_checkpoint([sys.executable, "-m", "solver", *map(str, cmd)], out)
     with h5py.File(path, "r+") as f:
         f.attrs["note"] = "edited"
     r = _cli(*cmd)

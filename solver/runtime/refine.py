@@ -1,8 +1,8 @@
 """A run that starts from another run's state at a finer resolution (``sph-slosh refine``, the
 case key ``start_from``; docs/case-file.md, docs/model.md "Refinement of a running flow").
 
-The parent is a complete run file; the instant is one of its snapshots that is also one of its
-samples (the series give the energy budget there).  The fine state fills the liquid the parent's
+The parent is a complete run file; the instant is one of its snapshots (on a sample instant the
+series give the energy budget there; between two samples the snapshot's attributes do).  The fine state fills the liquid the parent's
 particles occupy with the fine case's lattice (solver.sph.refine), its velocity and pressure
 interpolated by first-order MLS; total mass and momentum are those of the parent exactly.  The
 new run continues the parent's series (its samples before the instant are copied, so the output
