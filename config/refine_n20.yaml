@@ -1,4 +1,4 @@
-# The paper's case at N = 20 for the price of its window (issue 35): every liquid refined from its
+# The paper's case at N = 20 for the price of its window: every liquid refined from its
 # N = 14 run at 55 T (campaign key refine); sunflower oil with two realizations, the others one.
 # The N = 14 runs are rows of their own (to the end, with a snapshot at 55 T). Run it as
 #   snakemake convergence --cores 2 --config convergence_config=config/refine_n20.yaml results=results_n20

@@ -1,4 +1,4 @@
-# Refinement validated off Table II (issue 35): the convergence campaign's case and model at N = 14
+# Refinement validated off Table II: the convergence campaign's case and model at N = 14
 # for the three liquids that swirl, each realization refined from its own N = 12 run at 55 T
 # (campaign key refine), to compare with the committed full N = 14 runs
 # (reference_results/convergence_n14) over the same window. The N = 12 runs are rows of their own

@@ -391,7 +391,7 @@ def short_campaign(tmp_path_factory):
 
 
 def test_a_campaign_shorter_than_its_figures_instants_runs_to_the_end(short_campaign):
-    """(issue 34, item 6) It used to stop in surface_panels ('cannot write empty image'): the
+    """It used to stop in surface_panels ('cannot write empty image'): the
     instants not reached are panels that say where the run ends, and a line says they get no
     surface views."""
     work, err = short_campaign
@@ -453,7 +453,7 @@ def _tree(root):
 
 
 def test_a_dry_run_changes_nothing_and_a_damaged_run_file_is_redone(short_campaign, tmp_path):
-    """(issue 34, item 11) `snakemake -n` with a truncated run file lists its run (forced) and
+    """`snakemake -n` with a truncated run file lists its run (forced) and
     everything after it, and leaves every file as it was; the real run then moves the file to
     .damaged, redoes the run, and the next dry run has nothing to do."""
     import h5py
@@ -513,7 +513,7 @@ with SnakemakeApi(OutputSettings(quiet=None)) as api:
 
 
 def test_parsing_resolves_each_case_once_and_leaves_config_as_read(tmp_path):
-    """(issue 34, item 11) The Snakefile works on a copy of `config` (the schema's defaults and the
+    """The Snakefile works on a copy of `config` (the schema's defaults and the
     snapshot instants go into the copy) and resolves each case of the matrix once. (Parses the
     workflow through Snakemake's API: Snakemake's `config` is not visible from outside.)"""
     import json
@@ -537,7 +537,7 @@ def test_parsing_resolves_each_case_once_and_leaves_config_as_read(tmp_path):
 
 
 def test_a_cascade_refines_the_coarse_run_and_the_tables_mark_it(tmp_path):
-    """(issue 35) Campaign key refine: the coarse run at N = 4 (with a snapshot at the switch) and
+    """Campaign key refine: the coarse run at N = 4 (with a snapshot at the switch) and
     the N = 6 run refined from it at 1.5 T; the refined run's file names its parent, the tables
     keep it as a row of its own, marked with the N it came from and the wall time of its path."""
     shutil.copytree(os.path.join(REPO, ".test", "config"), tmp_path / "config")

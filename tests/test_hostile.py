@@ -1,4 +1,4 @@
-"""What a hostile but ordinary user tried (issue 34): commands that would write over a run, YAML
+"""What a hostile but ordinary user tried: commands that would write over a run, YAML
 alias bombs, memory limits other than MemAvailable, huge motion tables, I/O-error statuses,
 partial files read back, the Python API's arguments, a rotating tank on the cuda backend.  Tiny
 cases through the command line and the API; each test asserts what must hold on disk."""
