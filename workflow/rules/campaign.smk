@@ -28,7 +28,7 @@ rule run_case:
     # A run file damaged after its run (unreadable) forces this job (run_case_input; the
     # file is set aside as <run>.h5.damaged first, common.smk "Damaged run files").
     input:
-        run_case_input,
+        unpack(run_case_input),
     output:
         h5="{prefix}/runs/{run}.h5",
         xdmf="{prefix}/runs/{run}.xdmf",

@@ -401,7 +401,7 @@ def solver_run_shell(output="{output:q}"):
     into ``output`` (the placeholder of the run file). A run that goes unstable (exit code 3)
     keeps its file with status = failed and the job succeeds; any other error fails the job.
     (Snakemake runs shell commands with `set -e`: the exit code is captured explicitly.)"""
-    return ("rc=0; %s run {input[0]:q} -o %s --threads {threads} {params.settle} > {log:q} 2>&1"
+    return ("rc=0; %s run {input.case:q} -o %s --threads {threads} {params.settle} > {log:q} 2>&1"
             " || rc=$?; if [ $rc -eq 3 ]; then echo 'run unstable: kept with status = failed' >> {log:q};"
             " elif [ $rc -ne 0 ]; then exit $rc; fi") % (SOLVER_CLI, output)
 
@@ -414,10 +414,11 @@ def run_case_input(wildcards):
     """run_case's input, the run's case file; first, the run file is checked (reading only) and
     its job forced when it is damaged (force_damaged_run)."""
     force_damaged_run(f"{wildcards.prefix}/runs/{wildcards.run}.h5")
-    case = f"{wildcards.prefix}/cases/{wildcards.run}.yaml"
+    files = {"case": f"{wildcards.prefix}/cases/{wildcards.run}.yaml"}
     parent = MATRICES[wildcards.prefix][1].get(wildcards.run, {}).get("parent")
-    # a refined run (campaign key refine) starts from its coarse run's file
-    return [case, f"{wildcards.prefix}/runs/{parent}.h5"] if parent else [case]
+    if parent:  # a refined run (campaign key refine) starts from its coarse run's file
+        files["parent"] = f"{wildcards.prefix}/runs/{parent}.h5"
+    return files
 
 
 def run_case_raw(wildcards):

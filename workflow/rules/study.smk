@@ -26,7 +26,7 @@ rule study_case:
 
 rule study_run:
     input:
-        f"{SR}/cases/{{sname}}.yaml",
+        case=f"{SR}/cases/{{sname}}.yaml",
     output:
         f"{SR}/runs/{{sname}}.h5",
     log:
