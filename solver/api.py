@@ -172,20 +172,11 @@ def load(path, complete_only=False):
     anything that is not an sph-slosh output gives a RunFileError saying what it is."""
     import warnings
 
-    import h5py
     import yaml
 
-    from solver.runtime.output import incomplete_note
+    from solver.runtime.output import incomplete_note, open_run_file
     path = os.fspath(path)
-    if os.path.isdir(path):
-        raise RunFileError(f"'{path}': is a folder, expected a run file (.h5)")
-    if not os.path.exists(path):
-        raise RunFileError(f"'{path}': not found")
-    try:
-        f = h5py.File(path, "r")
-    except OSError as exc:
-        raise RunFileError(f"'{path}': not a readable HDF5 file ({exc})") from None
-    with f:
+    with open_run_file(path, RunFileError) as f:
         if "case_hash" in f.attrs and "pos" in f and "timeseries" not in f:
             raise RunFileError(f"'{path}': a checkpoint, not a run file; the run it belongs to "
                                "is resumed by rerunning its command (docs/case-file.md)")

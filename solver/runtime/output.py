@@ -327,3 +327,18 @@ def incomplete_note(f, path):
     reason = reason.decode() if isinstance(reason, bytes) else str(reason)
     return (f"'{path}' is {kind} (status {status}" + (f": {reason[:160]}" if reason else "")
             + f"); {reach}")
+
+
+def open_run_file(path, error, what=""):
+    """``h5py.File(path, "r")`` of a user-named run file; ``error`` (one line, ``what`` in front of
+    the quoted path) for a folder, a missing file or one that is not readable HDF5."""
+    path = os.fspath(path)
+    if os.path.isdir(path):
+        raise error(f"{what}'{path}': is a folder, expected a run file (.h5)")
+    if not os.path.exists(path):
+        raise error(f"{what}'{path}': not found")
+    try:
+        return h5py.File(path, "r")
+    except OSError as exc:
+        raise error(f"{what}'{path}': not a readable HDF5 file ({exc})") from None
+

@@ -17,7 +17,6 @@ import hashlib
 import math
 import os
 
-import h5py
 import numpy as np
 
 from solver.case import CaseError
@@ -104,14 +103,10 @@ def read_parent(path, time, fine=None):
     for a parent that is missing, damaged, partial, of another tank, liquid or forcing than
     ``fine`` (a resolved Case), not coarser than it, or an instant it does not hold."""
     import yaml
+
+    from solver.runtime.output import open_run_file
     path = os.fspath(path)
-    if not os.path.isfile(path):
-        raise RefineError(f"start_from.run '{path}': not found")
-    try:
-        f = h5py.File(path, "r")
-    except OSError as exc:
-        raise RefineError(f"start_from.run '{path}': not a readable HDF5 file ({exc})") from None
-    with f:
+    with open_run_file(path, RefineError, "start_from.run ") as f:
         try:
             status = f.attrs["status"]
             case = yaml.safe_load(f.attrs["case_yaml"])
