@@ -16,8 +16,7 @@ import sys
 
 from solver.case import CaseError, load_raw, resolve
 from solver.runtime.info import info_text
-from solver.runtime.preflight import (OUTPUT_SUFFIXES, check_memory, check_output_path,  # noqa: F401
-                                      set_threads)
+from solver.runtime.preflight import check_memory, check_output_path, set_threads
 from solver.util.version import __version__
 
 DESCRIPTION = ("sph-slosh: 3-D delta-LES-SPH simulation of sloshing in box tanks. 'sph-slosh run "
@@ -198,12 +197,6 @@ def _error(msg, code=2):
     return code
 
 
-# (the pre-run checks live in solver.runtime.preflight, shared with the Python API)
-_check_output_path = check_output_path
-_check_memory = check_memory
-_set_threads = set_threads
-
-
 def main(argv=None):
     args = _parser().parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
@@ -229,14 +222,14 @@ def main(argv=None):
         if args.command in ("run", "refine") and case.model["backend"] == "cpu":
             from solver.runtime.threads import decide  # before numba starts its threads
             wait = decide(args.threads)
-        threads = _set_threads(args.threads)
+        threads = set_threads(args.threads)
         if args.command == "info":
             if args.jobs < 1:
                 raise CaseError(f"--jobs: got {args.jobs}; allowed: an integer >= 1")
             print(info_text(case, threads, args.jobs))
             return 0
-        _check_memory(case, threads, args.max_memory)
-        _check_output_path(args.output, case, overwrite=args.overwrite)
+        check_memory(case, threads, args.max_memory)
+        check_output_path(args.output, case, overwrite=args.overwrite)
         from solver.sph.backends import backend_status
         ok, why = backend_status(case.model["backend"])
         if not ok:

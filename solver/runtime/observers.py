@@ -3,6 +3,7 @@ checkpointer (checkpoints, flushes, stop requests) and the snapshot writer, with
 own counters."""
 from __future__ import annotations
 
+import json
 import math
 import sys
 import time
@@ -220,7 +221,6 @@ class Snapshots:
 def write_snapshot(out, case, solver, state):
     nf = state.pos.shape[0]
     p = pressure(case.c0 * case.c0, state.rho, case.rho0)
-    import json
     # what a refinement from this snapshot needs beside the fields (solver.runtime.refine): the
     # integrated works, the step and the reflections at this instant
     out.add_snapshot(state.t, state.pos, state.vel, p, state.rho,

@@ -2,9 +2,9 @@
 case key ``start_from``; docs/case-file.md, docs/model.md "Refinement of a running flow").
 
 The parent is a complete run file; the instant is one of its snapshots (on a sample instant the
-series give the energy budget there; between two samples the snapshot's attributes do).  The fine state fills the liquid the parent's
-particles occupy with the fine case's lattice (solver.sph.refine), its velocity and pressure
-interpolated by first-order MLS; total mass and momentum are those of the parent exactly.  The
+series give the energy budget there; between two samples the snapshot's attributes do).  The
+fine state fills the liquid the parent's particles occupy with the fine case's lattice
+(solver.sph.refine), its velocity and pressure interpolated by first-order MLS; total mass and momentum are those of the parent exactly.  The
 new run continues the parent's series (its samples before the instant are copied, so the output
 covers t = 0 to the end), its integrated works (W_NF, E_V, E_V_turb, E_N, ...), its forcing (a
 function of the absolute time) and its energy budget: the jump of the mechanical energy that the
@@ -14,6 +14,7 @@ budget still closes from t = 0.
 from __future__ import annotations
 
 import hashlib
+import json
 import math
 import os
 
@@ -137,7 +138,6 @@ def read_parent(path, time, fine=None):
                 works = {n: row[n] for n in INTEGRATED if n in row}
                 step, refl = int(row.get("step", 0)), int(row.get("n_reflections", 0))
             else:  # between two samples: the snapshot's own record of the budget
-                import json
                 works = json.loads(g.attrs["works"])
                 step, refl = int(g.attrs["step"]), int(g.attrs["n_reflections"])
             next_sample = t if on_grid else (float(ts["t"][k]) if k < ts["t"].shape[0] else t)
@@ -234,10 +234,10 @@ def refined_state(case, parent):
     vel += (P_c - (mass[:, None] * vel).sum(axis=0)) / M
     state = State(np.ascontiguousarray(pts), np.ascontiguousarray(vel), rho, mass,
                   parent["t"], parent["step"], dict(parent["works"]), parent["n_reflections"])
-    e_k_c, e_p_c = 0.5 * float((m_c * (U * U).sum(axis=1)).sum()), G * float((m_c * X[:, 2]).sum())
-    e_k_f = 0.5 * float((mass * (vel * vel).sum(axis=1)).sum())
-    e_p_f = G * float((mass * pts[:, 2]).sum())
-    report = {"refine_method": method, "refine_parent_n": len(X), "refine_n": len(pts), "refine_colour_threshold": threshold,
+    e_k_c, e_p_c = _mechanical_energies(m_c, U, X)
+    e_k_f, e_p_f = _mechanical_energies(mass, vel, pts)
+    report = {"refine_method": method, "refine_parent_n": len(X), "refine_n": len(pts),
+              "refine_colour_threshold": threshold,
               "refine_mls_share": mls_share, "refine_mass_coarse": M,
               "refine_mass_fine": float(mass.sum()),
               "refine_momentum_error": float(np.abs((mass[:, None] * vel).sum(axis=0) - P_c).max()),
@@ -246,6 +246,11 @@ def refined_state(case, parent):
               "refine_volume_coarse": float(vol_c.sum()),
               "refine_volume_fine": float((mass / rho).sum())}
     return state, report
+
+
+def _mechanical_energies(mass, vel, pos):
+    """(E_K, E_P) [J] of a particle set: 1/2 sum m |u|^2 and sum m g z, as the stage sums."""
+    return 0.5 * float((mass * (vel * vel).sum(axis=1)).sum()), G * float((mass * pos[:, 2]).sum())
 
 
 def parent_attrs(parent):

@@ -24,10 +24,19 @@ import math
 import numba as nb
 import numpy as np
 
-from solver.sph.kernels import wendland_alpha
+from solver.sph.kernels import wendland_w
 
 MLS_MIN_PIVOT = 1e-3  # smallest Cholesky pivot of the MLS moment matrix (against its largest
 # diagonal entry) for which the fit is used; below it, the Shepard average
+
+
+@nb.njit(cache=True, inline="always")
+def _cell_of(x, lo, cell, dims):
+    """The (clamped) cell indices of point ``x`` on the grid of ``_cells``."""
+    c = np.empty(3, np.int64)
+    for d in range(3):
+        c[d] = min(max(int((x[d] - lo[d]) / cell), 0), dims[d] - 1)
+    return c
 
 
 @nb.njit(cache=True)
@@ -37,10 +46,7 @@ def _cells(pos, lo, cell, dims):
     ncell = dims[0] * dims[1] * dims[2]
     key = np.empty(n, np.int64)
     for i in range(n):
-        c = np.empty(3, np.int64)
-        for d in range(3):
-            k = int((pos[i, d] - lo[d]) / cell)
-            c[d] = min(max(k, 0), dims[d] - 1)
+        c = _cell_of(pos[i], lo, cell, dims)
         key[i] = (c[0] * dims[1] + c[1]) * dims[2] + c[2]
     start = np.zeros(ncell + 1, np.int64)
     for i in range(n):
@@ -56,13 +62,11 @@ def _cells(pos, lo, cell, dims):
 
 
 @nb.njit(cache=True, parallel=True)
-def _colour(points, src, vol, lo, cell, dims, start, order, h, alpha):
+def _colour(points, src, vol, lo, cell, dims, start, order, h):
     out = np.zeros(points.shape[0])
     two_h2 = (2.0 * h) ** 2
     for i in nb.prange(points.shape[0]):
-        ci = np.empty(3, np.int64)
-        for d in range(3):
-            ci[d] = min(max(int((points[i, d] - lo[d]) / cell), 0), dims[d] - 1)
+        ci = _cell_of(points[i], lo, cell, dims)
         s = 0.0
         for a in range(max(ci[0] - 1, 0), min(ci[0] + 2, dims[0])):
             for b in range(max(ci[1] - 1, 0), min(ci[1] + 2, dims[1])):
@@ -74,8 +78,7 @@ def _colour(points, src, vol, lo, cell, dims, start, order, h, alpha):
                         for d in range(3):
                             r2 += (points[i, d] - src[j, d]) ** 2
                         if r2 < two_h2:
-                            q = math.sqrt(r2) / h
-                            s += vol[j] * alpha * (1.0 - 0.5 * q) ** 4 * (2.0 * q + 1.0)
+                            s += vol[j] * wendland_w(math.sqrt(r2), h)
         out[i] = s
     return out
 
@@ -118,16 +121,14 @@ def _cholesky_solve(A, B, min_pivot):
 
 
 @nb.njit(cache=True, parallel=True)
-def _mls(points, src, vol, fields, lo, cell, dims, start, order, h, alpha, min_pivot):
+def _mls(points, src, vol, fields, lo, cell, dims, start, order, h, min_pivot):
     """First-order MLS values of ``fields`` (n_src, k) at ``points``; returns (values, used_mls)."""
     n, k = points.shape[0], fields.shape[1]
     out = np.zeros((n, k))
     used = np.zeros(n, np.bool_)
     two_h2 = (2.0 * h) ** 2
     for i in nb.prange(n):
-        ci = np.empty(3, np.int64)
-        for d in range(3):
-            ci[d] = min(max(int((points[i, d] - lo[d]) / cell), 0), dims[d] - 1)
+        ci = _cell_of(points[i], lo, cell, dims)
         A = np.zeros((4, 4))
         B = np.zeros((4, k))
         wsum = 0.0
@@ -149,8 +150,7 @@ def _mls(points, src, vol, fields, lo, cell, dims, start, order, h, alpha, min_p
                             best_r2, best_j = r2, j
                         if r2 >= two_h2:
                             continue
-                        q = math.sqrt(r2) / h
-                        w = vol[j] * alpha * (1.0 - 0.5 * q) ** 4 * (2.0 * q + 1.0)
+                        w = vol[j] * wendland_w(math.sqrt(r2), h)
                         wsum += w
                         for e in range(4):
                             for f in range(4):
@@ -226,7 +226,7 @@ def fill_liquid(pos, vol, h, box, candidates, fine_volume):
     vol = np.asarray(vol, dtype=np.float64)
     src, svol = mirrored(pos, vol, box, 2.0 * h)
     lo, cell, dims, start, order = _grid(src, h, box)
-    c = _colour(candidates, src, svol, lo, cell, dims, start, order, h, wendland_alpha(h))
+    c = _colour(candidates, src, svol, lo, cell, dims, start, order, h)
     n = int(round(vol.sum() / fine_volume))
     if not 0 < n <= len(candidates):
         raise ValueError(f"refinement: the coarse liquid's volume {vol.sum():.4g} m^3 gives "
@@ -257,5 +257,5 @@ def interpolate(points, pos, vol, fields, h, box):
     vals, used = _mls(np.ascontiguousarray(points, dtype=np.float64), pos,
                       np.asarray(vol, dtype=np.float64),
                       np.ascontiguousarray(fields, dtype=np.float64), lo, cell, dims, start, order,
-                      h, wendland_alpha(h), MLS_MIN_PIVOT)
+                      h, MLS_MIN_PIVOT)
     return vals, float(used.mean()) if len(used) else 1.0
