@@ -4,6 +4,7 @@ state was reached.
 
     python benchmarks/refine_decay.py OUTDIR [--tank paper|rect] [--liquid castor_oil|water]
         [--coarse 6] [--fine 12] [--switch 1.0] [--duration 4.0] [--threads 2]
+        [--method lattice|split|settled]
 
 Runs the free-decay case of solver.post.decay (initial standing wave of mode (1,0)) at N_coarse
 to the end with a snapshot at the switch time, the same case at N_fine from t = 0, and
@@ -22,6 +23,7 @@ import subprocess
 import sys
 
 import h5py
+import numpy as np
 import yaml
 
 
@@ -39,7 +41,11 @@ def fit(path, t_from, series="eta_x0"):
     from solver.post.decay import fit_damped
     with h5py.File(path, "r") as f:
         t, x = f["timeseries/t"][()], f[f"timeseries/{series}"][()]
-    r = fit_damped(t, x, t_from)
+    try:
+        r = fit_damped(t, x, t_from)
+    except (np.linalg.LinAlgError, ValueError):  # (noise without a mode: no fit)
+        nan = float("nan")
+        return {"period_s": nan, "gamma_per_s": nan, "rms": nan}
     return {"period_s": 2 * 3.141592653589793 / r["omega"], "gamma_per_s": r["gamma"],
             "rms": r["rms"]}
 
@@ -65,6 +71,8 @@ def main(argv=None):
     ap.add_argument("--switch", type=float, default=1.0, help="switch time [s]")
     ap.add_argument("--duration", type=float, default=4.0)
     ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--method", default="lattice", choices=("lattice", "split", "settled"),
+                    help="start_from.method of the refined run")
     a = ap.parse_args(argv)
     os.makedirs(a.outdir, exist_ok=True)
     from solver.case import resolve
@@ -83,10 +91,12 @@ def main(argv=None):
             _run(["run", case, "-o", out, "--threads", a.threads, "--quiet"],
                  out.replace(".h5", ".log"))
         paths[tag] = out
-    out = os.path.join(a.outdir, f"refined_N{a.coarse}_to_N{a.fine}.h5")
+    tag = "" if a.method == "lattice" else f"_{a.method}"
+    out = os.path.join(a.outdir, f"refined_N{a.coarse}_to_N{a.fine}{tag}.h5")
     if not os.path.exists(out):
         _run(["refine", paths["coarse"], "--resolution", a.fine, "--at", a.switch, "-o", out,
-              "--threads", a.threads, "--quiet"], out.replace(".h5", ".log"))
+              "--threads", a.threads, "--quiet", "--set", f"start_from.method={a.method}"],
+             out.replace(".h5", ".log"))
     paths["refined"] = out
     with h5py.File(paths["full"], "r") as f:
         period = yaml.safe_load(f.attrs["case_yaml"])["T1"]
@@ -113,7 +123,7 @@ def main(argv=None):
                                      f"(rms {fx[tag]['rms']:.3g})" for tag in fx))
     print("F_x high-frequency rms [N]: " + ", ".join(f"{tag} {v:.4f}"
                                                       for tag, v in res["F_x_hf_rms_N"].items()))
-    with open(os.path.join(a.outdir, "refine_decay.json"), "w") as fh:
+    with open(os.path.join(a.outdir, f"refine_decay{tag}.json"), "w") as fh:
         json.dump(res, fh, indent=1)
     return 0
 

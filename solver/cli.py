@@ -53,12 +53,7 @@ def _parser():
                                    "by a signal after a checkpoint).")
     r.add_argument("case", help="case file (YAML)")
     _run_options(r, "override a case key, e.g. --set model.boundary=no-slip (repeatable)")
-    g = r.add_mutually_exclusive_group()
-    g.add_argument("--settle-cache", metavar="DIR", default=None,
-                   help="folder of cached settled states (default: $SPH_SLOSH_SETTLE_CACHE or "
-                        "~/.cache/sph-slosh/settled)")
-    g.add_argument("--no-settle-cache", action="store_true",
-                   help="settle from the lattice and store nothing")
+    _settle_cache_options(r)
     f = sub.add_parser("refine", help="continue a run at a finer resolution from one of its "
                        "instants", description="Refine a run: from the state PARENT.h5 holds at "
                        "--at TIME (one of its snapshots), build the state at the finer "
@@ -71,7 +66,7 @@ def _parser():
     f.add_argument("--at", type=float, required=True, metavar="SECONDS",
                    help="the parent's instant to refine from [s]; one of its snapshots")
     _run_options(f, "override a key of the refined case, e.g. --set end_time=60 (repeatable)")
-    f.set_defaults(settle_cache=None, no_settle_cache=True)
+    _settle_cache_options(f, " (used by start_from.method = settled)")
     i = sub.add_parser("info", help="derived numbers, model choices and cost, before running")
     i.add_argument("case", help="case file (YAML)")
     i.add_argument("--set", action="append", default=[], metavar="KEY.PATH=VALUE")
@@ -159,6 +154,15 @@ def _after_run(args):
         return _error(f"{args.command}: cannot write the result ({exc})", 4)
 
 
+def _settle_cache_options(p, use=""):
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--settle-cache", metavar="DIR", default=None,
+                   help="folder of cached settled states (default: $SPH_SLOSH_SETTLE_CACHE or "
+                        "~/.cache/sph-slosh/settled)" + use)
+    g.add_argument("--no-settle-cache", action="store_true",
+                   help="settle from the lattice and store nothing")
+
+
 def _refine_raw(args, overrides):
     """The raw case of ``sph-slosh refine``: the parent's case at the finer resolution, starting
     from the parent at ``--at``, with the ``--set`` overrides."""
@@ -185,6 +189,21 @@ def _refine_raw(args, overrides):
     for o in overrides:
         set_by_path(raw, o)
     return raw
+
+
+def _switch_note(parent, period):
+    """A note when the parent's transverse response still develops at the switch: the refined run
+    then starts in the coarse run's transient and inherits its timing (docs/model.md §6.4)."""
+    from solver.post.swirl import GROWTH_PERIODS, developing_note, transverse_growth
+    se, t_s = parent["series"], parent["t"]
+    if not {"t", "F_x", "F_y"} <= set(se):
+        return
+    r, g = transverse_growth(se["t"], se["F_x"], se["F_y"], period,
+                             t_s - GROWTH_PERIODS * period, t_s)
+    note = developing_note(r, g, f"in the parent at {t_s / period:.4g} T")
+    if note:
+        _notes([note + "; the refined run starts in the coarse run's transient and inherits "
+                "its timing"])
 
 
 def _notes(notes):
@@ -217,7 +236,8 @@ def main(argv=None):
             case = resolve(load_raw(args.case, overrides))
         if case.start_from is not None:  # the parent run and the instant, checked now
             from solver.runtime.refine import read_parent
-            read_parent(case.start_from["run"], case.start_from["time"], case)
+            _switch_note(read_parent(case.start_from["run"], case.start_from["time"], case),
+                         case.period)
         wait = None
         if args.command in ("run", "refine") and case.model["backend"] == "cpu":
             from solver.runtime.threads import decide  # before numba starts its threads

@@ -69,6 +69,23 @@ def test_planar_flow_has_no_swirl():
     assert swirl.swirl_onset(t, fx, fy2, T, persist=3) is None
 
 
+def test_transverse_growth_tells_a_developing_swirl_from_an_established_one():
+    T = 0.9
+    t = np.arange(0.0, 30 * T, T / 40)
+    fx = np.cos(2 * np.pi * t / T)
+    growing = 0.1 * np.exp(0.08 * t / T) * np.sin(2 * np.pi * t / T)  # +8 %/T
+    steady = 0.8 * np.sin(2 * np.pi * t / T)
+    r, g = swirl.transverse_growth(t, fx, growing, T, 20 * T, 25 * T)
+    assert abs(g - 0.08) < 0.005 and abs(r - 0.1 * np.exp(0.08 * 22.5)) < 0.05 * r
+    assert "still developing at the switch" in swirl.developing_note(r, g, "at the switch")
+    r, g = swirl.transverse_growth(t, fx, steady, T, 20 * T, 25 * T)
+    assert abs(g) < 1e-3 and abs(r - 0.8) < 0.01
+    assert swirl.developing_note(r, g, "at the switch") is None
+    decaying = 0.5 * np.exp(-0.05 * t / T) * np.sin(2 * np.pi * t / T)  # a swirl dying out
+    assert swirl.developing_note(*swirl.transverse_growth(t, fx, decaying, T, 0, 5 * T), "x")
+    assert all(math.isnan(v) for v in swirl.transverse_growth(t, fx, steady, T, 0, 2 * T))
+
+
 def test_reynolds_number_definition():
     # docs/model.md §9.4: sqrt(gH) H / nu = 5.04e5 for water, twice the paper's printed 253,100
     assert linear.reynolds(0.2998, 1.02e-6) == pytest.approx(5.04e5, rel=2e-3)

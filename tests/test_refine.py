@@ -95,6 +95,58 @@ def test_the_refined_state_holds_mass_and_momentum_exactly(parent):
     assert state.t == par["t"] and state.works["W_NF"] == par["works"]["W_NF"]
 
 
+def test_the_settled_method_stretches_columns_to_the_coarse_liquids_thickness():
+    from solver.sph import refine as rf
+    dx, n = 0.05, 20
+    xs = (np.arange(n) + 0.5) * dx
+    X, Y, Z = np.meshgrid(xs, xs, xs, indexing="ij")
+    pos = np.stack([X.ravel(), Y.ravel(), Z.ravel()], axis=1)
+    depth = lambda x: 0.5 + 0.2 * (x - 0.5)  # a tilted surface, 0.4 to 0.6  # noqa: E731
+    pos = pos[pos[:, 2] < depth(pos[:, 0])]
+    vol = np.full(len(pos), dx ** 3)
+    box, h = (1.0, 1.0, 1.0), 1.65 * dx
+    fine = 1.0 / 30
+    cand = rf.candidate_lattice(30, 30, fine, fine, fine, 1.0)
+    thick = rf.column_thickness(rf.colour_at(cand, pos, vol, h, box), 30, 30, fine)
+    assert abs(thick.sum() * fine ** 2 / vol.sum() - 1.0) < 0.02  # the colour's volume
+    col = (np.arange(30) + 0.5) * fine
+    coarse_col = np.array([dx * np.sum(xs < depth(x)) for x in col])  # the coarse columns' heights
+    inner = slice(3, 27)  # (the coarse columns step every dx; compare away from the side walls)
+    assert np.abs(thick[inner, 15] - coarse_col[inner]).max() < dx
+    assert np.abs(thick[:, 3:27].std(axis=1)).max() < 1e-3 * thick.mean()  # uniform in y
+    # bilinear: exact for a linear field between the outer centres, constant beyond
+    g = 2.0 * col[:, None] + 3.0 * col[None, :]
+    x, y = np.array([0.2, 0.5, 0.81]), np.array([0.3, 0.7, 0.5])
+    assert np.abs(rf.bilinear(g, x, y, fine, fine) - (2 * x + 3 * y)).max() < 1e-12
+    assert rf.bilinear(g, np.array([0.0]), np.array([0.0]), fine, fine)[0] == g[0, 0]
+
+
+def test_the_settled_method_keeps_mass_momentum_and_the_fine_rest_state(parent):
+    from solver.case import resolve
+    from solver.runtime.refine import parent_masses, raw_of_case, read_parent, refined_state
+    from solver.sph.initial import hydrostatic_state
+    path, period = parent
+    with h5py.File(path, "r") as f:
+        raw = raw_of_case(yaml.safe_load(f.attrs["case_yaml"]))
+    raw["resolution"] = 8
+    raw["start_from"] = {"run": str(path), "time": 1.5 * period, "method": "settled"}
+    case = resolve(raw)
+    par = read_parent(path, 1.5 * period, case)
+    pos_s, _, rho_s, m_s = hydrostatic_state(case)  # (a rest state of the fine case)
+    state, rep = refined_state(case, par, (pos_s, rho_s, m_s))
+    m = parent_masses(par)
+    assert len(state.pos) == len(pos_s) and rep["refine_method"] == "settled"
+    assert abs(state.mass.sum() - m.sum()) <= 1e-12 * m.sum()
+    p_c = (m[:, None] * par["vel"]).sum(axis=0)
+    assert np.abs((state.mass[:, None] * state.vel).sum(axis=0) - p_c).max() <= 1e-12 * m.sum()
+    assert np.array_equal(state.pos[:, :2], pos_s[:, :2])  # columns only stretched
+    assert 0.8 < rep["refine_stretch_min"] <= 1.0 <= rep["refine_stretch_max"] < 1.2
+    assert rep["refine_misfit"] < 0.05
+    assert abs(rep["refine_volume_fine"] / rep["refine_volume_coarse"] - 1.0) < 0.01
+    with pytest.raises(Exception, match="no settled state"):
+        refined_state(case, par)
+
+
 # --- the refined run ------------------------------------------------------------------------------
 
 @pytest.fixture(scope="module")

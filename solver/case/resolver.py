@@ -98,7 +98,7 @@ def _initial_wave(wave, H):
     return {"mode": [int(mode[0]), int(mode[1])], "amplitude": float(a)}
 
 
-REFINE_METHODS = ("lattice", "split")  # docs/model.md, "Refinement of a running flow"
+REFINE_METHODS = ("lattice", "split", "settled")  # docs/model.md, "Refinement of a running flow"
 
 
 def _start_from(raw, end_time):

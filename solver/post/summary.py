@@ -16,7 +16,8 @@ from solver.post.orbits import orbit_geometry, swirl_growth_rate
 from solver.post.paper import PAPER_P_DISS
 from solver.post.runs import read_run
 from solver.post.stages import transient_stages
-from solver.post.swirl import classify_regime, rotation_direction, swirl_onset
+from solver.post.swirl import (GROWTH_PERIODS, classify_regime, developing_note, rotation_direction,
+                               swirl_onset, transverse_growth)
 
 
 def summarise_run(path, liquid, n, window_periods=20.0, swirl_ratio=0.3, swirl_persist=3,
@@ -67,9 +68,33 @@ def summarise_run(path, liquid, n, window_periods=20.0, swirl_ratio=0.3, swirl_p
         **run_columns(attrs, case),
     })
     row["wall_path_seconds"] = wall + parent_wall_to_switch(attrs)
+    row.update(establishment_columns(t, s, attrs, period, window))
+    notes = [n for n in (row.pop("_window_note"), row.pop("_switch_note")) if n]
+    if notes and status == "complete":
+        row["note"] = "; ".join(([row["note"]] if row.get("note") else []) + notes)
     if status != "complete":
         row["note"] = str(attrs.get("reason", status))
     return row
+
+
+def establishment_columns(t, s, attrs, period, window):
+    """Whether the regime had settled where it matters: the transverse response's growth
+    (swirl.transverse_growth) over the first GROWTH_PERIODS periods of the window and, for a
+    refined run, over the last GROWTH_PERIODS periods of its parent before the switch (the
+    refined run inherits where the coarse run is in its transient); notes where it had not."""
+    t_w = float(t[-1]) - window
+    r_w, g_w = transverse_growth(t, s["F_x"], s["F_y"], period, t_w, t_w + GROWTH_PERIODS * period)
+    out = {"transverse_growth_window_per_T": g_w,
+           "_window_note": developing_note(r_w, g_w, "at the window's start"),
+           "parent_transverse_ratio": math.nan, "parent_transverse_growth_per_T": math.nan,
+           "_switch_note": None}
+    if "parent_time" in attrs:
+        t_s = float(attrs["parent_time"])
+        r_p, g_p = transverse_growth(t, s["F_x"], s["F_y"], period,
+                                     t_s - GROWTH_PERIODS * period, t_s)
+        out.update(parent_transverse_ratio=r_p, parent_transverse_growth_per_T=g_p,
+                   _switch_note=developing_note(r_p, g_p, "in the parent at the switch"))
+    return out
 
 
 def parent_wall_to_switch(attrs):

@@ -131,3 +131,39 @@ def classify_regime(t, fx, fy, period, **thresholds):
     else:
         out["regime"] = "irregular"
     return out
+
+
+ESTABLISHED_GROWTH = 0.03  # [1/period]: |d ln(amp F_y / amp F_x)/dt| below this over five
+# periods is a regime that has settled; the committed N = 12 -> 14 runs measure 0.07-0.12 while
+# the swirl develops and |0.002-0.008| once it has (docs/validation.md, "Refinement")
+GROWTH_PERIODS = 5
+
+
+def transverse_growth(t, fx, fy, period, t_from, t_to, min_periods=3):
+    """(mean amp(F_y)/amp(F_x), growth of its logarithm per period) over the whole forcing
+    periods between ``t_from`` and ``t_to``: whether the transverse response (the swirl, or a
+    planar wave turning into one) is still developing there; (nan, nan) with fewer than
+    ``min_periods`` periods."""
+    t = np.asarray(t, dtype=float)
+    m = (t >= t_from - 1e-9 * period) & (t <= t_to + 1e-9 * period)
+    if m.sum() < 4:
+        return math.nan, math.nan
+    k, ax = per_period_amplitude(t[m], np.asarray(fx, dtype=float)[m], period, t_from)
+    _, ay = per_period_amplitude(t[m], np.asarray(fy, dtype=float)[m], period, t_from)
+    n = min(len(ax), len(ay))
+    if n < min_periods:
+        return math.nan, math.nan
+    r = ay[:n] / np.maximum(ax[:n], 1e-300)
+    if np.any(r <= 0):
+        return float(np.mean(r)), math.nan
+    return float(np.mean(r)), float(np.polyfit(np.asarray(k[:n], dtype=float), np.log(r), 1)[0])
+
+
+def developing_note(ratio, growth, where):
+    """A one-line note when the transverse response still grows (or decays) by more than
+    ESTABLISHED_GROWTH per period ``where`` (e.g. "at the window's start"), else None."""
+    if not (np.isfinite(growth) and abs(growth) > ESTABLISHED_GROWTH):
+        return None
+    return (f"regime still developing {where}: amp(F_y)/amp(F_x) = {ratio:.2f}, "
+            f"{100 * growth:+.1f} %/T over {GROWTH_PERIODS} periods "
+            f"(established: within +-{100 * ESTABLISHED_GROWTH:g} %/T)")

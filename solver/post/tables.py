@@ -17,8 +17,10 @@ from solver.post.summary import ORBIT_COLUMNS, STAGE_COLUMNS
 REALIZATION_COLUMNS = ("case", "liquid", "N", "variant", "frequency_ratio", "amplitude_ratio", "realization",
                        "status", "P_diss_W", "P_input_W", "quasi_periodic", "closure_error",
                        "swirl_onset_T", "swirl_direction", "regime", "regime_sense",
-                       "transverse_ratio", "steady_fraction", "modulation") + STAGE_COLUMNS \
-    + ORBIT_COLUMNS + ("t_end_T", "wall_seconds", "max_rss_MB", "steps", "note")
+                       "transverse_ratio", "steady_fraction", "modulation",
+                       "transverse_growth_window_per_T") + STAGE_COLUMNS \
+    + ORBIT_COLUMNS + ("t_end_T", "wall_seconds", "max_rss_MB", "steps", "refined_from_N",
+                       "refined_at_T", "parent_transverse_growth_per_T", "note")
 
 
 def realizations_table(rows):

@@ -195,8 +195,9 @@ def parent_masses(parent):
     return m
 
 
-def refined_state(case, parent):
-    """(State at the parent's instant on the fine case's lattice, report dict)."""
+def refined_state(case, parent, settled=None):
+    """(State at the parent's instant on the fine case's lattice, report dict).  ``settled``:
+    (pos, rho, mass) of the fine case's settled state at rest, for the method ``settled``."""
     from solver.sph import refine as rf
     box = (case.length, case.width, case.height)
     X = np.asarray(parent["pos"], dtype=np.float64)
@@ -208,7 +209,11 @@ def refined_state(case, parent):
     fine_vol = case.dx_h * case.dy_h * case.dz
     method = case.start_from.get("method", "lattice")
     M = float(m_c.sum())
-    if method == "split":
+    extra = {}
+    if method == "settled":
+        pts, p_eq, vol_s, stretch, extra = _stretched_settled(case, settled, X, vol_c, h_c, box)
+        threshold = float("nan")
+    elif method == "split":
         k = case.resolution // int(parent["resolution"])
         pc = parent["case"]
         pts, owner = rf.split_children(X, k, (pc["dx_h"], pc["dy_h"], pc["dz"]), box,
@@ -223,9 +228,15 @@ def refined_state(case, parent):
             raise RefineError(str(exc)) from None
     fields = np.column_stack([U, np.asarray(parent["pressure"], dtype=np.float64)])
     vals, mls_share = rf.interpolate(pts, X, vol_c, fields, h_c, box)
-    rho = case.rho0 + vals[:, 3] / (case.c0 * case.c0)  # the linear EOS, inverted
+    p = vals[:, 3]
+    if method == "settled":  # the settled state's departure from hydrostatics, stretched
+        p = p + p_eq
+    rho = case.rho0 + p / (case.c0 * case.c0)  # the linear EOS, inverted
     if method == "split":  # each child carries 1/k^3 of its parent's mass
         mass = m_c[owner] / k ** 3
+    elif method == "settled":  # m = rho V with the stretched volume (as the initial wave)
+        mass = rho * vol_s * stretch
+        mass *= M / mass.sum()
     else:
         mass = rho * fine_vol
         mass *= M / mass.sum()
@@ -244,8 +255,37 @@ def refined_state(case, parent):
               "refine_E_K_coarse": e_k_c, "refine_E_K_fine": e_k_f,
               "refine_E_P_coarse": e_p_c, "refine_E_P_fine": e_p_f,
               "refine_volume_coarse": float(vol_c.sum()),
-              "refine_volume_fine": float((mass / rho).sum())}
+              "refine_volume_fine": float((mass / rho).sum()), **extra}
     return state, report
+
+
+SETTLED_MISFIT_WARN = 0.01  # share of the fine particles the stretched settled state puts
+# outside the coarse liquid (colour < 1/2) above which the method is a poor fit to the scene
+
+
+def _stretched_settled(case, settled, X, vol_c, h_c, box):
+    """The fine case's settled state at rest with each column stretched to the coarse liquid's
+    thickness there: (positions, pressure departure from hydrostatics of the settled state
+    stretched with its column, settled volumes m/rho, stretch factors, report entries)."""
+    from solver.sph import refine as rf
+    if settled is None:
+        raise RefineError("start_from.method = settled: no settled state of the fine case given")
+    pos_s, rho_s, m_s = (np.asarray(a, dtype=np.float64) for a in settled)
+    cand = rf.candidate_lattice(case.nx, case.ny, case.dx_h, case.dy_h, case.dz, case.height)
+    thick = rf.column_thickness(rf.colour_at(cand, X, vol_c, h_c, box), case.nx, case.ny,
+                                case.dz)
+    thick *= float(vol_c.sum()) / (float(thick.sum()) * case.dx_h * case.dy_h)
+    vol_s = m_s / rho_s
+    H0 = float(vol_s.sum()) / (case.length * case.width)  # the settled state's mean depth
+    stretch = rf.bilinear(thick, pos_s[:, 0], pos_s[:, 1], case.dx_h, case.dy_h) / H0
+    pts = pos_s.copy()
+    pts[:, 2] = np.minimum(pos_s[:, 2] * stretch, case.height - 0.5 * case.dz)
+    p_s = case.c0 * case.c0 * (rho_s - case.rho0)
+    p_eq = stretch * (p_s - case.rho0 * G * (H0 - pos_s[:, 2]))
+    misfit = float(np.mean(rf.colour_at(pts, X, vol_c, h_c, box) < 0.5))
+    extra = {"refine_misfit": misfit, "refine_stretch_min": float(stretch.min()),
+             "refine_stretch_max": float(stretch.max())}
+    return np.ascontiguousarray(pts), p_eq, vol_s, stretch, extra
 
 
 def _mechanical_energies(mass, vel, pos):

@@ -139,6 +139,31 @@ def settling_phase(ctx, state, after_step):
     return state
 
 
+def settled_rest(case, solver, threads, settle_cache, log_stream, progress):
+    """(pos, rho, mass) of the case's settled state at rest at t = 0 (no initial wave), from the
+    settle cache or settled here; the solver's lists are left to be rebuilt for the next state
+    (the refinement method ``settled``, solver.runtime.refine)."""
+    from solver.runtime.settle_cache import SettleCache, settle_inputs, settle_key
+    cache = SettleCache(settle_cache if settling_time(case) > 0 else None)
+    inputs = settle_inputs(case, threads, settling_time(case), settling_damping(case))
+    key = settle_key(inputs)
+    d = cache.load(key)
+    if d is None:
+        if progress:
+            log_stream.write(f"[sph-slosh] settling the fine case at rest "
+                             f"({settling_time(case):.4g} s) for the refined state\n")
+            log_stream.flush()
+        state = settling_start(case)
+        steps = settle(solver, state, settling_damping(case))
+        _store_settled(cache, key, inputs, state, solver, steps)
+        d = {"pos": state.pos, "rho": state.rho, "mass": state.mass}
+    elif progress:
+        log_stream.write(f"[sph-slosh] the fine case's settled state read from the cache "
+                         f"{cache.path(key)}\n")
+    solver.invalidate_lists()
+    return d["pos"].copy(), d["rho"].copy(), d["mass"].copy()
+
+
 def _store_settled(cache, key, inputs, state, solver, n_settle):
     """Store the settled state; a cache that cannot be written costs a warning, not the run."""
     try:

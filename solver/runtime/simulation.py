@@ -116,7 +116,8 @@ def _start(case, out_path, restart, stop, threads, log_stream, settle_cache, pro
     ck = open_checkpoint(case, paths[2], restart, threads, log_stream)
     parent = None
     if ck is None and case.start_from is not None:  # a refined start (solver.runtime.refine)
-        state, out, loop, parent = _refined_start(case, solver, paths, out_path, log_stream)
+        state, out, loop, parent = _refined_start(case, solver, paths, out_path, log_stream,
+                                                  threads, settle_cache, progress)
     elif ck is None:
         loop = LoopCounters()
         state = settling_start(case)
@@ -148,13 +149,22 @@ def _start(case, out_path, restart, stop, threads, log_stream, settle_cache, pro
     return ctx
 
 
-def _refined_start(case, solver, paths, out_path, log_stream):
+def _refined_start(case, solver, paths, out_path, log_stream, threads, settle_cache, progress):
     """(state, output file, loop counters, parent) of a run that starts from another run's state
     refined to this case's resolution; the output holds the parent's samples before the instant."""
-    from solver.runtime.refine import parent_attrs, read_parent, refined_state
+    from solver.runtime.refine import SETTLED_MISFIT_WARN, parent_attrs, read_parent, refined_state
     sf = case.start_from
     parent = read_parent(sf["run"], sf["time"], case)
-    state, report = refined_state(case, parent)
+    settled = None
+    if sf.get("method") == "settled":
+        from solver.runtime.settling import settled_rest
+        settled = settled_rest(case, solver, threads, settle_cache, log_stream, progress)
+    state, report = refined_state(case, parent, settled)
+    if report.get("refine_misfit", 0.0) > SETTLED_MISFIT_WARN:
+        log.warning("start_from.method = settled: %.1f %% of the fine particles lie outside the "
+                    "coarse liquid (stretch %.3g to %.3g): the scene's surface is not a stretched "
+                    "flat one; the method lattice fits it", 100 * report["refine_misfit"],
+                    report["refine_stretch_min"], report["refine_stretch_max"])
     parent["E_M_jump"] = (report["refine_E_K_fine"] + report["refine_E_P_fine"]
                           - report["refine_E_K_coarse"] - report["refine_E_P_coarse"])
     log_stream.write(

@@ -16,6 +16,11 @@ coarse state occupies, filled with a finer lattice, and the coarse fields interp
    hydrostatic pressure and a rigid translation), falling back to the Shepard average where the
    fit is ill-conditioned (fewer than about four neighbours around a splash).
 Mass and momentum are made exact by the caller (solver.runtime.refine).
+
+The option ``settled`` places the fine case's own settled state at rest instead of the lattice,
+each column stretched to the coarse liquid's thickness there (:func:`column_thickness`,
+:func:`bilinear`), as the initial wave of a run from rest is made; the particles keep the discrete
+equilibrium the settling phase gave them near the walls and the surface.
 """
 from __future__ import annotations
 
@@ -222,18 +227,45 @@ def fill_liquid(pos, vol, h, box, candidates, fine_volume):
     """(kept fine nodes, their colour, colour threshold): the round(sum vol / fine_volume)
     candidates of largest colour (ties broken by the lattice order, so the result is
     deterministic)."""
-    pos = np.ascontiguousarray(pos, dtype=np.float64)
-    vol = np.asarray(vol, dtype=np.float64)
-    src, svol = mirrored(pos, vol, box, 2.0 * h)
-    lo, cell, dims, start, order = _grid(src, h, box)
-    c = _colour(candidates, src, svol, lo, cell, dims, start, order, h)
-    n = int(round(vol.sum() / fine_volume))
+    c = colour_at(candidates, pos, vol, h, box)
+    n = int(round(float(np.sum(vol)) / fine_volume))
     if not 0 < n <= len(candidates):
-        raise ValueError(f"refinement: the coarse liquid's volume {vol.sum():.4g} m^3 gives "
+        raise ValueError(f"refinement: the coarse liquid's volume {float(np.sum(vol)):.4g} m^3 gives "
                          f"{n} fine particles of {fine_volume:.3g} m^3 for {len(candidates)} "
                          "lattice nodes in the tank")
     keep = np.sort(np.argsort(-c, kind="stable")[:n])
     return candidates[keep], c[keep], float(np.sort(c)[::-1][n - 1])
+
+
+def colour_at(points, pos, vol, h, box):
+    """The coarse particles' colour function (wall mirrors included) at ``points``."""
+    pos = np.ascontiguousarray(pos, dtype=np.float64)
+    vol = np.asarray(vol, dtype=np.float64)
+    src, svol = mirrored(pos, vol, box, 2.0 * h)
+    lo, cell, dims, start, order = _grid(src, h, box)
+    return _colour(np.ascontiguousarray(points, dtype=np.float64), src, svol, lo, cell, dims,
+                   start, order, h)
+
+
+def column_thickness(colour, nx, ny, dz):
+    """(nx, ny) liquid thickness of each lattice column, sum over the column of c dz, from the
+    colour at the candidate lattice's nodes (its x-y-z order): every piece of liquid above a
+    point of the floor counts, splashes included."""
+    return np.asarray(colour, dtype=np.float64).reshape(nx, ny, -1).sum(axis=2) * dz
+
+
+def bilinear(grid, x, y, dx, dy):
+    """Values at (x, y) of a field given at the cell centres ((i + 1/2) dx, (j + 1/2) dy) of an
+    (nx, ny) grid, bilinear, constant beyond the outer centres."""
+    nx, ny = grid.shape
+    fx = np.clip(np.asarray(x) / dx - 0.5, 0.0, nx - 1.0)
+    fy = np.clip(np.asarray(y) / dy - 0.5, 0.0, ny - 1.0)
+    i = np.minimum(fx.astype(np.int64), max(nx - 2, 0))
+    j = np.minimum(fy.astype(np.int64), max(ny - 2, 0))
+    a, b = fx - i, fy - j
+    i1, j1 = np.minimum(i + 1, nx - 1), np.minimum(j + 1, ny - 1)
+    return ((1 - a) * (1 - b) * grid[i, j] + a * (1 - b) * grid[i1, j]
+            + (1 - a) * b * grid[i, j1] + a * b * grid[i1, j1])
 
 
 def split_children(pos, k, spacing, box, fine_spacing):
