@@ -91,8 +91,8 @@ def main(argv=None):
             _run(["run", case, "-o", out, "--threads", a.threads, "--quiet"],
                  out.replace(".h5", ".log"))
         paths[tag] = out
-    tag = "" if a.method == "lattice" else f"_{a.method}"
-    out = os.path.join(a.outdir, f"refined_N{a.coarse}_to_N{a.fine}{tag}.h5")
+    suffix = "" if a.method == "lattice" else f"_{a.method}"
+    out = os.path.join(a.outdir, f"refined_N{a.coarse}_to_N{a.fine}{suffix}.h5")
     if not os.path.exists(out):
         _run(["refine", paths["coarse"], "--resolution", a.fine, "--at", a.switch, "-o", out,
               "--threads", a.threads, "--quiet", "--set", f"start_from.method={a.method}"],
@@ -123,7 +123,7 @@ def main(argv=None):
                                      f"(rms {fx[tag]['rms']:.3g})" for tag in fx))
     print("F_x high-frequency rms [N]: " + ", ".join(f"{tag} {v:.4f}"
                                                       for tag, v in res["F_x_hf_rms_N"].items()))
-    with open(os.path.join(a.outdir, f"refine_decay{tag}.json"), "w") as fh:
+    with open(os.path.join(a.outdir, f"refine_decay{suffix}.json"), "w") as fh:
         json.dump(res, fh, indent=1)
     return 0
 

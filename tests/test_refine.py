@@ -121,6 +121,22 @@ def test_the_settled_method_stretches_columns_to_the_coarse_liquids_thickness():
     assert rf.bilinear(g, np.array([0.0]), np.array([0.0]), fine, fine)[0] == g[0, 0]
 
 
+def test_the_momentum_correction_follows_the_flow_and_leaves_rest_at_rest():
+    from solver.runtime.refine import momentum_corrected
+    rng = np.random.default_rng(3)
+    vel = rng.normal(size=(500, 3))
+    vel[:100, 0] = 0.0  # (particles against an x-wall: no wall-normal velocity)
+    mass = rng.uniform(0.5, 1.5, 500)
+    P = (mass[:, None] * vel).sum(axis=0) + np.array([3.0, -2.0, 0.5])
+    out = momentum_corrected(vel, mass, P)
+    assert np.abs((mass[:, None] * out).sum(axis=0) - P).max() < 1e-10
+    assert np.all(out[:100, 0] == 0.0)  # a uniform shift would set them moving into the wall
+    ratio = (out - vel)[100:] / np.abs(vel[100:])
+    assert np.allclose(ratio[:, 0], ratio[0, 0])  # lambda_d |u_d|: one factor per component
+    still = momentum_corrected(np.zeros((4, 3)), np.ones(4), [4.0, 0.0, 0.0])  # nothing to follow
+    assert np.allclose(still, [[1.0, 0.0, 0.0]] * 4)
+
+
 def test_the_settled_method_keeps_mass_momentum_and_the_fine_rest_state(parent):
     from solver.case import resolve
     from solver.runtime.refine import parent_masses, raw_of_case, read_parent, refined_state
@@ -132,8 +148,9 @@ def test_the_settled_method_keeps_mass_momentum_and_the_fine_rest_state(parent):
     raw["start_from"] = {"run": str(path), "time": 1.5 * period, "method": "settled"}
     case = resolve(raw)
     par = read_parent(path, 1.5 * period, case)
-    pos_s, _, rho_s, m_s = hydrostatic_state(case)  # (a rest state of the fine case)
-    state, rep = refined_state(case, par, (pos_s, rho_s, m_s))
+    pos_s, _, rho_s, m_s = hydrostatic_state(case)  # (rest states of the fine and coarse cases)
+    pc, _, rc, mc = hydrostatic_state(resolve(raw_of_case(par["case"])))
+    state, rep = refined_state(case, par, (pos_s, rho_s, m_s), (pc, rc, mc))
     m = parent_masses(par)
     assert len(state.pos) == len(pos_s) and rep["refine_method"] == "settled"
     assert abs(state.mass.sum() - m.sum()) <= 1e-12 * m.sum()

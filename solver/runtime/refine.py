@@ -195,9 +195,10 @@ def parent_masses(parent):
     return m
 
 
-def refined_state(case, parent, settled=None):
-    """(State at the parent's instant on the fine case's lattice, report dict).  ``settled``:
-    (pos, rho, mass) of the fine case's settled state at rest, for the method ``settled``."""
+def refined_state(case, parent, settled=None, coarse_settled=None):
+    """(State at the parent's instant on the fine case's lattice, report dict).  ``settled``,
+    ``coarse_settled``: (pos, rho, mass) of the fine and of the parent's case's settled states at
+    rest, for the method ``settled``."""
     from solver.sph import refine as rf
     box = (case.length, case.width, case.height)
     X = np.asarray(parent["pos"], dtype=np.float64)
@@ -210,8 +211,11 @@ def refined_state(case, parent, settled=None):
     method = case.start_from.get("method", "lattice")
     M = float(m_c.sum())
     extra = {}
+    p_c = np.asarray(parent["pressure"], dtype=np.float64)
     if method == "settled":
-        pts, p_eq, vol_s, stretch, extra = _stretched_settled(case, settled, X, vol_c, h_c, box)
+        pts, p_eq, vol_s, stretch, dep_c, extra = _stretched_settled(
+            case, parent, settled, coarse_settled, X, vol_c, h_c, box)
+        p_c = p_c - dep_c  # the coarse discretisation's own equilibrium out, the fine one in
         threshold = float("nan")
     elif method == "split":
         k = case.resolution // int(parent["resolution"])
@@ -226,7 +230,7 @@ def refined_state(case, parent, settled=None):
             pts, colour, threshold = rf.fill_liquid(X, vol_c, h_c, box, cand, fine_vol)
         except ValueError as exc:
             raise RefineError(str(exc)) from None
-    fields = np.column_stack([U, np.asarray(parent["pressure"], dtype=np.float64)])
+    fields = np.column_stack([U, p_c])
     vals, mls_share = rf.interpolate(pts, X, vol_c, fields, h_c, box)
     p = vals[:, 3]
     if method == "settled":  # the settled state's departure from hydrostatics, stretched
@@ -242,7 +246,7 @@ def refined_state(case, parent, settled=None):
         mass *= M / mass.sum()
     vel = vals[:, :3].copy()
     P_c = (m_c[:, None] * U).sum(axis=0)
-    vel += (P_c - (mass[:, None] * vel).sum(axis=0)) / M
+    vel = momentum_corrected(vel, mass, P_c)
     state = State(np.ascontiguousarray(pts), np.ascontiguousarray(vel), rho, mass,
                   parent["t"], parent["step"], dict(parent["works"]), parent["n_reflections"])
     e_k_c, e_p_c = _mechanical_energies(m_c, U, X)
@@ -263,29 +267,73 @@ SETTLED_MISFIT_WARN = 0.01  # share of the fine particles the stretched settled 
 # outside the coarse liquid (colour < 1/2) above which the method is a poor fit to the scene
 
 
-def _stretched_settled(case, settled, X, vol_c, h_c, box):
+def _departure(settled, c0, rho0, area):
+    """(p - rho0 g (H0 - z) of every particle, H0) of a settled state at rest, H0 its mean depth:
+    how its discrete equilibrium departs from hydrostatics (mostly in the top and bottom layers,
+    where the kernel is cut by the surface and the floor)."""
+    pos, rho, m = (np.asarray(a, dtype=np.float64) for a in settled)
+    H0 = float((m / rho).sum()) / area
+    return c0 * c0 * (rho - rho0) - rho0 * G * (H0 - pos[:, 2]), H0
+
+
+def _departure_profile(settled, c0, rho0, dz, area):
+    """(normalised heights z/H0 of the layers, their mean departure, H0) of a settled state."""
+    pos = np.asarray(settled[0], dtype=np.float64)
+    dep, H0 = _departure(settled, c0, rho0, area)
+    k = np.floor(pos[:, 2] / dz).astype(np.int64)
+    layers = [i for i in range(int(k.max()) + 1) if np.any(k == i)]
+    zl = np.array([pos[k == i, 2].mean() for i in layers]) / H0
+    return zl, np.array([dep[k == i].mean() for i in layers]), H0
+
+
+def _stretched_settled(case, parent, settled, coarse_settled, X, vol_c, h_c, box):
     """The fine case's settled state at rest with each column stretched to the coarse liquid's
     thickness there: (positions, pressure departure from hydrostatics of the settled state
-    stretched with its column, settled volumes m/rho, stretch factors, report entries)."""
+    stretched with its column, settled volumes m/rho, stretch factors, the coarse particles'
+    departure of their own settled state (layer profile, stretched with their columns) to take
+    out of their pressure before the interpolation, report entries)."""
     from solver.sph import refine as rf
-    if settled is None:
-        raise RefineError("start_from.method = settled: no settled state of the fine case given")
+    if settled is None or coarse_settled is None:
+        raise RefineError("start_from.method = settled: no settled state of the fine and the "
+                          "coarse case given")
     pos_s, rho_s, m_s = (np.asarray(a, dtype=np.float64) for a in settled)
     cand = rf.candidate_lattice(case.nx, case.ny, case.dx_h, case.dy_h, case.dz, case.height)
     thick = rf.column_thickness(rf.colour_at(cand, X, vol_c, h_c, box), case.nx, case.ny,
                                 case.dz)
     thick *= float(vol_c.sum()) / (float(thick.sum()) * case.dx_h * case.dy_h)
     vol_s = m_s / rho_s
-    H0 = float(vol_s.sum()) / (case.length * case.width)  # the settled state's mean depth
+    dep_s, H0 = _departure(settled, case.c0, case.rho0, case.length * case.width)
     stretch = rf.bilinear(thick, pos_s[:, 0], pos_s[:, 1], case.dx_h, case.dy_h) / H0
     pts = pos_s.copy()
     pts[:, 2] = np.minimum(pos_s[:, 2] * stretch, case.height - 0.5 * case.dz)
-    p_s = case.c0 * case.c0 * (rho_s - case.rho0)
-    p_eq = stretch * (p_s - case.rho0 * G * (H0 - pos_s[:, 2]))
+    p_eq = stretch * dep_s
     misfit = float(np.mean(rf.colour_at(pts, X, vol_c, h_c, box) < 0.5))
+    pc = parent["case"]
+    zl, dl, H0c = _departure_profile(coarse_settled, float(pc["c0"]), float(pc["rho0"]),
+                                     float(pc["dz"]), case.length * case.width)
+    s_c = rf.bilinear(thick, X[:, 0], X[:, 1], case.dx_h, case.dy_h) / H0c
+    dep_c = s_c * np.interp(X[:, 2] / (s_c * H0c), zl, dl)
     extra = {"refine_misfit": misfit, "refine_stretch_min": float(stretch.min()),
              "refine_stretch_max": float(stretch.max())}
-    return np.ascontiguousarray(pts), p_eq, vol_s, stretch, extra
+    return np.ascontiguousarray(pts), p_eq, vol_s, stretch, dep_c, extra
+
+
+def momentum_corrected(vel, mass, P):
+    """The velocities with the momentum ``P`` exactly: each component d moved by
+    lambda_d |u_d|, lambda_d = (P_d - sum m u_d) / sum m |u_d|, so the correction follows the
+    flow and leaves at rest what is at rest (a wall-normal velocity at a wall stays zero).  A
+    uniform shift instead would set the whole liquid moving against the walls: an acoustic mode
+    of amplitude rho c0 du, which at 0.5 mm/s is the pressure noise of a refined free decay."""
+    vel = np.array(vel, dtype=np.float64)
+    dP = np.asarray(P, dtype=np.float64) - (mass[:, None] * vel).sum(axis=0)
+    w = np.abs(vel)
+    for d in range(3):
+        den = float((mass * w[:, d]).sum())
+        if den > 0.0:
+            vel[:, d] += dP[d] / den * w[:, d]
+        else:  # (a liquid at rest in this component: nothing to follow)
+            vel[:, d] += dP[d] / float(mass.sum())
+    return vel
 
 
 def _mechanical_energies(mass, vel, pos):

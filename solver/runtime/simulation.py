@@ -155,11 +155,17 @@ def _refined_start(case, solver, paths, out_path, log_stream, threads, settle_ca
     from solver.runtime.refine import SETTLED_MISFIT_WARN, parent_attrs, read_parent, refined_state
     sf = case.start_from
     parent = read_parent(sf["run"], sf["time"], case)
-    settled = None
-    if sf.get("method") == "settled":
+    settled = coarse = None
+    if sf.get("method") == "settled":  # the fine and the coarse discretisations' equilibria
+        from solver.case import resolve
+        from solver.runtime.refine import raw_of_case
         from solver.runtime.settling import settled_rest
+        from solver.sph.integrate import Solver
+        pcase = resolve(raw_of_case(parent["case"]))
+        coarse = settled_rest(pcase, Solver(pcase, solver.backend.name), threads, settle_cache,
+                              log_stream, progress)
         settled = settled_rest(case, solver, threads, settle_cache, log_stream, progress)
-    state, report = refined_state(case, parent, settled)
+    state, report = refined_state(case, parent, settled, coarse)
     if report.get("refine_misfit", 0.0) > SETTLED_MISFIT_WARN:
         log.warning("start_from.method = settled: %.1f %% of the fine particles lie outside the "
                     "coarse liquid (stretch %.3g to %.3g): the scene's surface is not a stretched "
