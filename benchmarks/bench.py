@@ -24,16 +24,8 @@ import time
 import numba  # noqa: E402  (numba starts its threads on the first parallel call, not here)
 
 from solver.case import resolve  # noqa: E402
+from solver.case.raw import PAPER_FILL_HEIGHT, PAPER_FORCING, PAPER_TANK, raw_case  # noqa: E402
 from solver.runtime.simulation import run_case  # noqa: E402
-
-PAPER = {
-    "tank": {"length": 0.5901, "width": 0.5901, "height": 0.6},
-    "fill_height": 0.2998,
-    "liquid": "water",
-    "forcing": {"amplitude": 0.0092, "period": 0.9059, "ramp_periods": 15},
-    "model": {"settling_time": 0, "settling_jitter": 0},
-    "output": {"sample_every_periods": 0.05},
-}
 
 
 PRECISION = None  # model.precision of the benchmark cases (--precision; None: the model default)
@@ -42,8 +34,10 @@ BACKEND = "cpu"  # --backend
 
 
 def case_for(N, sim_time):
-    raw = dict(PAPER, resolution=N, end_time=sim_time)
-    raw["model"] = dict(PAPER["model"], kernel_support=SUPPORT)
+    raw = raw_case(PAPER_TANK, PAPER_FILL_HEIGHT, "water", N, forcing=PAPER_FORCING,
+                   end_time=sim_time,
+                   model={"settling_time": 0, "settling_jitter": 0, "kernel_support": SUPPORT},
+                   output={"sample_every_periods": 0.05})
     if PRECISION is not None:
         raw["model"]["precision"] = PRECISION
     return resolve(raw)

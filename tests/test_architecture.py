@@ -35,6 +35,25 @@ def test_lint_imports_keeps_the_layers_contract():
     assert r.returncode == 0 and "0 broken" in r.stdout, r.stdout[-3000:] + r.stderr[-2000:]
 
 
+def test_the_campaign_schema_gives_the_package_defaults():
+    """The campaign schema (Snakemake's) repeats the defaults the package owns: the analysis keys
+    (solver/post/defaults.py) and the seed paper's tank, depth and forcing (solver/case/raw.py)."""
+    import yaml
+
+    from solver.case.raw import PAPER_FILL_HEIGHT, PAPER_FORCING, PAPER_TANK
+    from solver.post.defaults import ANALYSIS_DEFAULTS
+    schema = os.path.join(ROOT, "workflow", "schemas", "config.schema.yaml")
+    with open(schema, encoding="utf-8") as fh:
+        top = yaml.safe_load(fh)["properties"]
+    analysis = top["analysis"]
+    for key, value in ANALYSIS_DEFAULTS.items():
+        assert analysis["properties"][key]["default"] == value, key
+        assert analysis["default"][key] == value, key
+    assert top["tank"]["default"] == PAPER_TANK
+    assert top["fill_height"]["default"] == PAPER_FILL_HEIGHT
+    assert top["forcing"]["default"] == PAPER_FORCING
+
+
 def test_no_import_circle():
     grimp = pytest.importorskip("grimp")
     graph = grimp.build_graph("solver", include_external_packages=False)

@@ -21,14 +21,14 @@ from concurrent.futures import ThreadPoolExecutor, as_completed
 
 import numpy as np
 
+from solver.case.raw import PAPER_FILL_HEIGHT, PAPER_TANK, raw_case
 from solver.physics.linear import viscous_linear
 from solver.post.signals import envelope_decay_rate, oscillation_period
 
 # The two tanks of the table: the seed paper's (square base, H/L = 0.508) and a non-square one
 # (L/W = 2, H/L = 0.375, the validation tank of tests/test_validation_slow.py).
 TANKS = {
-    "paper": {"tank": {"length": 0.5901, "width": 0.5901, "height": 0.6}, "fill_height": 0.2998,
-              "amplitude": 0.006},
+    "paper": {"tank": PAPER_TANK, "fill_height": PAPER_FILL_HEIGHT, "amplitude": 0.006},
     "rect": {"tank": {"length": 0.4, "width": 0.2, "height": 0.3}, "fill_height": 0.15,
              "amplitude": 0.004},
 }
@@ -122,14 +122,14 @@ def decay_raw(tank_key, scene_key, N, support, duration=DECAY_TIME):
     """The free-decay case of one table row (support None: the auto kernel support)."""
     tk = TANKS[tank_key]
     sc = SCENES[scene_key]
-    return {"name": f"decay_{tank_key}_{scene_key}_N{N}_s{support if support is not None else 'auto'}",
-            "tank": dict(tk["tank"]), "fill_height": tk["fill_height"], "liquid": sc["liquid"],
-            "resolution": int(N), "end_time": float(duration),
-            "initial_wave": {"mode": [1, 0], "amplitude": tk["amplitude"]},
-            "model": ({"kernel_support": float(support)} if support is not None else {})
-            | {"boundary": sc["boundary"]},
-            "output": {"sample_every_periods": 0.01, "snapshot_every_periods": None,
-                       "progress_every_seconds": 60.0}}
+    name = f"decay_{tank_key}_{scene_key}_N{N}_s{support if support is not None else 'auto'}"
+    return raw_case(tk["tank"], tk["fill_height"], sc["liquid"], N, name=name,
+                    end_time=float(duration),
+                    initial_wave={"mode": [1, 0], "amplitude": tk["amplitude"]},
+                    model=({"kernel_support": float(support)} if support is not None else {})
+                    | {"boundary": sc["boundary"]},
+                    output={"sample_every_periods": 0.01, "snapshot_every_periods": None,
+                            "progress_every_seconds": 60.0})
 
 
 def analyse_run(raw, h5_path):

@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 
+from solver.post.defaults import QUASI_PERIODIC_TOLERANCE
 from solver.post.signals import window_mask
 
 
@@ -47,7 +48,7 @@ def closure_error(e_diss, e_diss_balance):
     return abs(e - b) / abs(e)
 
 
-def quasi_periodic(p_diss, p_input, tolerance=0.1):
+def quasi_periodic(p_diss, p_input, tolerance=QUASI_PERIODIC_TOLERANCE):
     """Whether the window is quasi-periodic: the mean input power and P_diss agree within
     ``tolerance`` of P_diss (in a quasi-periodic regime E_M returns to its level each period, so
     the two routes of the energy balance give the same power)."""

@@ -13,6 +13,7 @@ import re
 import yaml
 
 from solver.case import resolve
+from solver.case.raw import raw_case, scaled_sound_speed
 from solver.physics.liquids import LIQUIDS
 
 
@@ -158,18 +159,9 @@ def case_raw(config, liquid, n):
     model = copy.deepcopy(config.get("model", {}))
     model.update(copy.deepcopy(config.get("model_per_liquid", {}).get(liquid, {})))
     output = copy.deepcopy(config.get("output", {}))
-    raw = {
-        "name": run_name(liquid, n),
-        "tank": dict(config["tank"]),
-        "fill_height": config["fill_height"],
-        "liquid": liquid,
-        "resolution": int(n),
-        "forcing": dict(config["forcing"]),
-        "duration_periods": config["duration_periods"],
-        "model": model,
-        "output": output,
-    }
-    return raw
+    return raw_case(config["tank"], config["fill_height"], liquid, n, name=run_name(liquid, n),
+                    forcing=config["forcing"], duration_periods=config["duration_periods"],
+                    model=model, output=output)
 
 
 def apply_variant(raw, knobs, name="?"):
@@ -183,9 +175,7 @@ def apply_variant(raw, knobs, name="?"):
             raise ValueError(f"campaign key 'variants.{name}.sound_speed_factor': "
                              f"got {factor!r}; allowed: a number > 0 (c0 as a multiple of the "
                              "automatic value)")
-        probe = copy.deepcopy(raw)
-        probe["model"]["sound_speed"] = "auto"
-        raw["model"]["sound_speed"] = float(factor) * resolve(probe).c0
+        raw["model"]["sound_speed"] = scaled_sound_speed(raw, factor)
     return raw
 
 

@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 
+from solver.post.defaults import SWIRL_RATIO, WINDOW_PERIODS
 from solver.post.signals import full_periods, per_period_amplitude
 from solver.post.swirl import rotation_direction
 
@@ -17,7 +18,7 @@ LEAN_CLOCKWISE = -1  # the sign of the lean read as clockwise (measured: docs/ca
 LEAN_SIGNIFICANCE = 2.0  # a lean within this many standard errors of zero gives no sense
 
 
-def orbit_geometry(t, fx, fy, period, window_periods=20.0, quantile=ORBIT_QUANTILE,
+def orbit_geometry(t, fx, fy, period, window_periods=WINDOW_PERIODS, quantile=ORBIT_QUANTILE,
                    min_height=ORBIT_MIN_HEIGHT, lean_clockwise=LEAN_CLOCKWISE,
                    significance=LEAN_SIGNIFICANCE):
     """The parallelogram that holds the force orbit (F_x, F_y) over the last ``window_periods``
@@ -95,7 +96,7 @@ def orbit_geometry(t, fx, fy, period, window_periods=20.0, quantile=ORBIT_QUANTI
     return out
 
 
-def swirl_growth_rate(t, fx, fy, period, low=0.05, high=0.7, ratio=0.3):
+def swirl_growth_rate(t, fx, fy, period, low=0.05, high=0.7, ratio=SWIRL_RATIO):
     """The growth rate of the swirl [1/period]: the least-squares slope of ln amp(F_y) per forcing
     period over the first stretch (after ``t_from``) in which it climbs from ``low`` to ``high`` of
     its final level (the mean over the last five periods); nan when the flow does not end swirling

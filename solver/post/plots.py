@@ -16,6 +16,7 @@ import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 
 from solver.physics.constants import G  # noqa: E402
+from solver.post.defaults import WINDOW_PERIODS  # noqa: E402
 from solver.post.figure_base import LABEL, text_figure  # noqa: E402,F401
 from solver.post.orbits import ORBIT_QUANTILE, orbit_geometry  # noqa: E402
 from solver.post.stages import transient_stages  # noqa: E402
@@ -191,7 +192,7 @@ def orbit_window(tt, case, window_periods):
     return float(window_periods), ""
 
 
-def force_orbits(runs, path, window_periods=20.0):
+def force_orbits(runs, path, window_periods=WINDOW_PERIODS):
     """Fig. 5 analogue: (F_x, F_y)/(m g) orbits coloured by t/T, finest resolution; the
     parallelogram of the last ``window_periods`` (orbits.orbit_geometry, dashed; shorter when the
     run ended earlier, none when it never left the forcing ramp, and the legend says so), an

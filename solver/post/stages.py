@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from solver.post.defaults import SWIRL_PERSIST, SWIRL_RATIO
 from solver.post.signals import per_period_amplitude, period_means
 from solver.post.swirl import swirl_onset
 
@@ -13,8 +14,8 @@ STAGE_FLOOR = 0.5  # stage II ends where the mean E_M first comes within floor *
 STAGE_QUASI_TOL = 0.10  # stage IV is quasi-periodic once amp(F_y) stays within this of its end value
 
 
-def transient_stages(t, e_m, w_nf, fx, fy, period, drop=STAGE_DROP, swirl_ratio=0.3,
-                     swirl_persist=3, quasi_tol=STAGE_QUASI_TOL, floor=STAGE_FLOOR):
+def transient_stages(t, e_m, w_nf, fx, fy, period, drop=STAGE_DROP, swirl_ratio=SWIRL_RATIO,
+                     swirl_persist=SWIRL_PERSIST, quasi_tol=STAGE_QUASI_TOL, floor=STAGE_FLOOR):
     """The ends of the four stages of a resonant sloshing transient, in forcing periods (nan:
     not reached), and the energy exchanged in each (docs/campaign.md, "Transient stages").
 

@@ -13,6 +13,8 @@ import math
 import numpy as np
 
 from solver.case import resolve
+from solver.case.raw import raw_case, scaled_sound_speed
+from solver.post.defaults import SWIRL_PERSIST, SWIRL_RATIO
 from solver.post.convergence import pareto_front, richardson
 from solver.post.runs import read_run
 from solver.post.signals import window_mask
@@ -32,14 +34,11 @@ KNOB_DOC = {
 
 def base_raw(study, n=None):
     """The study's case at resolution n (default: the base resolution)."""
-    raw = {
-        "tank": dict(study["tank"]), "fill_height": study["fill_height"],
-        "liquid": study["liquid"], "resolution": int(n or study["base_resolution"]),
-        "forcing": dict(study["forcing"]), "duration_periods": study["duration_periods"],
-        "model": copy.deepcopy(study.get("model", {})),
-        "output": {"sample_every_periods": study.get("sample_every_periods", 0.05)},
-    }
-    return raw
+    return raw_case(study["tank"], study["fill_height"], study["liquid"],
+                    n or study["base_resolution"], forcing=study["forcing"],
+                    duration_periods=study["duration_periods"],
+                    model=copy.deepcopy(study.get("model", {})),
+                    output={"sample_every_periods": study.get("sample_every_periods", 0.05)})
 
 
 def apply_knobs(raw, knobs):
@@ -49,7 +48,7 @@ def apply_knobs(raw, knobs):
         if k == "resolution":
             raw["resolution"] = int(v)
         elif k == "sound_speed_factor":
-            raw["model"]["sound_speed"] = float(v) * resolve(raw).c0
+            raw["model"]["sound_speed"] = scaled_sound_speed(raw, v)
         elif k == "amplitude":
             raw["forcing"]["amplitude"] = float(v)
         elif k == "kinematic_viscosity":
@@ -86,8 +85,8 @@ def run_row(path, name, knobs, study, benchmark=None):
     """Outputs that matter for one study run: P_diss, input power, closure, swirl onset, force
     amplitude, cost (wall time, peak memory) and the status."""
     row = summarise_run(path, study["liquid"], knobs.get("resolution", study["base_resolution"]),
-                        study["window_periods"], study.get("swirl_ratio", 0.3),
-                        study.get("swirl_persist", 3), benchmark=benchmark)
+                        study["window_periods"], study.get("swirl_ratio", SWIRL_RATIO),
+                        study.get("swirl_persist", SWIRL_PERSIST), benchmark=benchmark)
     row["name"] = name
     row["knobs"] = ", ".join(f"{k}={v}" for k, v in knobs.items())
     try:

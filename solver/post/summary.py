@@ -10,6 +10,8 @@ import numpy as np
 from solver.physics import linear
 from solver.physics.constants import G
 from solver.physics.liquids import PAPER_REYNOLDS
+from solver.post.defaults import (QUASI_PERIODIC_TOLERANCE, SWIRL_PERSIST, SWIRL_RATIO,
+                                   WINDOW_PERIODS)
 from solver.post.energy import closure_error, dissipation_rate, mean_input_power, quasi_periodic
 from solver.post.matrix import case_name
 from solver.post.orbits import orbit_geometry, swirl_growth_rate
@@ -20,8 +22,9 @@ from solver.post.swirl import (GROWTH_PERIODS, classify_regime, developing_note,
                                swirl_onset, transverse_growth)
 
 
-def summarise_run(path, liquid, n, window_periods=20.0, swirl_ratio=0.3, swirl_persist=3,
-                  benchmark=None, spec=None, regime=None, quasi_periodic_tolerance=0.1):
+def summarise_run(path, liquid, n, window_periods=WINDOW_PERIODS, swirl_ratio=SWIRL_RATIO,
+                  swirl_persist=SWIRL_PERSIST, benchmark=None, spec=None, regime=None,
+                  quasi_periodic_tolerance=QUASI_PERIODIC_TOLERANCE):
     """One row of the realizations table, from an output file (and its Snakemake benchmark TSV).
 
     ``spec``: the run's place in the matrix (expand_matrix: frequency_ratio, amplitude_ratio,
@@ -256,7 +259,8 @@ def probe_columns(path, t, window):
     return row
 
 
-def transient_columns(t, s, case, window_periods=20.0, swirl_ratio=0.3, swirl_persist=3):
+def transient_columns(t, s, case, window_periods=WINDOW_PERIODS, swirl_ratio=SWIRL_RATIO,
+                      swirl_persist=SWIRL_PERSIST):
     """The transient stages (stages.transient_stages; times in periods, energies in J) and the
     orbit measures over the window (orbits.orbit_geometry on F / mg; swirl_growth_rate) of one
     run, as columns of the realizations table."""

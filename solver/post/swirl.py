@@ -6,10 +6,11 @@ import math
 
 import numpy as np
 
+from solver.post.defaults import SWIRL_PERSIST, SWIRL_RATIO, WINDOW_PERIODS
 from solver.post.signals import per_period_amplitude
 
 
-def swirl_onset(t, fx, fy, period, ratio=0.3, persist=3):
+def swirl_onset(t, fx, fy, period, ratio=SWIRL_RATIO, persist=SWIRL_PERSIST):
     """Swirl onset in forcing periods, or None for a flow that stays planar.
 
     The transverse force F_y grows from round-off (or the symmetry-breaking perturbation) when the
@@ -55,7 +56,7 @@ def rotation_direction(fx, fy, t=None, t_from=None, min_fraction=0.05):
 
 
 REGIME_DEFAULTS = {
-    "window_periods": 20.0,   # the late window the regime is judged on (the last periods)
+    "window_periods": WINDOW_PERIODS,  # the late window the regime is judged on (the last periods)
     "transverse_ratio": 0.3,  # planar below this median amp(F_y)/amp(F_x) per period ...
     "steady_fraction": 0.8,   # swirling: this fraction of the periods turn the same way ...
     "modulation": 0.35,       # ... and the per-period horizontal amplitude varies less (std/mean)

@@ -364,13 +364,12 @@ def measure_speed(seconds_simulated=0.2):
     import numba
 
     from solver.case import resolve
+    from solver.case.raw import PAPER_FILL_HEIGHT, PAPER_FORCING, PAPER_TANK, raw_case
     from solver.runtime.simulation import run_case
 
-    raw = {"tank": {"length": 0.5901, "width": 0.5901, "height": 0.6}, "fill_height": 0.2998,
-           "liquid": "water", "resolution": 10,
-           "forcing": {"amplitude": 0.0092, "period": 0.9059, "ramp_periods": 15},
-           "model": {"settling_time": 0, "settling_jitter": 0, "kernel_support": 2.7},
-           "output": {"sample_every_periods": 0.05, "snapshot_every_periods": None}}
+    raw = raw_case(PAPER_TANK, PAPER_FILL_HEIGHT, "water", 10, forcing=PAPER_FORCING,
+                   model={"settling_time": 0, "settling_jitter": 0, "kernel_support": 2.7},
+                   output={"sample_every_periods": 0.05, "snapshot_every_periods": None})
     saved = numba.get_num_threads()
     numba.set_num_threads(1)
     try:

@@ -124,14 +124,16 @@ properties:
     type: object
     additionalProperties: false
     properties:
-      window_periods: {type: number, exclusiveMinimum: 0, default: 20}
-      swirl_ratio: {type: number, exclusiveMinimum: 0, default: 0.3}
-      swirl_persist: {type: integer, minimum: 1, default: 3}
+      # each default once, as an anchor (&) that the mapping's default below refers to (*); the
+      # package's own copy is solver/post/defaults.py (tests/test_architecture.py compares them)
+      window_periods: {type: number, exclusiveMinimum: 0, default: &window_periods 20}
+      swirl_ratio: {type: number, exclusiveMinimum: 0, default: &swirl_ratio 0.3}
+      swirl_persist: {type: integer, minimum: 1, default: &swirl_persist 3}
       quasi_periodic_tolerance:
         description: a window whose mean input power differs from P_diss by more than this fraction is flagged
         type: number
         exclusiveMinimum: 0
-        default: 0.1
+        default: &quasi_periodic_tolerance 0.1
       regime:
         description: >
           thresholds of the regime classifier over the analysis window (docs/campaign.md,
@@ -155,11 +157,12 @@ properties:
           particles, shaded; docs/campaign.md, "Free-surface pictures") or particles (every
           particle, coloured by speed)
         enum: [height, particles]
-        default: height
+        default: &surface_view height
     # the whole mapping as default: nested defaults are not filled into an inserted {}
-    default: {window_periods: 20, swirl_ratio: 0.3, swirl_persist: 3,
-              surface_instants: [10.5, 20.5, 53.75, 58.0, 63.25], quasi_periodic_tolerance: 0.1,
-              regime: {}, surface_view: height}
+    default: {window_periods: *window_periods, swirl_ratio: *swirl_ratio,
+              swirl_persist: *swirl_persist, surface_instants: [10.5, 20.5, 53.75, 58.0, 63.25],
+              quasi_periodic_tolerance: *quasi_periodic_tolerance, regime: {},
+              surface_view: *surface_view}
   threads_per_run: {type: integer, minimum: 1, default: 1}
   regimes:
     description: >
