@@ -13,10 +13,10 @@ from solver.case.schema import KERNEL_SUPPORT_MIN, fail
 from solver.case.support_law import FIT_RANGE, auto_kernel_support, expected_period_error
 from solver.physics.constants import G
 from solver.physics.linear import (linear_wall_amplitude, natural_frequency, reynolds,
-                                   stokes_damping, wavenumber)
-from solver.sph.discretisation import (KARMAN, RESONANT_SPEED_DIVISOR, auto_diffusion_cap,
+                                   stokes_damping, surface_horizontal_amplitude, wavenumber)
+from solver.sph.discretisation import (RESONANT_SPEED_DIVISOR, auto_diffusion_cap,
                                        auto_sound_speed, diffusion_cap, flow_speed_cap,
-                                       neighbour_reach)
+                                       mixing_length, neighbour_reach)
 
 # no-slip when the Stokes layers damp mode (1,0) by at least this damping ratio gamma_s / sigma1
 # (docs/validation.md): water 0.092 %, sunflower oil 0.64 %, castor oil 0.93 %,
@@ -54,12 +54,14 @@ def linear_flow_speed(length, width, depth, amplitude, period, initial_wave, mot
     u_lin = 0.0
     if amplitude > 0:
         eta_w = linear_wall_amplitude(length, depth, amplitude, sigma)
-        u_lin = max(u_lin, 2 * sigma * max(eta_w / math.tanh(k1 * depth), amplitude))
+        u_lin = max(u_lin, 2 * sigma * max(surface_horizontal_amplitude(eta_w, k1, depth),
+                                           amplitude))
     if initial_wave:
         mm, nn = initial_wave["mode"]
         s_w = natural_frequency(length, width, depth, mm, nn)
         k_w = wavenumber(length, width, mm, nn)
-        u_lin = max(u_lin, 2 * initial_wave["amplitude"] * s_w / math.tanh(k_w * depth))
+        u_lin = max(u_lin, surface_horizontal_amplitude(2 * initial_wave["amplitude"] * s_w, k_w,
+                                                        depth))
     if motion is not None:
         u_lin = math.inf
     return u_lin
@@ -148,7 +150,7 @@ def les_wall_damping(setting, turbulence, boundary, smagorinsky_constant, kernel
     if turbulence != "les" or boundary != "no-slip":
         return (f"{setting} set by the user, inactive: it damps the eddy viscosity at no-slip "
                 f"walls, and this run has turbulence = {turbulence}, {boundary} walls")
-    ell = smagorinsky_constant * kernel_support / KARMAN
+    ell = mixing_length(smagorinsky_constant, kernel_support)  # in dx
     return (f"mixing length 1/l^2 = 1/(C_s 2h)^2 + 1/(kappa y)^2 at the no-slip walls (set by the "
             f"user): nu_t x y^2/(y^2 + (C_s 2h/kappa)^2), C_s 2h/kappa = {ell:.3g} dx; the first "
             f"layer (y = dx/2) keeps {0.25 / (0.25 + ell * ell):.2f} of its eddy viscosity")

@@ -15,11 +15,24 @@ def wavenumber(length, width, m, n):
     return math.pi * math.sqrt((m / length) ** 2 + (n / width) ** 2)
 
 
+def dispersion(k, depth, g=G):
+    """sigma^2 = g k tanh(k H) [rad^2/s^2]: the linear dispersion relation of gravity waves of
+    wavenumber k over the depth H (docs/model.md §9.2)."""
+    return g * k * math.tanh(k * depth)
+
+
+def surface_horizontal_amplitude(vertical, k, depth):
+    """The amplitude of the horizontal motion at the surface of a standing wave of wavenumber k
+    over the depth H whose vertical motion there has the amplitude ``vertical`` (linear potential
+    flow): vertical / tanh(k H). An elevation gives the horizontal excursion, a vertical speed
+    (sigma times an elevation) the horizontal speed."""
+    return vertical / math.tanh(k * depth)
+
+
 def natural_frequency(length, width, depth, m, n, g=G):
     """Linear natural frequency sigma_mn = sqrt(g k tanh(k H)) [rad/s] of a box tank
     (docs/model.md §9.2)."""
-    k = wavenumber(length, width, m, n)
-    return math.sqrt(g * k * math.tanh(k * depth))
+    return math.sqrt(dispersion(wavenumber(length, width, m, n), depth, g))
 
 
 def stokes_damping(length, width, depth, nu, sigma):
@@ -57,7 +70,7 @@ def linear_wall_amplitude(length, depth, amplitude, sigma, n_modes=41, g=G):
     total = 0.0
     for n in range(1, n_modes + 1, 2):
         kn = n * math.pi / length
-        sn2 = g * kn * math.tanh(kn * depth)
+        sn2 = dispersion(kn, depth, g)
         if abs(sn2 - sigma ** 2) < 1e-12:
             return math.inf
         total += sn2 / (n * n * (sn2 - sigma ** 2))
@@ -75,7 +88,7 @@ def linear_forced_response(t, length, width, depth, amplitude, sigma, rho, n_mod
     f_slosh = np.zeros_like(t)
     for n in range(1, 2 * n_modes, 2):
         kn = n * math.pi / length
-        sn = math.sqrt(g * kn * math.tanh(kn * depth))
+        sn = math.sqrt(dispersion(kn, depth, g))
         den = sn ** 2 - sigma ** 2
         eta += (sn ** 2 * np.sin(sigma * t) - sigma * sn * np.sin(sn * t)) / (n * n * den)
         adot = (4 * length * amplitude * sigma ** 3 / (n * n * math.pi ** 2)

@@ -22,6 +22,7 @@ import numpy as np
 
 from solver.case import CaseError
 from solver.physics.constants import G
+from solver.sph.eos import pressure
 from solver.sph.integrate import INTEGRATED, State
 
 MATCH_KEYS = ("length", "width", "height", "depth", "liquid_name", "rho0", "nu", "amplitude",
@@ -280,7 +281,7 @@ def _stretched_settled(case, settled, X, vol_c, h_c, box):
     stretch = rf.bilinear(thick, pos_s[:, 0], pos_s[:, 1], case.dx_h, case.dy_h) / H0
     pts = pos_s.copy()
     pts[:, 2] = np.minimum(pos_s[:, 2] * stretch, case.height - 0.5 * case.dz)
-    p_s = case.c0 * case.c0 * (rho_s - case.rho0)
+    p_s = pressure(case.c0 * case.c0, rho_s, case.rho0)
     p_eq = stretch * (p_s - case.rho0 * G * (H0 - pos_s[:, 2]))
     misfit = float(np.mean(rf.colour_at(pts, X, vol_c, h_c, box) < 0.5))
     extra = {"refine_misfit": misfit, "refine_stretch_min": float(stretch.min()),

@@ -18,10 +18,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-KARMAN = 0.41  # von Karman's constant: the mixing length kappa y at a wall
+from solver.physics.constants import KARMAN
 SETTLING_DELTA = 0.1  # constant delta-SPH coefficient of the settling phase (docs/model.md 6.3)
 RESONANT_SPEED_DIVISOR = 10.0  # U_max = c0/10: the shifting strength of a resonant scene and of
 # the settling phase (written as a division: c0 / 10 and 0.1 c0 differ in the last bit)
+
+
+def mixing_length(smagorinsky_constant, two_h):
+    """C_s 2h / kappa: the wall distance at which the near-wall mixing length kappa y reaches the
+    Smagorinsky length C_s 2h (the near-wall damping of nu_t, docs/model.md §4.3); in the unit of
+    ``two_h`` (metres, or dx for 2h given as the kernel support 2h/dx)."""
+    return smagorinsky_constant * two_h / KARMAN
 
 
 def neighbour_reach(two_h, skin_fraction):
@@ -142,7 +149,7 @@ class Discretisation:
         # near-wall damping of the eddy viscosity: only with LES and no-slip walls
         damped = (case.turbulence == "les" and case.boundary == "no-slip"
                   and m["les_wall_damping"] == "mixing-length")
-        wall_len2 = (m["smagorinsky_constant"] * two_h / KARMAN) ** 2 if damped else 0.0
+        wall_len2 = mixing_length(m["smagorinsky_constant"], two_h) ** 2 if damped else 0.0
         ell = two_h if m["delta_length"] == "2h" else case.dx
         diffusion = m["density_diffusion"]
         if diffusion == "constant":

@@ -5,6 +5,7 @@ import numpy as np
 
 from solver.physics.constants import G
 from solver.physics.linear import wavenumber
+from solver.sph.eos import hydrostatic_ratio
 
 
 def lattice(case):
@@ -22,7 +23,7 @@ def lattice(case):
 
 def hydrostatic_density(case, z):
     """rho = rho0 exp(g (H - z) / c0^2): hydrostatics with the linear EOS p = c0^2 (rho - rho0)."""
-    return case.rho0 * np.exp(G * (case.depth - z) / case.c0 ** 2)
+    return case.rho0 * hydrostatic_ratio(case.depth - z, case.c0, G)
 
 
 def hydrostatic_state(case):
@@ -54,7 +55,7 @@ def apply_initial_wave(case, pos, rho, mass):
     z_new = z_old * (1.0 + eta / case.depth)
     vol_old = mass / rho
     dyn = eta * np.cosh(k * z_new) / np.cosh(k * case.depth)
-    rho_new = rho * np.exp(G * ((z_old - z_new) + dyn) / case.c0 ** 2)
+    rho_new = rho * hydrostatic_ratio((z_old - z_new) + dyn, case.c0, G)
     pos = pos.copy()
     pos[:, 2] = z_new
     mass_new = rho_new * vol_old * (1.0 + eta / case.depth)

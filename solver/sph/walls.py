@@ -15,6 +15,8 @@ axis: 0 = not reflected, 1 = reflected across the low wall (x -> -x), 2 = across
 import numba as nb
 import numpy as np
 
+from solver.sph.eos import density
+
 
 @nb.njit(cache=True, inline="always")
 def _axis_count(x, bound, reach):
@@ -143,7 +145,7 @@ def ghost_state_row(g, j, i, code, bounds, g_eff, inv_c2, rho0, no_slip, clone,
         pg = pp + prho * dp
         if code[g, 2] == 2 and pg < 0.0:  # roof ghost: no suction (docs/model.md §5.2)
             pg = 0.0
-        rg = rho0 + pg * inv_c2
+        rg = density(inv_c2, pg, rho0)
     p[j] = pg
     rho[j] = rg
     vol[j] = pvol
