@@ -1,13 +1,15 @@
-"""Deprecated location: the free-decay sweep is :mod:`solver.post.decay` (``python -m
-solver.post.decay``), the linear theory :mod:`solver.physics.linear`.
+"""Deprecated location: the free-decay table is :mod:`solver.post.decay` (``python -m
+solver.post.decay``; its sweep :mod:`solver.decay_sweep`), the linear theory
+:mod:`solver.physics.linear`.
 
 ``python -m solver.decay ...`` and ``from solver.decay import fit_damped, viscous_linear`` keep
 working (with a DeprecationWarning) until 0.5."""
 import sys
 import warnings
 
+from solver.decay_sweep import main, sweep
 from solver.physics.linear import stokes_damping, viscous_linear
-from solver.post.decay import fit_damped, main, report, sweep
+from solver.post.decay import fit_damped, report
 
 __all__ = ["fit_damped", "main", "report", "stokes_damping", "sweep", "viscous_linear"]
 

@@ -1,5 +1,6 @@
 """The package's shape (docs/architecture.md): the layers contract, no import circle, modules of
 a readable size, no history in the code, one version number."""
+import ast
 import os
 import re
 import shutil
@@ -33,6 +34,36 @@ def test_lint_imports_keeps_the_layers_contract():
         pytest.fail("lint-imports not installed: pip install -e '.[test]'")
     r = subprocess.run([exe], cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert r.returncode == 0 and "0 broken" in r.stdout, r.stdout[-3000:] + r.stderr[-2000:]
+
+
+# what starts a run: no module of solver/post imports these (the import-linter contract "post
+# reads runs, never starts one" covers the package's modules, directly or not; this adds the
+# standard library's subprocess, which it does not see)
+STARTS_A_RUN = ("subprocess", "multiprocessing", "solver.runtime.simulation",
+                "solver.runtime.batch", "solver.decay_sweep")
+
+
+def _imported_names(path):
+    """Every module an ``import`` or ``from ... import`` of the file names (lazy ones too)."""
+    with open(path, encoding="utf-8") as fh:
+        tree = ast.parse(fh.read(), path)
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            yield from (a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module and not node.level:
+            yield node.module
+            yield from (f"{node.module}.{a.name}" for a in node.names)
+
+
+def test_post_never_starts_a_run():
+    hits = []
+    for p in _modules():
+        if os.sep + os.path.join("solver", "post") + os.sep not in p:
+            continue
+        for name in _imported_names(p):
+            if any(name == m or name.startswith(m + ".") for m in STARTS_A_RUN):
+                hits.append(f"{os.path.relpath(p, ROOT)}: imports {name}")
+    assert not hits, "\n".join(hits)
 
 
 def test_the_campaign_schema_gives_the_package_defaults():
@@ -132,3 +163,10 @@ def test_moved_paths_still_work_with_a_deprecation_warning(old, names):
                              f"import {old}"], cwd=ROOT, capture_output=True, text=True,
                             timeout=120)
     assert strict.returncode != 0 and "moved to" in strict.stderr
+
+
+def test_the_decay_command_keeps_its_name():
+    """``python -m solver.post.decay`` still runs the sweep's command (solver.decay_sweep)."""
+    r = subprocess.run([sys.executable, "-m", "solver.post.decay", "sweep", "--help"], cwd=ROOT,
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0 and "--supports" in r.stdout, r.stdout + r.stderr

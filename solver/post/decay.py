@@ -1,23 +1,17 @@
 """Free decay of sloshing mode (1,0): the numerical natural frequency and damping.
 
-Pure functions (the damped-sinusoid fit, the viscous linear theory, the error law of the period)
-and a sweep runner: ``python -m solver.decay sweep OUTDIR`` runs the free-decay matrix (tanks x
-resolutions x kernel supports x {free-slip water, no-slip castor oil}) with ``sph-slosh run``,
-two jobs at a time, resumable (a finished row is not rerun), and writes ``decay.csv``;
-``python -m solver.decay report OUTDIR`` fits the error law and draws ``decay.png``.
+Pure functions: the table's cases (decay_raw), the damped-sinusoid fit, the analysis of one run,
+the error law of the period and the report. The sweep that runs the cases is
+:mod:`solver.decay_sweep`, above this layer: ``python -m solver.post.decay sweep OUTDIR`` (and
+``report OUTDIR``) hands the command over to it, importing this module runs nothing.
 The measured table and its fit are committed in ``reference_results/decay/``
 (docs/validation.md "Numerical natural frequency and damping").
 """
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import os
-import subprocess
-import sys
-import time
-from concurrent.futures import ThreadPoolExecutor, as_completed
 
 import numpy as np
 
@@ -117,7 +111,7 @@ def fit_error_law(N, err, p_grid=np.linspace(0.5, 4.0, 351)):
 
 
 # ----------------------------------------------------------------------------------------------
-# The sweep
+# The cases of the table
 def decay_raw(tank_key, scene_key, N, support, duration=DECAY_TIME):
     """The free-decay case of one table row (support None: the auto kernel support)."""
     tk = TANKS[tank_key]
@@ -149,81 +143,6 @@ def analyse_run(raw, h5_path):
             "damping_ratio": fit["gamma"] / fit["omega"],
             "damping_factor": fit["gamma"] / gam_v,
             "n_fluid": case.n_fluid, "dx": case.dx}
-
-
-def _finished(path, raw):
-    """Whether path is a complete output of exactly this case (then it is analysed, not rerun)."""
-    if not os.path.exists(path):
-        return False
-    import h5py
-    import yaml
-
-    from solver.case import resolve
-    try:
-        with h5py.File(path, "r") as f:
-            status = f.attrs.get("status")
-            stored = yaml.safe_load(f.attrs.get("case_yaml", "{}"))
-    except OSError:
-        return False
-    status = status.decode() if isinstance(status, bytes) else status
-    return status == "complete" and stored.get("model") == resolve(raw).model \
-        and stored.get("resolution") == raw["resolution"] and stored.get("name") == raw["name"]
-
-
-def _jobs(tanks, scenes, resolutions, supports):
-    for scene in scenes:          # water first: it sets the auto rule
-        for tank in tanks:
-            for s in supports:
-                for N in resolutions:
-                    yield tank, scene, N, s
-
-
-def sweep(outdir, tanks=tuple(TANKS), scenes=tuple(SCENES), resolutions=RESOLUTIONS,
-          supports=SUPPORTS, jobs=2, threads=1, duration=DECAY_TIME):
-    import pandas as pd
-    import yaml
-    os.makedirs(os.path.join(outdir, "runs"), exist_ok=True)
-    csv = os.path.join(outdir, "decay.csv")
-    done = pd.read_csv(csv) if os.path.exists(csv) else pd.DataFrame()
-    have = set(zip(done.get("tank", []), done.get("scene", []), done.get("N", []),
-                   done.get("support", [])))
-    todo = [j for j in _jobs(tanks, scenes, resolutions, supports)
-            if (j[0], j[1], j[2], j[3]) not in have]
-    rows = done.to_dict("records")
-
-    def one(job):
-        tank, scene, N, s = job
-        raw = decay_raw(tank, scene, N, s, duration)
-        base = os.path.join(outdir, "runs", raw["name"])
-        with open(base + ".yaml", "w", encoding="utf-8") as fh:
-            yaml.safe_dump(raw, fh, sort_keys=False)
-        t0 = time.time()
-        if _finished(base + ".h5", raw):  # a run that ended after its sweep was stopped
-            p = subprocess.CompletedProcess([], 0)
-            wall = float("nan")
-        else:
-            cmd = [sys.executable, "-m", "solver", "run", base + ".yaml", "-o", base + ".h5",
-                   "--threads", str(threads), "--overwrite", "--quiet"]
-            p = subprocess.run(cmd, capture_output=True, text=True)
-            wall = time.time() - t0
-        if p.returncode != 0:
-            print(f"FAILED {raw['name']} (exit {p.returncode}): {p.stderr.strip()[-300:]}", flush=True)
-            return None
-        row = {"tank": tank, "scene": scene, "N": N, "support": s, "wall_s": round(wall, 1)}
-        row.update(analyse_run(raw, base + ".h5"))
-        print(f"{raw['name']}: period error {100 * row['period_error']:+.2f} % "
-              f"(inviscid {100 * row['period_error_inviscid']:+.2f} %), damping "
-              f"{row['damping_factor']:.2f}x theory, {wall:.0f} s", flush=True)
-        return row
-
-    with ThreadPoolExecutor(max_workers=jobs) as ex:
-        for fut in as_completed([ex.submit(one, j) for j in todo]):  # each row as it finishes
-            row = fut.result()
-            if row is not None:
-                rows.append(row)
-                pd.DataFrame(rows).sort_values(["scene", "tank", "support", "N"]).to_csv(
-                    csv, index=False, float_format="%.6g")
-    return csv
 
 
 def law_table(df):
@@ -334,25 +253,6 @@ def decay_markdown(df, fits):
     return "\n".join(lines) + "\n"
 
 
-def main(argv=None):
-    ap = argparse.ArgumentParser(prog="python -m solver.decay", description=__doc__.split("\n")[0])
-    sub = ap.add_subparsers(dest="cmd", required=True)
-    sw = sub.add_parser("sweep", help="run the free-decay matrix (resumable)")
-    sw.add_argument("outdir")
-    sw.add_argument("--tanks", nargs="+", default=list(TANKS), choices=list(TANKS))
-    sw.add_argument("--scenes", nargs="+", default=list(SCENES), choices=list(SCENES))
-    sw.add_argument("--resolutions", nargs="+", type=int, default=list(RESOLUTIONS))
-    sw.add_argument("--supports", nargs="+", type=float, default=list(SUPPORTS))
-    sw.add_argument("--jobs", type=int, default=2)
-    sw.add_argument("--duration", type=float, default=DECAY_TIME)
-    rp = sub.add_parser("report", help="fit the error law, draw decay.png")
-    rp.add_argument("outdir")
-    a = ap.parse_args(argv)
-    if a.cmd == "sweep":
-        sweep(a.outdir, a.tanks, a.scenes, a.resolutions, a.supports, a.jobs, duration=a.duration)
-    else:
-        print(json.dumps(report(a.outdir), indent=1))
-
-
-if __name__ == "__main__":
-    main()
+if __name__ == "__main__":  # the command runs cases: solver.decay_sweep, above this layer
+    import runpy
+    runpy.run_module("solver.decay_sweep", run_name="__main__", alter_sys=True)
