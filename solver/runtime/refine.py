@@ -22,6 +22,7 @@ import numpy as np
 
 from solver.case import CaseError
 from solver.physics.constants import G
+from solver.sph.eos import pressure
 from solver.sph.integrate import INTEGRATED, State
 
 MATCH_KEYS = ("length", "width", "height", "depth", "liquid_name", "rho0", "nu", "amplitude",
@@ -273,7 +274,7 @@ def _departure(settled, c0, rho0, area):
     where the kernel is cut by the surface and the floor)."""
     pos, rho, m = (np.asarray(a, dtype=np.float64) for a in settled)
     H0 = float((m / rho).sum()) / area
-    return c0 * c0 * (rho - rho0) - rho0 * G * (H0 - pos[:, 2]), H0
+    return pressure(c0 * c0, rho, rho0) - rho0 * G * (H0 - pos[:, 2]), H0
 
 
 def _departure_profile(settled, c0, rho0, dz, area):
