@@ -28,6 +28,20 @@ def test_dissipation_rate_recovers_slope_of_the_window_only():
     assert math.isnan(energy.dissipation_rate(t[:2], e[:2], 20 * T))
 
 
+def test_dissipation_trend_sees_a_window_that_still_carries_the_transient():
+    T = 0.9
+    t = np.arange(0.0, 40 * T + 1e-9, T / 40)
+    wiggle = 0.05 * np.sin(2 * np.pi * t / T)  # (E_diss grows unevenly within a period)
+    rates, trend = energy.dissipation_trend(t, 4.0 * t + wiggle, 20 * T, T)
+    assert len(rates) == 20 and np.allclose(rates, 4.0) and abs(trend) < 1e-9
+    b = 0.02  # P(t) = 4 + b t: E = 4 t + b t^2 / 2
+    rates, trend = energy.dissipation_trend(t, 4.0 * t + 0.5 * b * t ** 2 + wiggle, 20 * T, T)
+    assert np.allclose(np.diff(rates), b * T)
+    assert trend == pytest.approx(b * T / np.mean(rates), rel=1e-9)
+    assert math.isnan(energy.dissipation_trend(t, 4.0 * t, 2 * T, T)[1])  # under 3 periods
+    assert math.isnan(energy.dissipation_trend(t, 4.0 * t, 50 * T, T)[1])  # longer than the run
+
+
 def test_mean_input_power_and_closure_error():
     t = _t(30)
     w = 5.0 * t + 0.2 * np.sin(2 * math.pi * t / T)

@@ -24,6 +24,30 @@ def dissipation_rate(t, e_diss, window, t_end=None):
     return float(np.polyfit(t[m], np.asarray(e_diss, dtype=float)[m], 1)[0])
 
 
+DRIFT_TOLERANCE = 0.1  # the per-period P_diss may change by this share of its mean across the
+# window (the fitted trend times the window's periods) before the window is called drifting
+
+
+def dissipation_trend(t, e_diss, window, period, t_end=None):
+    """(per-period dissipation rates [W] over the whole periods of the window, their least-squares
+    slope per period relative to their mean [1/period]): whether the window is stationary or still
+    carries part of the transient (nan with fewer than 3 periods)."""
+    t = np.asarray(t, dtype=float)
+    e = np.asarray(e_diss, dtype=float)
+    t_end = t[-1] if t_end is None else t_end
+    n = int(math.floor(window / period + 1e-9))
+    if n < 3:
+        return np.zeros(0), math.nan
+    edges = t_end - period * np.arange(n, -1, -1)
+    if edges[0] < t[0] - 1e-9 * period:
+        return np.zeros(0), math.nan
+    rates = np.diff(np.interp(edges, t, e)) / period
+    mean = float(np.mean(rates))
+    if mean == 0:
+        return rates, math.nan
+    return rates, float(np.polyfit(np.arange(n, dtype=float), rates, 1)[0]) / mean
+
+
 def mean_input_power(t, w_nf, window, t_end=None):
     """Mean power of the non-inertial forces over the window: [W_NF(t_end) - W_NF(t_end - window)] / window.
 

@@ -12,7 +12,8 @@ from solver.physics.constants import G
 from solver.physics.liquids import PAPER_REYNOLDS
 from solver.post.defaults import (QUASI_PERIODIC_TOLERANCE, SWIRL_PERSIST, SWIRL_RATIO,
                                    WINDOW_PERIODS)
-from solver.post.energy import closure_error, dissipation_rate, mean_input_power, quasi_periodic
+from solver.post.energy import (DRIFT_TOLERANCE, closure_error, dissipation_rate, dissipation_trend,
+                                mean_input_power, quasi_periodic)
 from solver.post.matrix import case_name
 from solver.post.orbits import orbit_geometry, swirl_growth_rate
 from solver.post.paper import PAPER_P_DISS
@@ -72,7 +73,13 @@ def summarise_run(path, liquid, n, window_periods=WINDOW_PERIODS, swirl_ratio=SW
     })
     row["wall_path_seconds"] = wall + parent_wall_to_switch(attrs)
     row.update(establishment_columns(t, s, attrs, period, window))
-    notes = [n for n in (row.pop("_window_note"), row.pop("_switch_note")) if n]
+    _, trend = dissipation_trend(t, s["E_diss"], window, period)
+    row["P_diss_trend_per_T"] = trend
+    drift = (f"P_diss drifts across the window: {100 * trend:+.2f} %/T of its mean "
+             f"({100 * trend * window_periods:+.0f} % over {window_periods:g} periods; stationary: "
+             f"within +-{100 * DRIFT_TOLERANCE:g} %)"
+             if np.isfinite(trend) and abs(trend) * window_periods > DRIFT_TOLERANCE else None)
+    notes = [n for n in (drift, row.pop("_window_note"), row.pop("_switch_note")) if n]
     if notes and status == "complete":
         row["note"] = "; ".join(([row["note"]] if row.get("note") else []) + notes)
     if status != "complete":
