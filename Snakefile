@@ -5,7 +5,11 @@
 # Everything is written under config["results"] (default results/, git-ignored); the committed
 # reference run is in reference_results/. The top-level Snakefile is the real one (an
 # include-only stub would run nothing).
-include: "workflow/rules/common.smk"
+#
+# This file and workflow/rules/*.smk only declare: the set-up (the config checks, the matrices of
+# the campaign and of its sections, each case resolved once, the cluster requests, the study) is
+# solver.campaign.build_plan, called once here; every rule reads PLAN and nothing else.
+from solver.campaign import build_plan, check_yaml_syntax
 
 
 # A YAML syntax error names the file and line (Snakemake's loader does not). Files given with
@@ -17,45 +21,21 @@ check_yaml_syntax([DEFAULT_CONFIG, *workflow.overwrite_configfiles])
 configfile: DEFAULT_CONFIG
 
 
-# The campaign's matrix and the matrices of its sections (workflow/rules/common.smk), checked
-# before any job starts. CFG is a checked copy of `config` with the schema's defaults (Snakemake's
-# `config` is left as read); parsing writes nothing (a dry run changes nothing on disk).
-CFG = campaign_config(config)
-R = CFG["results"]
-LIQUIDS = CFG["liquids"]
-NS = CFG["resolutions"]
-RUNSPEC = expand_matrix(CFG)  # {run: (liquid, N, sweep point, realization)}, docs/campaign.md
-RUNS = list(RUNSPEC)
-REP = representative_runs(RUNSPEC)  # (liquid, N) -> the run the single-run figures show
-REP_RUNS = list(REP.values())
-# Matrices of their own, each under <results>/<name>: the regime map (snakemake regimes), the
-# settings comparison (snakemake settings) and the convergence campaign (snakemake convergence).
-RR, SETR, CR = f"{R}/regimes", f"{R}/settings", f"{R}/convergence"
-SUBCONFIGS = section_configs(CFG, workflow.basedir)  # {prefix: config or None}
-MATRICES = campaign_matrices(CFG, RUNSPEC, SUBCONFIGS)  # {prefix: (config, {run: spec})}
-RCONFIG = SUBCONFIGS[RR]
-INSTANTS = paper_instants(CFG, workflow)  # also the default of CFG's output.snapshot_periods
-CASES = resolve_matrices(MATRICES)  # {prefix: {run: (spec, raw, case)}}: each case resolved once
-PY = job_python(workflow)  # the shell jobs' interpreter
-SRC = workflow.basedir  # the repository root: the jobs import the solver package from here
-SETTLE = settle_cache_option(CFG, R)  # --settle-cache DIR / --no-settle-cache
-REQ = cluster_requests(CFG, MATRICES, CASES, workflow)  # {(prefix, run): request}
+# Checked before any job starts; parsing writes nothing (a dry run changes nothing on disk) and
+# leaves Snakemake's `config` as read (PLAN.config is a checked copy with the schema's defaults).
+PLAN = build_plan(config, workflow)
 
 
 # A run file damaged after its run is redone: run_case's input function finds it while the DAG
 # is planned (reading only) and forces its job; it is set aside as <run>.h5.damaged only when the
-# workflow really runs, here, before any job starts (common.smk, "Damaged run files").
+# workflow really runs, here, before any job starts (solver/campaign/plan.py, "Damaged run files").
 onstart:
-    set_aside_damaged(DAMAGED)
+    PLAN.damaged.set_aside()
 
 
 wildcard_constraints:
-    prefix=alternatives(MATRICES),
-    run=alternatives(r for _, runs in MATRICES.values() for r in runs),
-
-
-FIGURES = ["energy_histories", "force_histories", "force_orbits", "energy_budget",
-           "pdiss_vs_re"]
+    prefix=PLAN.prefix_pattern,
+    run=PLAN.run_pattern,
 
 
 include: "workflow/rules/campaign.smk"
@@ -64,40 +44,31 @@ include: "workflow/rules/study.smk"
 
 
 rule all:
+    # the campaign's tables and figures (and the regime map of a campaign with a sweep)
     input:
-        f"{R}/tables/dissipation.csv",
-        f"{R}/tables/dissipation.md",
-        f"{R}/tables/cases.csv",
-        expand(f"{R}/figures/{{fig}}.png", fig=FIGURES),
-        f"{R}/tables/realizations.csv",
-        f"{R}/tables/regimes.csv",
-        expand(f"{R}/figures/surface/{{run}}_t{{inst}}.png", run=REP_RUNS, inst=INSTANTS),
-        f"{R}/figures/free_surface.png",
-        [f"{R}/figures/regime_map.png"] if CFG.get("sweep") else [],
+        PLAN.all_targets,
     default_target: True
 
 
 rule animations:
     # one GIF per representative run (sph-slosh animate), under <results>/figures/animations
     input:
-        expand(f"{R}/figures/animations/{{run}}.gif", run=REP_RUNS),
+        PLAN.animation_targets,
 
 
 rule regimes:
     # the regime map of the `regimes:` section (its own matrix, under <results>/regimes)
     input:
-        f"{RR}/tables/regimes.csv",
-        f"{RR}/tables/dissipation.md",
-        f"{RR}/figures/regime_map.png",
+        PLAN.regimes_targets,
 
 
 rule settings:
     # the settings comparison of the `settings:` section (under <results>/settings)
     input:
-        settings_targets,
+        PLAN.settings_targets,
 
 
 rule convergence:
     # the convergence campaign of config/convergence.yaml (under <results>/convergence)
     input:
-        convergence_targets,
+        PLAN.convergence_targets,

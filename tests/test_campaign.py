@@ -506,14 +506,15 @@ with SnakemakeApi(OutputSettings(quiet=None)) as api:
                       storage_settings=StorageSettings(), workflow_settings=WorkflowSettings(),
                       deployment_settings=DeploymentSettings(), snakefile=Path(sys.argv[1]),
                       workdir=Path(sys.argv[2]))._workflow  # parses the Snakefile, no DAG
-    runs = [r for _cfg, rr in wf.globals["MATRICES"].values() for r in rr]
+    plan = wf.globals["PLAN"]  # the Snakefile's one plan (solver.campaign.build_plan)
+    runs = [r for _cfg, rr in plan.matrices.values() for r in rr]
     print("PARSED " + json.dumps({"config": wf.config, "calls": {r: calls[r] for r in runs},
-                                  "snapshot_periods": wf.globals["CFG"]["output"].get("snapshot_periods")}))
+                                  "snapshot_periods": plan.config["output"].get("snapshot_periods")}))
 '''
 
 
 def test_parsing_resolves_each_case_once_and_leaves_config_as_read(tmp_path):
-    """The Snakefile works on a copy of `config` (the schema's defaults and the
+    """The Snakefile's plan works on a copy of `config` (the schema's defaults and the
     snapshot instants go into the copy) and resolves each case of the matrix once. (Parses the
     workflow through Snakemake's API: Snakemake's `config` is not visible from outside.)"""
     import json
@@ -529,7 +530,7 @@ def test_parsing_resolves_each_case_once_and_leaves_config_as_read(tmp_path):
     parsed = json.loads(line[len("PARSED "):])
     as_read = yaml.safe_load((tmp_path / "config" / "config.yaml").read_text())
     assert parsed["config"] == as_read  # no defaults filled in, no snapshot_periods added
-    assert parsed["snapshot_periods"] == [1.5, 2.5]  # ... they are in the Snakefile's copy
+    assert parsed["snapshot_periods"] == [1.5, 2.5]  # ... they are in the plan's copy
     # every run of the campaign and of its sections (here the repository's convergence file)
     calls = parsed["calls"]
     assert {f"{l}_N{n}" for l in ("water", "glycerin") for n in (4, 5)} <= set(calls)

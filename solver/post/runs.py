@@ -32,7 +32,7 @@ def run_file_problem(path):
 def damaged_runs(matrices):
     """{path: why} of every existing run file of the matrices ({prefix: (config, runs)}) that
     cannot serve as a finished run (reads only; the campaign checks each run file as Snakemake
-    plans its job, workflow/rules/common.smk). A run file only appears when its run has ended
+    plans its job, solver/campaign/plan.py). A run file only appears when its run has ended
     (the solver renames it into place), so an unreadable one was damaged afterwards."""
     out = {}
     for prefix, (_cfg, runs) in matrices.items():

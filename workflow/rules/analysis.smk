@@ -1,4 +1,4 @@
-# Post-processing: per-run summaries, the tables and the figures.
+# Post-processing: per-run summaries, the tables and the figures (names and paths from PLAN).
 # (The logs of these steps go to <results>/logs/<rule>/; <results>/logs/*.log are the runs'.)
 
 
@@ -11,8 +11,8 @@ rule summarise:
     log:
         "{prefix}/logs/summarise/{run}.log",
     params:
-        analysis=matrix_analysis,
-        spec=run_spec,
+        analysis=PLAN.matrix_analysis,
+        spec=PLAN.run_spec,
     localrule: True
     conda:
         "../envs/sph-slosh.yaml"
@@ -22,7 +22,7 @@ rule summarise:
 
 rule tables:
     input:
-        matrix_summaries,
+        PLAN.matrix_summaries,
     output:
         csv=report("{prefix}/tables/dissipation.csv", caption="../report/dissipation.rst",
                    category="Tables"),
@@ -35,7 +35,7 @@ rule tables:
     log:
         "{prefix}/logs/tables/tables.log",
     params:
-        config=tables_config,
+        config=PLAN.tables_config,
     localrule: True
     conda:
         "../envs/sph-slosh.yaml"
@@ -45,17 +45,18 @@ rule tables:
 
 rule figures:
     input:
-        runs=expand(f"{R}/runs/{{run}}.h5", run=REP_RUNS),
-        table=f"{R}/tables/dissipation.csv",
+        runs=expand(f"{PLAN.results}/runs/{{run}}.h5", run=PLAN.representative_runs),
+        table=f"{PLAN.results}/tables/dissipation.csv",
     output:
-        [report(f"{R}/figures/{fig}.png", caption=f"../report/{fig}.rst", category="Figures")
-         for fig in FIGURES],
+        [report(f"{PLAN.results}/figures/{fig}.png", caption=f"../report/{fig}.rst",
+                category="Figures") for fig in PLAN.figures],
     log:
-        f"{R}/logs/figures/figures.log",
+        f"{PLAN.results}/logs/figures/figures.log",
     params:
-        figures=FIGURES,  # the names of the outputs, in order
-        shown=REP,  # (liquid, N) -> the realization shown
-        window=CFG["analysis"]["window_periods"],  # the force orbits' window (the tables')
+        figures=PLAN.figures,  # the names of the outputs, in order
+        shown=PLAN.representative,  # (liquid, N) -> the realization shown
+        # the force orbits' window (the tables')
+        window=PLAN.config["analysis"]["window_periods"],
     localrule: True
     conda:
         "../envs/sph-slosh.yaml"
@@ -82,15 +83,16 @@ rule regime_map:
 
 rule surface_views:
     input:
-        f"{R}/runs/{{run}}.h5",
+        f"{PLAN.results}/runs/{{run}}.h5",
     output:
-        [report(f"{R}/figures/surface/{{run}}_t{inst}.png",
-                caption="../report/surface.rst", category="Free surface") for inst in INSTANTS],
+        [report(f"{PLAN.results}/figures/surface/{{run}}_t{inst}.png",
+                caption="../report/surface.rst", category="Free surface")
+         for inst in PLAN.instants],
     log:
-        f"{R}/logs/surface_views/{{run}}.log",
+        f"{PLAN.results}/logs/surface_views/{{run}}.log",
     params:
-        instants=INSTANTS,
-        style=CFG["analysis"].get("surface_view", "height"),
+        instants=PLAN.instants,
+        style=PLAN.config["analysis"].get("surface_view", "height"),
     localrule: True
     conda:
         "../envs/sph-slosh.yaml"
@@ -102,15 +104,16 @@ rule surface_panels:
     # the seed paper's Fig. 3 layout: one row per instant, one column per liquid (finest N); an
     # instant the run does not reach is a panel that says where the run ends
     input:
-        [f"{R}/runs/{REP[(liquid, max(NS))]}.h5" for liquid in LIQUIDS],
+        PLAN.panel_runs,
     output:
-        report(f"{R}/figures/free_surface.png", caption="../report/free_surface.rst",
+        report(f"{PLAN.results}/figures/free_surface.png", caption="../report/free_surface.rst",
                category="Free surface"),
     log:
-        f"{R}/logs/surface_panels/surface_panels.log",
+        f"{PLAN.results}/logs/surface_panels/surface_panels.log",
     params:
-        instants=CFG["analysis"]["surface_instants"],  # every one: those not reached say so
-        liquids=LIQUIDS,
+        # every one: those not reached say so
+        instants=PLAN.config["analysis"]["surface_instants"],
+        liquids=PLAN.liquids,
     localrule: True
     conda:
         "../envs/sph-slosh.yaml"
@@ -121,15 +124,15 @@ rule surface_panels:
 rule settings_report:
     # which model variant brings coarse P_diss closest to the paper's N = 80 value
     input:
-        f"{SETR}/tables/dissipation.csv",
+        f"{PLAN.settings_prefix}/tables/dissipation.csv",
     output:
-        csv=report(f"{SETR}/tables/settings.csv", caption="../report/settings.rst",
-                   category="Fidelity"),
-        md=f"{SETR}/tables/settings.md",
+        csv=report(f"{PLAN.settings_prefix}/tables/settings.csv",
+                   caption="../report/settings.rst", category="Fidelity"),
+        md=f"{PLAN.settings_prefix}/tables/settings.md",
     log:
-        f"{SETR}/logs/settings_report/settings_report.log",
+        f"{PLAN.settings_prefix}/logs/settings_report/settings_report.log",
     params:
-        variants=settings_variants,
+        variants=PLAN.settings_variants,
     localrule: True
     conda:
         "../envs/sph-slosh.yaml"
@@ -140,15 +143,15 @@ rule settings_report:
 rule convergence_report:
     # P_diss vs N toward the paper's Table II: order, Richardson, GCI
     input:
-        f"{CR}/tables/dissipation.csv",
+        f"{PLAN.convergence_prefix}/tables/dissipation.csv",
     output:
-        csv=report(f"{CR}/convergence.csv", caption="../report/convergence.rst",
-                   category="Fidelity"),
-        md=f"{CR}/convergence.md",
-        fig=report(f"{CR}/figures/convergence.png", caption="../report/convergence.rst",
-                   category="Fidelity"),
+        csv=report(f"{PLAN.convergence_prefix}/convergence.csv",
+                   caption="../report/convergence.rst", category="Fidelity"),
+        md=f"{PLAN.convergence_prefix}/convergence.md",
+        fig=report(f"{PLAN.convergence_prefix}/figures/convergence.png",
+                   caption="../report/convergence.rst", category="Fidelity"),
     log:
-        f"{CR}/logs/convergence_report/convergence_report.log",
+        f"{PLAN.convergence_prefix}/logs/convergence_report/convergence_report.log",
     localrule: True
     conda:
         "../envs/sph-slosh.yaml"
@@ -160,17 +163,17 @@ rule animation:
     # one frame per snapshot: the reconstructed free surface, the time in periods and the tank's
     # position (sph-slosh animate; docs/campaign.md "Animations")
     input:
-        f"{R}/runs/{{run}}.h5",
+        f"{PLAN.results}/runs/{{run}}.h5",
     output:
-        report(f"{R}/figures/animations/{{run}}.gif", caption="../report/animation.rst",
+        report(f"{PLAN.results}/figures/animations/{{run}}.gif", caption="../report/animation.rst",
                category="Animations"),
     log:
-        f"{R}/logs/animation/{{run}}.log",
+        f"{PLAN.results}/logs/animation/{{run}}.log",
     params:
-        py=PY,
-        src=SRC,
+        py=PLAN.python,
+        src=PLAN.src,
     localrule: True
     conda:
         "../envs/sph-slosh.yaml"
     shell:
-        solver_command("animate {input:q} -o {output:q} > {log:q} 2>&1")
+        PLAN.solver_command("animate {input:q} -o {output:q} > {log:q} 2>&1")

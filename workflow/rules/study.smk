@@ -1,22 +1,20 @@
-# Speed/accuracy study and stability map: `snakemake study --cores 2`.
-STUDY = study_config(CFG)  # its tank and forcing: the campaign's unless it gives its own
-SR = f"{R}/study"
-SMAT, XMAT = study_matrices(STUDY)  # {name: (knobs, raw case)}: the study, the stability map
-ALL_STUDY = {**SMAT, **XMAT}
+# Speed/accuracy study and stability map: `snakemake study --cores 2`, under <results>/study.
+# PLAN.study: the study section (its tank and forcing the campaign's unless it gives its own);
+# PLAN.study_runs and PLAN.stability_runs: {name: (knobs, raw case)} of the study and the map.
 
 
 wildcard_constraints:
-    sname=alternatives(ALL_STUDY) or "NONE",
+    sname=PLAN.sname_pattern,
 
 
 rule study_case:
     output:
-        f"{SR}/cases/{{sname}}.yaml",
+        f"{PLAN.study_prefix}/cases/{{sname}}.yaml",
     log:
-        f"{SR}/logs/study_case/{{sname}}.log",
+        f"{PLAN.study_prefix}/logs/study_case/{{sname}}.log",
     params:
-        raw=study_case_raw,
-        solver_version=SOLVER_VERSION,  # a new solver version reruns the study
+        raw=PLAN.study_raw,
+        solver_version=PLAN.solver_version,  # a new solver version reruns the study
     localrule: True
     conda:
         "../envs/sph-slosh.yaml"
@@ -26,35 +24,35 @@ rule study_case:
 
 rule study_run:
     input:
-        case=f"{SR}/cases/{{sname}}.yaml",
+        case=f"{PLAN.study_prefix}/cases/{{sname}}.yaml",
     output:
-        f"{SR}/runs/{{sname}}.h5",
+        f"{PLAN.study_prefix}/runs/{{sname}}.h5",
     log:
-        f"{SR}/logs/{{sname}}.log",
+        f"{PLAN.study_prefix}/logs/{{sname}}.log",
     benchmark:
-        f"{SR}/benchmarks/{{sname}}.tsv"
+        f"{PLAN.study_prefix}/benchmarks/{{sname}}.tsv"
     threads: 1
     params:
-        py=PY,
-        src=SRC,
-        settle=SETTLE,
+        py=PLAN.python,
+        src=PLAN.src,
+        settle=PLAN.settle,
     conda:
         "../envs/sph-slosh.yaml"
     shell:
-        solver_run_shell("{output:q}")
+        PLAN.solver_run_shell("{output:q}")
 
 
 rule study_summary:
     input:
-        h5=f"{SR}/runs/{{sname}}.h5",
-        benchmark=f"{SR}/benchmarks/{{sname}}.tsv",
+        h5=f"{PLAN.study_prefix}/runs/{{sname}}.h5",
+        benchmark=f"{PLAN.study_prefix}/benchmarks/{{sname}}.tsv",
     output:
-        f"{SR}/summaries/{{sname}}.json",
+        f"{PLAN.study_prefix}/summaries/{{sname}}.json",
     log:
-        f"{SR}/logs/study_summary/{{sname}}.log",
+        f"{PLAN.study_prefix}/logs/study_summary/{{sname}}.log",
     params:
-        knobs=study_knobs,
-        study=STUDY,
+        knobs=PLAN.study_knobs,
+        study=PLAN.study,
     localrule: True
     conda:
         "../envs/sph-slosh.yaml"
@@ -64,17 +62,20 @@ rule study_summary:
 
 rule study_report:
     input:
-        trade=expand(f"{SR}/summaries/{{sname}}.json", sname=list(SMAT)),
-        stab=expand(f"{SR}/summaries/{{sname}}.json", sname=list(XMAT)),
+        trade=PLAN.study_summaries,
+        stab=PLAN.stability_summaries,
     output:
-        csv=report(f"{SR}/tradeoff.csv", category="Study", caption="../report/tradeoff.rst"),
-        fig=report(f"{SR}/pareto.png", category="Study", caption="../report/pareto.rst"),
-        stability=report(f"{SR}/stability.csv", category="Study", caption="../report/stability.rst"),
-        md=f"{SR}/summary.md",
+        csv=report(f"{PLAN.study_prefix}/tradeoff.csv", category="Study",
+                   caption="../report/tradeoff.rst"),
+        fig=report(f"{PLAN.study_prefix}/pareto.png", category="Study",
+                   caption="../report/pareto.rst"),
+        stability=report(f"{PLAN.study_prefix}/stability.csv", category="Study",
+                         caption="../report/stability.rst"),
+        md=f"{PLAN.study_prefix}/summary.md",
     log:
-        f"{SR}/logs/study_report/study_report.log",
+        f"{PLAN.study_prefix}/logs/study_report/study_report.log",
     params:
-        study=STUDY,
+        study=PLAN.study,
     localrule: True
     conda:
         "../envs/sph-slosh.yaml"
