@@ -15,6 +15,7 @@ host's, and the GPU's peak memory is printed as gpu_peak_mb (numba's memory info
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import resource
 import statistics
@@ -80,10 +81,17 @@ PARALLEL = {"loop_a_gradients", "loop_a2_shifting", "mark_surface_vicinity", "lo
             "_axpy_state", "_accumulate", "_accumulate_next", "stage_sums"}
 
 
-def profile(case):
-    """Wall time per kernel over one run, by wrapping the solver's kernels; the serial share of
-    the wall time (outside the parallel kernels), the pairs per stage and the pair loops' rates."""
-    from solver.sph import neighbors
+KERNELS = ("loop_a_gradients", "loop_a2_shifting", "mark_surface_vicinity", "loop_b_rates",
+           "_load_stage", "_finish_rows", "copy_ghost_lambda", "build_neighbour_slots",
+           "generate_ghosts", "compact_neighbour_slots", "_axpy_state", "_accumulate",
+           "_accumulate_next")
+
+
+@contextlib.contextmanager
+def kernel_timers(extra=()):
+    """Wall time per solver kernel while the block runs: yields {name: seconds}, filled by
+    wrapping the cpu backend's kernels and the stage sums (and ``extra``: (object, attribute)
+    pairs, e.g. a class's method), unwrapped on exit."""
     from solver.sph.backends import cpu
 
     totals = {}
@@ -99,21 +107,24 @@ def profile(case):
         setattr(mod, name, g)
         return f
 
-    slots0 = dict(neighbors.SLOT_STATS)
     saved = []
-    for mod, name in ((cpu, "loop_a_gradients"), (cpu, "loop_a2_shifting"),
-                      (cpu, "mark_surface_vicinity"),
-                      (cpu, "loop_b_rates"), (cpu, "_load_stage"),
-                      (cpu, "_finish_rows"), (cpu, "copy_ghost_lambda"),
-                      (cpu, "build_neighbour_slots"), (cpu, "generate_ghosts"),
-                      (cpu, "compact_neighbour_slots"),
-                      (cpu, "_axpy_state"), (cpu, "_accumulate"),
-                      (cpu, "_accumulate_next"),
-                      (cpu.dg, "stage_sums")):
-        saved.append((mod, name, wrap(mod, name)))
-    wall, r = timed(case)
-    for mod, name, f in saved:
-        setattr(mod, name, f)
+    try:
+        for mod, name in [(cpu, k) for k in KERNELS] + [(cpu.dg, "stage_sums")] + list(extra):
+            saved.append((mod, name, wrap(mod, name)))
+        yield totals
+    finally:
+        for mod, name, f in saved:
+            setattr(mod, name, f)
+
+
+def profile(case):
+    """Wall time per kernel over one run, by wrapping the solver's kernels; the serial share of
+    the wall time (outside the parallel kernels), the pairs per stage and the pair loops' rates."""
+    from solver.sph import neighbors
+
+    slots0 = dict(neighbors.SLOT_STATS)
+    with kernel_timers() as totals:
+        wall, r = timed(case)
     print(f"\nprofile N={case.resolution}: wall {wall:.2f} s, {r['stats']['steps']} steps, "
           f"{r['stats']['n_rebuilds']} neighbour-list rebuilds, "
           f"{r['stats']['n_inner_rebuilds']} inner-list refreshes")

@@ -91,9 +91,11 @@ def _synthetic(cj):
     z1, z3 = (lambda: np.zeros(nf)), (lambda: np.zeros((nf, 3)))
     a_out = [z1(), np.zeros((nf, 9)), z3(), z3(), z3(), z1(), z1(), z1(), np.zeros(nf, np.int64)]
     b_out = [z1(), z3(), z3()] + [z1() for _ in range(6)]
-    a_args = (cp["nci"], lay["perm"], cp["cp_start"], cp["cp_end"], cp["cjl"], X, kc,
+    a_args = (cp["nci"], lay["perm"], cp["cp_start"], cp["cp_end"], cp["cjl"], cp["bbj"],
+              cp["r2"], X, kc,
               np.float32(1.0), 1.0, 1.0, 0.0, 1.0, 1.0, *a_out)
     b_args = (cp["nci"], lay["perm"], cp["cp_start"], cp["cp_gstart"], cp["cp_end"], cp["cjl"],
+              cp["bbj"], cp["r2"],
               X, kc, np.float32(1e-3), np.float32(1000.0), np.zeros(3), *b_out)
     return a_args, b_args
 
@@ -173,13 +175,13 @@ def pair_loop_report(asm):
     return found
 
 
-def asm_report(cj, form, path):
+def asm_report(cj, form, path, prune=False):
     """Compile the cluster kernels (serial twins and parallel ones) for ``cj``, write their
     assembly to ``path`` and print what their pair loops are made of."""
     import llvmlite.binding as llvm
     from cluster_loops import make_kernels
     from numba.core import config
-    k = make_kernels(cj, form)
+    k = make_kernels(cj, form, prune)
     a_args, b_args = _synthetic(cj)
     print(f"host cpu {llvm.get_host_cpu_name()}, compiled for "
           f"{config.CPU_NAME or 'the host'} (NUMBA_CPU_NAME), CJ = {cj}, form {form}")

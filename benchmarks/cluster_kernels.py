@@ -180,7 +180,39 @@ def build_pairs(lay, X, rlist):
     _bboxes(X, perm, CI, bb_i)
     cps, cpg, cpe, cjl = _pair_list(bb_i, bb_j, lay["cs_f"], lay["cs_g"], lay["lo"],
                                     1.0 / lay["a"], lay["ncx"], lay["ncy"], rlist)
-    return {"cp_start": cps, "cp_gstart": cpg, "cp_end": cpe, "cjl": cjl, "nci": nsf // CI}
+    return {"cp_start": cps, "cp_gstart": cpg, "cp_end": cpe, "cjl": cjl, "nci": nsf // CI,
+            "bbj": bb_j.astype(np.float32), "r2": np.float32(rlist * rlist)}
+
+
+@nb.njit(cache=False, parallel=True)
+def _pruned(perm, X, cps, cpe, cjl, bbj, r2, out):
+    for ci in nb.prange(cps.shape[0]):
+        for ii in range(CI):
+            si = ci * CI + ii
+            if perm[si] < 0:
+                continue
+            n = 0
+            for p in range(cps[ci], cpe[ci]):
+                if near_box(X[0, si], X[1, si], X[2, si], bbj, cjl[p], r2):
+                    n += 1
+            out[si] = n
+
+
+@nb.njit(inline="always")
+def near_box(x, y, z, bbj, jc, r2):
+    """Whether the point (x, y, z) comes within sqrt(r2) of j-cluster jc's bounding box."""
+    gx = max(bbj[jc, 0] - x, x - bbj[jc, 3], np.float32(0.0))
+    gy = max(bbj[jc, 1] - y, y - bbj[jc, 4], np.float32(0.0))
+    gz = max(bbj[jc, 2] - z, z - bbj[jc, 5], np.float32(0.0))
+    return gx * gx + gy * gy + gz * gz < r2
+
+
+def pruned_count(lay, cp, X):
+    """Pairs computed when each real i skips the j-clusters of its i-cluster's list whose bounding
+    box lies beyond rlist from i itself (the kernels' ``prune``)."""
+    out = np.zeros(lay["perm"].shape[0], np.int64)
+    _pruned(lay["perm"], X, cp["cp_start"], cp["cp_end"], cp["cjl"], cp["bbj"], cp["r2"], out)
+    return int(out.sum()) * lay["cj"]
 
 
 def pair_counts(lay, cp):

@@ -30,7 +30,7 @@ from numba import types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
-from cluster_kernels import CI
+from cluster_kernels import CI, near_box
 from solver.sph.kernels import wendland_pair
 from solver.sph.rates import (J_GR, J_MT, J_ND, J_P, J_RHO, J_S, J_U, J_UV, J_VOL, K_VISC,
                               KC_AF, KC_AW, KC_EPS2, KC_HALF, KC_INV_H, KC_KVISC, KC_ONE,
@@ -277,9 +277,12 @@ def b_add(acc, lane, t):
     acc[10, lane] += t[10]
 
 
-def make_kernels(cj, form="ref"):
-    """The kernels for j-clusters of ``cj`` slots and the sums of ``form`` (module docstring)."""
+def make_kernels(cj, form="ref", prune=False):
+    """The kernels for j-clusters of ``cj`` slots and the sums of ``form`` (module docstring);
+    ``prune``: each i skips the j-clusters of its i-cluster's list whose bounding box (at the list
+    build) lies beyond rlist from i itself (a scalar test per j-cluster, outside the j-loop)."""
     UCJ = np.uint64(cj)
+    PRUNE = bool(prune)
     LANES = form == "lanes"
     W = cj if LANES else 1  # lanes per sum
     SA, SB = NA * W, NB * W
@@ -287,7 +290,7 @@ def make_kernels(cj, form="ref"):
         raise ValueError(f"form: {form!r}; allowed: ref, lanes")
 
     @nb.njit(inline="always")
-    def a_sums(si, ci, cps, cpe, cjl, X, kc, w_dx):
+    def a_sums(si, ci, cps, cpe, cjl, bbj, r2, X, kc, w_dx):
         """i's 25 sums over the j-clusters of its i-cluster's list."""
         one = kc[KC_ONE]
         c = (kc[KC_INV_H], kc[KC_AW], kc[KC_AF], kc[KC_TWO_H], kc[KC_ZERO], kc[KC_HALF], one,
@@ -300,16 +303,18 @@ def make_kernels(cj, form="ref"):
             for lane in range(W):
                 acc[k, lane] = kc[KC_ZERO]
         for p in range(nb.uint64(cps[ci]), nb.uint64(cpe[ci])):
+            if PRUNE and not near_box(ii[0], ii[1], ii[2], bbj, cjl[p], r2):
+                continue
             base = nb.uint64(cjl[p]) * UCJ
             for jj in range(UCJ):  # the j-cluster: CJ contiguous slots
                 a_add(acc, jj if LANES else 0, a_pair(base + jj, usi, ii, X, c))
         return acc
 
     @nb.njit(inline="always")
-    def a_row(si, ci, i, cps, cpe, cjl, X, kc, w_dx, les_coef, delta_coef, delta_const,
+    def a_row(si, ci, i, cps, cpe, cjl, bbj, r2, X, kc, w_dx, les_coef, delta_coef, delta_const,
               nu_delta_cap, shift_coef, lam, lmat, normal, shift_raw, grad_rho, norm_d, nu_delta,
               mu_t, n_neigh):
-        acc = a_sums(si, ci, cps, cpe, cjl, X, kc, w_dx)
+        acc = a_sums(si, ci, cps, cpe, cjl, bbj, r2, X, kc, w_dx)
         a_finish(i, acc, X[0][si], X[1][si], X[2][si], kc, les_coef, delta_coef, delta_const,
                  nu_delta_cap, shift_coef, lam, lmat, normal, shift_raw, grad_rho, norm_d,
                  nu_delta, mu_t, n_neigh)
@@ -318,7 +323,7 @@ def make_kernels(cj, form="ref"):
         """Loop B's sums over fluid or ghost j-clusters (``ghost``: a constant of the compiled
         loop, as in rates._loop_b_pairs after inlining)."""
 
-        def b_sums(si, p0, p1, cjl, X, kc, mu, rho_off):
+        def b_sums(si, p0, p1, cjl, bbj, r2, X, kc, mu, rho_off):
             c = (kc[KC_INV_H], kc[KC_AW], kc[KC_AF], kc[KC_EPS2], kc[KC_ZERO], kc[KC_HALF],
                  kc[KC_ONE], kc[KC_TWO], kc[KC_TINY], kc[KC_KVISC], kc[KC_TWO_H], mu, rho_off)
             usi = nb.uint64(si)
@@ -331,6 +336,8 @@ def make_kernels(cj, form="ref"):
                 for lane in range(W):
                     acc[k, lane] = kc[KC_ZERO]
             for p in range(nb.uint64(p0), nb.uint64(p1)):
+                if PRUNE and not near_box(ii[0], ii[1], ii[2], bbj, cjl[p], r2):
+                    continue
                 base = nb.uint64(cjl[p]) * UCJ
                 for jj in range(UCJ):  # the j-cluster: CJ contiguous slots
                     b_add(acc, jj if LANES else 0, b_pair(base + jj, usi, ii, X, c, ghost))
@@ -343,14 +350,15 @@ def make_kernels(cj, form="ref"):
     b_sums_fluid, b_sums_ghost = b_sums_for(False), b_sums_for(True)
 
     @nb.njit(inline="always")
-    def b_row(si, ci, i, cps, cpg, cpe, cjl, X, kc, mu, rho_off, body, drho_dt, acc, wall_acc,
+    def b_row(si, ci, i, cps, cpg, cpe, cjl, bbj, r2, X, kc, mu, rho_off, body, drho_dt, acc,
+              wall_acc,
               pow_visc, pow_turb, pow_diff, pow_shift_c, pow_shift_m, pow_wall):
-        fl = b_sums_fluid(si, cps[ci], cpg[ci], cjl, X, kc, mu, rho_off)
-        gh = b_sums_ghost(si, cpg[ci], cpe[ci], cjl, X, kc, mu, rho_off)
+        fl = b_sums_fluid(si, cps[ci], cpg[ci], cjl, bbj, r2, X, kc, mu, rho_off)
+        gh = b_sums_ghost(si, cpg[ci], cpe[ci], cjl, bbj, r2, X, kc, mu, rho_off)
         b_finish(i, si, fl, gh, X, rho_off, mu, body, drho_dt, acc, wall_acc, pow_visc,
                  pow_turb, pow_diff, pow_shift_c, pow_shift_m, pow_wall)
 
-    def loop_a_py(nci, perm, cps, cpe, cjl, X, kc, w_dx, les_coef, delta_coef, delta_const,
+    def loop_a_py(nci, perm, cps, cpe, cjl, bbj, r2, X, kc, w_dx, les_coef, delta_coef, delta_const,
                   nu_delta_cap, shift_coef, lam, lmat, normal, shift_raw, grad_rho, norm_d,
                   nu_delta, mu_t, n_neigh):
         for ci in nb.prange(nci):
@@ -358,22 +366,23 @@ def make_kernels(cj, form="ref"):
                 si = ci * CI + ii
                 i = perm[si]
                 if i >= 0:  # a dummy i-slot: nothing to compute
-                    a_row(si, ci, i, cps, cpe, cjl, X, kc, w_dx, les_coef, delta_coef,
+                    a_row(si, ci, i, cps, cpe, cjl, bbj, r2, X, kc, w_dx, les_coef, delta_coef,
                           delta_const, nu_delta_cap, shift_coef, lam, lmat, normal, shift_raw,
                           grad_rho, norm_d, nu_delta, mu_t, n_neigh)
 
-    def loop_b_py(nci, perm, cps, cpg, cpe, cjl, X, kc, mu, rho_off, body, drho_dt, acc,
+    def loop_b_py(nci, perm, cps, cpg, cpe, cjl, bbj, r2, X, kc, mu, rho_off, body, drho_dt, acc,
                   wall_acc, pow_visc, pow_turb, pow_diff, pow_shift_c, pow_shift_m, pow_wall):
         for ci in nb.prange(nci):
             for ii in range(CI):
                 si = ci * CI + ii
                 i = perm[si]
                 if i >= 0:
-                    b_row(si, ci, i, cps, cpg, cpe, cjl, X, kc, mu, rho_off, body, drho_dt, acc,
-                          wall_acc, pow_visc, pow_turb, pow_diff, pow_shift_c, pow_shift_m,
+                    b_row(si, ci, i, cps, cpg, cpe, cjl, bbj, r2, X, kc, mu, rho_off, body,
+                          drho_dt, acc, wall_acc, pow_visc, pow_turb, pow_diff, pow_shift_c, pow_shift_m,
                           pow_wall)
 
     par = nb.njit(parallel=True, fastmath=True)
     ser = nb.njit(fastmath=True)  # prange runs as range without parallel=True
-    return SimpleNamespace(cj=cj, form=form, loop_a=par(loop_a_py), loop_b=par(loop_b_py),
+    return SimpleNamespace(cj=cj, form=form, prune=PRUNE, loop_a=par(loop_a_py),
+                           loop_b=par(loop_b_py),
                            loop_a_serial=ser(loop_a_py), loop_b_serial=ser(loop_b_py))

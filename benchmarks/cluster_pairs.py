@@ -41,7 +41,8 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from cluster_check import asm_report, compare, fresh, reference_f64  # noqa: E402
-from cluster_kernels import CI, build_layout, build_pairs, fill_soa, pair_counts  # noqa: E402
+from cluster_kernels import (CI, build_layout, build_pairs, fill_soa, pair_counts,  # noqa: E402
+                             pruned_count)
 from cluster_loops import make_kernels  # noqa: E402
 from solver.sph.rates import NJ  # noqa: E402
 
@@ -133,22 +134,24 @@ def cluster_setup(cap, args):
     fill_soa(rows_a, lay["perm"], Xa)
     fill_soa(rows_b, lay["perm"], Xb)
     cp = build_pairs(lay, Xb, rlist)
-    k = make_kernels(args.cj, args.form)
+    k = make_kernels(args.cj, args.form, args.prune)
     oa = [np.zeros((nf,) + x.shape[1:], x.dtype) for x in cap["a_out"]]
     ob = [np.zeros((nf,) + x.shape[1:], x.dtype) for x in cap["b_out"]]
     perm = lay["perm"]
     cps, cpg, cpe, cjl, nci = cp["cp_start"], cp["cp_gstart"], cp["cp_end"], cp["cjl"], cp["nci"]
+    bbj, r2 = cp["bbj"], cp["r2"]
 
     def run_a():
-        k.loop_a(nci, perm, cps, cpe, cjl, Xa, *a_in[5:12], *oa)
+        k.loop_a(nci, perm, cps, cpe, cjl, bbj, r2, Xa, *a_in[5:12], *oa)
 
     def run_b():
-        k.loop_b(nci, perm, cps, cpg, cpe, cjl, Xb, *b_in[6:10], *ob)
+        k.loop_b(nci, perm, cps, cpg, cpe, cjl, bbj, r2, Xb, *b_in[6:10], *ob)
 
     def relayout():
         return build_layout(rows_b, nf, disc.dx, args.cj, args.column)
 
-    return dict(lay=lay, cp=cp, rlist=rlist, skin=skin, run_a=run_a, run_b=run_b, oa=oa, ob=ob,
+    return dict(lay=lay, cp=cp, rlist=rlist, prune=args.prune, skin=skin, run_a=run_a,
+                run_b=run_b, oa=oa, ob=ob,
                 rows_a=rows_a, rows_b=rows_b, Xa=Xa, Xb=Xb, relayout=relayout)
 
 
@@ -205,7 +208,12 @@ def check(cap, cl):
           f"i-clusters {whole})")
     print(f"  ratio computed / inner list {computed / inner:.3f}, computed / within 2h "
           f"{computed / within:.3f} (whole i-clusters: {whole / inner:.3f}, {whole / within:.3f})")
-    res = {"pairs_inner_list": inner, "pairs_within_2h": within, "cluster_pairs": ncp,
+    pruned = pruned_count(lay, cl["cp"], cl["Xb"])
+    print(f"  with each i's own prune (its distance to the j-cluster boxes < rlist): computed "
+          f"{pruned}, ratio {pruned / inner:.3f} / {pruned / within:.3f}"
+          f"{' (the kernels prune)' if cl['prune'] else ' (not used: run with --prune)'}")
+    res = {"pairs_pruned": pruned, "ratio_pruned_2h": pruned / within, "prune": cl["prune"],
+           "pairs_inner_list": inner, "pairs_within_2h": within, "cluster_pairs": ncp,
            "pairs_computed": computed, "pairs_whole_clusters": whole,
            "ratio_inner": computed / inner, "ratio_2h": computed / within,
            "solver_rerun_bit_identical": bool(same)}
@@ -287,6 +295,8 @@ def main(argv=None):
     ap.add_argument("--cj", type=int, choices=(4, 8), default=8, help="j-cluster width")
     ap.add_argument("--form", choices=("ref", "lanes"), default="ref",
                     help="sums over a j-cluster: scalars (ref) or CJ lanes (lanes)")
+    ap.add_argument("--prune", action="store_true",
+                    help="each i skips the j-clusters whose box lies beyond rlist from it")
     ap.add_argument("--skin", type=float, default=None,
                     help="pair-list skin as a fraction of 2h (default: the solver's inner skin)")
     ap.add_argument("--column", type=float, default=None,
@@ -305,7 +315,8 @@ def main(argv=None):
     res = {"args": vars(args)}
     if args.asm:
         res["asm"] = asm_report(args.cj, args.form,
-                                args.asm_out or f"cluster_asm_{args.form}_{args.cj}.s")
+                                args.asm_out or f"cluster_asm_{args.form}_{args.cj}.s",
+                                args.prune)
     else:
         if args.time:
             from solver.runtime.threads import decide
