@@ -9,7 +9,8 @@ parent's case, writing its HDF5 output as a real run does (samples, snapshots, c
 temporary folder).  The lattice: the benchmark case (benchmarks/bench.py: the paper's tank,
 water, from the lattice, no settling) at the same N and kernel support, for as many steps.  Both
 run in this process, in turn, ``--repeat`` times (the machine's drift cancels), after a
-compiling run of each.
+compiling run of each; the time measured is that of the steps' loop (not the start: reading the
+parent and refining it).
 
 Per step, the median over the repeats of: the pair loops (loop A, shifting, the surface vicinity,
 loop B), the list upkeep (ghost generation, the Verlet-list build, the inner-list refresh) with
@@ -65,7 +66,8 @@ def _extras():
     from solver.sph.backends.cpu import CpuBackend
     ex = [(CpuBackend, n) for n in LISTS]
     ex += [(simulation, "check_step"), (simulation, "check_budget"),
-           (observers.Recorder, "sample"), (observers.Snapshots, "at")]
+           (observers.Recorder, "sample"), (observers.Snapshots, "at"),
+           (simulation, "_steps")]  # the steps' loop: the wall time measured (no start-up)
     return ex
 
 
@@ -93,10 +95,11 @@ def one(case, out_dir):
             for suffix in ("", ".partial", ".ckpt"):
                 if out and os.path.exists(out + suffix):
                     os.remove(out + suffix)
-            t0 = time.perf_counter()
-            r = run_case(case, out_path=out, threads=numba.get_num_threads(),
-                         log_stream=open(os.devnull, "w"))
-            wall = time.perf_counter() - t0
+            with open(os.devnull, "w") as quiet:
+                t0 = time.perf_counter()
+                r = run_case(case, out_path=out, threads=numba.get_num_threads(),
+                             log_stream=quiet)
+                wall = time.perf_counter() - t0
         finally:
             for cls, f in saved:
                 cls.__call__ = f
@@ -106,7 +109,8 @@ def one(case, out_dir):
         import numpy as np
         t, step = np.asarray(r["series"]["t"]), np.asarray(r["series"]["step"])
         steps -= step[np.searchsorted(t, case.start_from["time"] - 1e-9 * case.period)]
-    return {"wall": wall, "steps": int(steps), "rebuilds": st["n_rebuilds"],
+    return {"wall": totals.get("_steps", wall), "wall_with_start": wall, "steps": int(steps),
+            "rebuilds": st["n_rebuilds"],
             "inner": st["n_inner_rebuilds"], "t": dict(totals)}
 
 
