@@ -98,3 +98,77 @@ def test_the_slot_list_holds_the_csr_list_in_the_same_order(margin):
         assert np.array_equal(out[0][start[i]:out[2][i]], ref[0][cs[i]:ref[2][i]]), i
         assert out[1][i] - start[i] == ref[1][i] - cs[i], i
     assert (out[2] - start[:-1]).sum() > 10 * nf
+
+
+@pytest.mark.parametrize("split", [1, 2, 3])
+def test_every_cell_split_and_both_fills_find_exactly_the_neighbours_within_the_cutoff(split):
+    """The candidate scan cut to the columns and cells the cut-off sphere reaches (any cells per
+    cut-off), with the buffered fill and with the branching fill it falls back to (a buffer of
+    one candidate forces it for every particle), finds every pair within the cut-off and no other,
+    particles beyond the grid (clamped into its edge cells) and pairs at nearly the cut-off
+    included; both fills give the same order, and with one cell per cut-off that order is the
+    whole 27-cell scan's: fluid by x, y columns, then z cells, then index."""
+    rng = np.random.default_rng(5 + split)
+    n_all, nf, cut = 2500, 1500, 0.07
+    lo, hi = np.zeros(3), np.ones(3) * 0.4
+    pos = rng.uniform(-0.03, 0.43, size=(n_all, 3))  # some beyond the grid on every side
+    pos[1] = pos[0] + np.array([cut * (1 - 1e-12), 0.0, 0.0])  # a pair just inside the cut-off
+    pos[2] = pos[0] + np.array([0.0, cut * (1 + 1e-12), 0.0])  # and one just outside
+    ref = brute_force_neighbours(pos, nf, cut)
+    buffered = build_neighbour_slots(pos, nf, cut, lo, hi, split=split)
+    branching = build_neighbour_slots(pos, nf, cut, lo, hi, split=split, fill_buffer=1)
+    whole = [None] * nf
+    if split == 1:  # the 27 whole cells, in the scan's order (the solver's lists before the cut)
+        from solver.sph.neighbors import cell_grid
+        glo, ncell, inv = cell_grid(cut, lo, hi)
+        cc = np.clip(np.floor((pos - glo) * inv).astype(int), 0, ncell - 1)
+        flat = (cc[:, 0] * ncell[1] + cc[:, 1]) * ncell[2] + cc[:, 2]
+        for i in range(nf):
+            cand = [j for ax in range(cc[i, 0] - 1, cc[i, 0] + 2)
+                    for ay in range(cc[i, 1] - 1, cc[i, 1] + 2)
+                    for c in sorted(set((ax * ncell[1] + ay) * ncell[2]
+                                        + np.clip(cc[i, 2] + np.arange(-1, 2), 0, ncell[2] - 1)))
+                    if 0 <= ax < ncell[0] and 0 <= ay < ncell[1]
+                    for j in np.nonzero(flat == c)[0]
+                    if j != i and np.sum((pos[j] - pos[i]) ** 2) < cut * cut]
+            whole[i] = [j for j in cand if j < nf] + [j for j in cand if j >= nf]
+    for i in range(nf):
+        s, f, g, e, idx = buffered
+        got = np.concatenate([idx[s[i]:f[i]], idx[g[i]:e[i]]])
+        assert np.array_equal(np.sort(got), ref[i]), i
+        assert np.all(idx[s[i]:f[i]] < nf) and np.all(idx[g[i]:e[i]] >= nf), i
+        s2, f2, g2, e2, idx2 = branching
+        assert np.array_equal(got, np.concatenate([idx2[s2[i]:f2[i]], idx2[g2[i]:e2[i]]])), i
+        if whole[i] is not None:
+            assert np.array_equal(got, whole[i]), i
+    assert 1 in ref[0] and 2 not in ref[0]
+    assert sum(len(r) for r in ref) > 10 * nf
+
+
+def test_the_inner_list_refresh_keeps_exactly_the_pairs_within_its_cut():
+    """The branch-free compaction (every candidate written, the end advanced by the test) keeps,
+    for every particle, exactly its Verlet neighbours within the inner cut, in their order, and
+    writes nothing outside the particle's own slots."""
+    rng = np.random.default_rng(21)
+    n_all, nf, cut, inner = 2000, 1200, 0.08, 0.06
+    lo, hi = np.zeros(3), np.ones(3) * 0.4
+    pos = rng.uniform(0.0, 0.4, size=(n_all, 3))
+    start, fend, gstart, gend, idx = build_neighbour_slots(
+        pos, nf, cut, lo, hi, slot_capacity(*_exact(pos, nf, cut, lo, hi)))
+    cidx = np.full_like(idx, -7)
+    cg, ce = np.empty(nf, np.int64), np.empty(nf, np.int64)
+    compact_neighbour_slots(nf, start, fend, gstart, gend, idx, pos, inner * inner, cidx, cg, ce)
+    for i in range(nf):
+        for k0, k1, c0, c1 in ((start[i], fend[i], start[i], cg[i]), (gstart[i], gend[i], cg[i],
+                                                                     ce[i])):
+            verlet = idx[k0:k1]
+            keep = verlet[np.sum((pos[verlet] - pos[i]) ** 2, axis=1) < inner * inner]
+            assert np.array_equal(cidx[c0:c1], keep), i
+        assert ce[i] <= gend[i]
+        assert np.all(cidx[gend[i]:start[i + 1]] == -7), i  # the slot's unused tail: untouched
+    assert (start[1:] - gend).sum() > 0  # slots with room: the last check is not vacuous
+
+
+def _exact(pos, nf, cut, lo, hi):
+    s, f, g, e, _ = build_neighbour_slots(pos, nf, cut, lo, hi)
+    return f, s, e, g

@@ -74,46 +74,99 @@ def _sorted_positions(pos, order):
     return ps
 
 
+# Cells per cut-off along each axis: the cell edge is >= cutoff / CELL_SPLIT and particle i's
+# candidates are the (2 CELL_SPLIT + 1)^2 columns of cells around its own, each cut to the cells
+# the sphere of radius cutoff around i reaches (scan_row).  Measured on a swirling N = 14 state
+# (benchmarks/list_build.py; docs/performance.md, "A swirling step"): 1620 candidates per particle
+# in the whole 27 cells, 983 in the cut columns with 1, 483 with 2; the build 0.70-0.81x the
+# whole-cell scan's time with 1, 0.58-0.63x with 2.  1 is the default: its list is the whole-cell
+# scan's element by element, so every result is bitwise unchanged; 2 orders the neighbours by the
+# finer columns, which moves float32 results by round-off (the cuda-vs-cpu float32 test's E_diss
+# from 6.1e-6 to 1.04e-5 of its scale, against that test's 1e-5).
+CELL_SPLIT = 1
+
+
+def list_cell_grid(cutoff, lo, hi, split=CELL_SPLIT):
+    """The cell grid of the neighbour-list builds (cell_grid with cells of edge >= cutoff/split)."""
+    return cell_grid(cutoff / split, lo, hi)
+
+
 @nb.njit(cache=True, inline="always")
-def count_or_fill_row(i, pos, ps, order, nf, cc, ncell, cell_start, cut2, start, n_fluid, idx,
-                      fill_pass):
+def count_or_fill_row(i, pos, ps, order, nf, cc, ncell, cell_start, lo, inv_cell, split, cut2,
+                      start, n_fluid, idx, fill_pass):
     """Neighbours of fluid particle i.  Count pass: returns (all, fluid) neighbour counts; fill
     pass: writes them to idx[start[i]:], the fluid ones (j < nf) first, the ghosts after them
-    from start[i] + n_fluid[i] on (returns the numbers found, fluid and ghost).
-
-    The candidates of i are the 3 x 3 columns of cells around it; along z the three cells of a
-    column are adjacent in the sorted order, so each column is one contiguous range of the
-    cell-sorted positions ``ps`` (streamed, not gathered): 2x faster than reading pos[order[s]]
-    cell by cell, which matters because a sloshing run rebuilds the list every few
-    steps.  (A branch-free fill, writing every candidate, measured 3x slower than this.)
-    """
+    from start[i] + n_fluid[i] on (returns the numbers found, fluid and ghost).  The cell grid
+    (lo, ncell, inv_cell) has cells of edge >= cutoff / split (list_cell_grid)."""
     if fill_pass:
         f0, g0 = start[i], start[i] + n_fluid[i]
-        return fill_slots_row(i, pos, ps, order, nf, cc, ncell, cell_start, cut2, f0, g0, g0,
-                              start[i + 1], idx)
-    return scan_row(i, pos, ps, order, nf, cc, ncell, cell_start, cut2, 0, 0, 0, 0, idx, False)
+        return fill_slots_row(i, pos, ps, order, nf, cc, ncell, cell_start, lo, inv_cell, split,
+                              cut2, f0, g0, g0, start[i + 1], idx)
+    return scan_row(i, pos, ps, order, nf, cc, ncell, cell_start, lo, inv_cell, split, cut2, 0, 0,
+                    0, 0, idx, False)
 
 
 @nb.njit(cache=True, inline="always")
-def fill_slots_row(i, pos, ps, order, nf, cc, ncell, cell_start, cut2, f0, f_end, g0, g_end, idx):
+def fill_slots_row(i, pos, ps, order, nf, cc, ncell, cell_start, lo, inv_cell, split, cut2, f0,
+                   f_end, g0, g_end, idx):
     """Fill pass of particle i into its slots: the fluid neighbours from idx[f0] on, the ghosts
     from idx[g0] on, each written only below f_end / g_end (a slot may be too small: the caller
     checks); returns the numbers (fluid, ghost) found."""
-    return scan_row(i, pos, ps, order, nf, cc, ncell, cell_start, cut2, f0, f_end, g0, g_end, idx,
-                    True)
+    return scan_row(i, pos, ps, order, nf, cc, ncell, cell_start, lo, inv_cell, split, cut2, f0,
+                    f_end, g0, g_end, idx, True)
 
 
 @nb.njit(cache=True, inline="always")
-def scan_row(i, pos, ps, order, nf, cc, ncell, cell_start, cut2, f0, f_end, g0, g_end, idx,
-             fill_pass):
-    """The candidate scan of count_or_fill_row and fill_slots_row."""
+def _axis_gap(x, a, lo, edge, n):
+    """Distance from coordinate x to the slab of cell a (edge ``edge`` from lo) along one axis,
+    less a round-off margin; the grid's edge cells reach to infinity outward, as the clamping of
+    cell_row puts every particle beyond the grid into them."""
+    c0 = lo + a * edge
+    g = 0.0
+    if x < c0 and a > 0:
+        g = c0 - x
+    elif x > c0 + edge and a < n - 1:
+        g = x - (c0 + edge)
+    return max(g - 1e-9 * edge, 0.0)
+
+
+@nb.njit(cache=True, inline="always")
+def _cell_of(z, lo, inv, n):
+    c = int(math.floor((z - lo) * inv))
+    return min(max(c, 0), n - 1)
+
+
+@nb.njit(cache=True, inline="always")
+def scan_row(i, pos, ps, order, nf, cc, ncell, cell_start, lo, inv_cell, split, cut2, f0, f_end,
+             g0, g_end, idx, fill_pass):
+    """The candidate scan of count_or_fill_row and fill_slots_row.
+
+    The candidates of i are the columns of cells within ``split`` cells of its own in x and y
+    whose slab comes within the cut-off of i, and in each column the cells from z_i - h_z to
+    z_i + h_z, h_z = sqrt(cut2 - gap_xy^2) (the sphere's half-height over the column's nearest
+    point, plus a round-off margin).  Along z the cells of a column are adjacent in the sorted
+    order, so each column is one contiguous range of the cell-sorted positions ``ps`` (streamed,
+    not gathered).  The neighbours come in column order (x, then y), by cell along z, and by
+    index within a cell; columns and cells that cannot hold a neighbour are skipped, so the
+    order of those found is that of the full scan.  (A branch-free fill, writing every
+    candidate, measured 3x slower than this.)
+    """
     xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
+    ex, ey, ez = 1.0 / inv_cell[0], 1.0 / inv_cell[1], 1.0 / inv_cell[2]
     kf, kg = f0, g0
     cnt = cf = 0
-    z0 = max(cc[i, 2] - 1, 0)
-    z1 = min(cc[i, 2] + 1, ncell[2] - 1)
-    for ax in range(max(cc[i, 0] - 1, 0), min(cc[i, 0] + 2, ncell[0])):
-        for ay in range(max(cc[i, 1] - 1, 0), min(cc[i, 1] + 2, ncell[1])):
+    for ax in range(max(cc[i, 0] - split, 0), min(cc[i, 0] + split + 1, ncell[0])):
+        gx = _axis_gap(xi, ax, lo[0], ex, ncell[0])
+        if gx * gx >= cut2:
+            continue
+        for ay in range(max(cc[i, 1] - split, 0), min(cc[i, 1] + split + 1, ncell[1])):
+            gy = _axis_gap(yi, ay, lo[1], ey, ncell[1])
+            g2 = gx * gx + gy * gy
+            if g2 >= cut2:
+                continue
+            hz = math.sqrt(cut2 - g2) * (1.0 + 1e-9) + 1e-9 * ez
+            z0 = _cell_of(zi - hz, lo[2], inv_cell[2], ncell[2])
+            z1 = _cell_of(zi + hz, lo[2], inv_cell[2], ncell[2])
             col = (ax * ncell[1] + ay) * ncell[2]
             for s in range(cell_start[col + z0], cell_start[col + z1 + 1]):
                 dx = xi - ps[s, 0]
@@ -140,29 +193,97 @@ def scan_row(i, pos, ps, order, nf, cc, ncell, cell_start, cut2, f0, f_end, g0, 
 
 
 @nb.njit(cache=True, parallel=True)
-def _count_or_fill(pos, ps, order, nf, cc, ncell, cell_start, cut2, start, n_fluid, idx, fill_pass):
+def _count_or_fill(pos, ps, order, nf, cc, ncell, cell_start, lo, inv_cell, split, cut2, start,
+                   n_fluid, idx, fill_pass):
     """count_or_fill_row for every fluid particle; the counts of the count pass."""
     counts = np.zeros(nf, dtype=np.int64)
     fluid = np.zeros(nf, dtype=np.int64)
     for i in nb.prange(nf):
-        c, f = count_or_fill_row(i, pos, ps, order, nf, cc, ncell, cell_start, cut2, start,
-                                 n_fluid, idx, fill_pass)
+        c, f = count_or_fill_row(i, pos, ps, order, nf, cc, ncell, cell_start, lo, inv_cell,
+                                 split, cut2, start, n_fluid, idx, fill_pass)
         if not fill_pass:
             counts[i] = c
             fluid[i] = f
     return counts, fluid
 
 
+# The buffered fill (_fill_slots): particles per block of the parallel loop, and the candidates a
+# block's buffer holds by default (a particle with more is scanned by the branching fill instead;
+# the paper's tank has about 1,000 per particle at most resolutions, as the cells scale with 2h).
+FILL_BLOCK = 64
+FILL_BUFFER = 4096
+
+
+@nb.njit(cache=True, inline="always")
+def buffered_scan_row(i, pos, ps, order, nf, cc, ncell, cell_start, lo, inv_cell, split, cut2,
+                      buf):
+    """Particle i's neighbours (fluid and ghosts, in scan_row's order) into buf[:n]; returns n,
+    or -1 when its candidates outnumber the buffer.  Every candidate is written and the count
+    advanced by the test (no branch on it: the test's outcome is a coin toss for the branch
+    predictor, and most candidates fail it)."""
+    xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
+    ex, ey, ez = 1.0 / inv_cell[0], 1.0 / inv_cell[1], 1.0 / inv_cell[2]
+    n = 0
+    cap = buf.shape[0]
+    for ax in range(max(cc[i, 0] - split, 0), min(cc[i, 0] + split + 1, ncell[0])):
+        gx = _axis_gap(xi, ax, lo[0], ex, ncell[0])
+        if gx * gx >= cut2:
+            continue
+        for ay in range(max(cc[i, 1] - split, 0), min(cc[i, 1] + split + 1, ncell[1])):
+            gy = _axis_gap(yi, ay, lo[1], ey, ncell[1])
+            g2 = gx * gx + gy * gy
+            if g2 >= cut2:
+                continue
+            hz = math.sqrt(cut2 - g2) * (1.0 + 1e-9) + 1e-9 * ez
+            z0 = _cell_of(zi - hz, lo[2], inv_cell[2], ncell[2])
+            z1 = _cell_of(zi + hz, lo[2], inv_cell[2], ncell[2])
+            col = (ax * ncell[1] + ay) * ncell[2]
+            s0, s1 = cell_start[col + z0], cell_start[col + z1 + 1]
+            if n + (s1 - s0) > cap:
+                return -1
+            for s in range(s0, s1):
+                dx = xi - ps[s, 0]
+                dy = yi - ps[s, 1]
+                dz = zi - ps[s, 2]
+                j = order[s]
+                buf[n] = j
+                n += (dx * dx + dy * dy + dz * dz < cut2) & (j != i)
+    return n
+
+
 @nb.njit(cache=True, parallel=True)
-def _fill_slots(pos, ps, order, nf, cc, ncell, cell_start, cut2, start, gstart, idx, n_fluid,
-                n_ghost):
+def _fill_slots(pos, ps, order, nf, cc, ncell, cell_start, lo, inv_cell, split, cut2, start,
+                gstart, idx, n_fluid, n_ghost, buf_size):
     """fill_slots_row for every fluid particle: its fluid neighbours into [start[i], gstart[i]),
-    its ghosts into [gstart[i], start[i + 1]); the numbers found into n_fluid, n_ghost."""
-    for i in nb.prange(nf):
-        f, g = fill_slots_row(i, pos, ps, order, nf, cc, ncell, cell_start, cut2, start[i],
-                              gstart[i], gstart[i], start[i + 1], idx)
-        n_fluid[i] = f
-        n_ghost[i] = g
+    its ghosts into [gstart[i], start[i + 1]); the numbers found into n_fluid, n_ghost.  Through a
+    buffer per block of FILL_BLOCK particles (buffered_scan_row), the neighbours then dealt into
+    the fluid and ghost slots in order: the same list as fill_slots_row's."""
+    nblocks = (nf + FILL_BLOCK - 1) // FILL_BLOCK
+    for b in nb.prange(nblocks):
+        buf = np.empty(buf_size, np.int32)
+        for i in range(b * FILL_BLOCK, min(nf, (b + 1) * FILL_BLOCK)):
+            n = buffered_scan_row(i, pos, ps, order, nf, cc, ncell, cell_start, lo, inv_cell,
+                                  split, cut2, buf)
+            if n < 0:
+                f, g = fill_slots_row(i, pos, ps, order, nf, cc, ncell, cell_start, lo, inv_cell,
+                                      split, cut2, start[i], gstart[i], gstart[i], start[i + 1],
+                                      idx)
+            else:
+                kf, kg = start[i], gstart[i]
+                f_end, g_end = gstart[i], start[i + 1]
+                for k in range(n):
+                    j = buf[k]
+                    if j < nf:
+                        if kf < f_end:
+                            idx[kf] = j
+                        kf += 1
+                    else:
+                        if kg < g_end:
+                            idx[kg] = j
+                        kg += 1
+                f, g = kf - start[i], kg - gstart[i]
+            n_fluid[i] = f
+            n_ghost[i] = g
 
 
 def cell_grid(cutoff, lo, hi):
@@ -191,7 +312,8 @@ def build_neighbour_list_split(pos, nf, cutoff, lo, hi):
 SLOT_STATS = {"builds": 0, "refills": 0}
 
 
-def build_neighbour_slots(pos, nf, cutoff, lo, hi, capacity=None):
+def build_neighbour_slots(pos, nf, cutoff, lo, hi, capacity=None, split=CELL_SPLIT,
+                          fill_buffer=FILL_BUFFER):
     """The neighbour list of build_neighbour_list_split in slots: particle i's fluid neighbours
     in idx[start[i]:fend[i]], its ghosts in idx[gstart[i]:gend[i]], in the same order as there.
 
@@ -199,10 +321,11 @@ def build_neighbour_slots(pos, nf, cutoff, lo, hi, capacity=None):
     margin (``slot_capacity``): then one pass over the candidates fills the list, where the
     CSR build needs two (count, then fill), and a sloshing run rebuilds every few steps.  Without
     it, or when a slot proves too small, the list is filled again into slots of the exact counts
-    (then the layout is the CSR one: fend = gstart, gend = start[1:]).  Returns (start, fend,
-    gstart, gend, idx).
+    (then the layout is the CSR one: fend = gstart, gend = start[1:]).  ``split``: cells per
+    cut-off (CELL_SPLIT); ``fill_buffer``: the candidates a particle may have for the buffered
+    fill (more: the branching fill).  Returns (start, fend, gstart, gend, idx).
     """
-    lo, ncell, inv_cell = cell_grid(cutoff, lo, hi)
+    lo, ncell, inv_cell = list_cell_grid(cutoff, lo, hi, split)
     cc = _cell_coords(pos, lo, inv_cell, ncell)
     cell_start, order = _counting_sort(cc, ncell)
     ps = _sorted_positions(pos, order)
@@ -210,8 +333,8 @@ def build_neighbour_slots(pos, nf, cutoff, lo, hi, capacity=None):
     if capacity is None:
         dummy_idx = np.empty(0, dtype=np.int32)
         dummy_start = np.zeros(nf + 1, dtype=np.int64)
-        counts, fluid = _count_or_fill(pos, ps, order, nf, cc, ncell, cell_start, cut2,
-                                       dummy_start, dummy_start, dummy_idx, False)
+        counts, fluid = _count_or_fill(pos, ps, order, nf, cc, ncell, cell_start, lo, inv_cell,
+                                       split, cut2, dummy_start, dummy_start, dummy_idx, False)
         capacity = (fluid, counts - fluid)
     else:
         SLOT_STATS["builds"] += 1
@@ -223,8 +346,8 @@ def build_neighbour_slots(pos, nf, cutoff, lo, hi, capacity=None):
         np.cumsum(cap_f + cap_g, out=start[1:])
         gstart = start[:-1] + cap_f
         idx = np.empty(start[-1], dtype=np.int32)
-        _fill_slots(pos, ps, order, nf, cc, ncell, cell_start, cut2, start, gstart, idx, n_fluid,
-                    n_ghost)
+        _fill_slots(pos, ps, order, nf, cc, ncell, cell_start, lo, inv_cell, split, cut2, start,
+                    gstart, idx, n_fluid, n_ghost, fill_buffer)
         if np.all(n_fluid <= cap_f) and np.all(n_ghost <= cap_g):
             return start, start[:-1] + n_fluid, gstart, gstart + n_ghost, idx
         capacity = (n_fluid.copy(), n_ghost.copy())  # a slot was too small: exact sizes
@@ -269,16 +392,17 @@ def compact_slots_row(i, f0, f1, g0, g1, idx, pos, cut2, cidx, cgstart, cend):
 
 @nb.njit(cache=True, inline="always")
 def _keep_within(i, k0, k1, c, idx, pos, cut2, cidx):
-    """Copy the j of idx[k0:k1] closer to i than sqrt(cut2) to cidx from c on; the next free c."""
+    """Copy the j of idx[k0:k1] closer to i than sqrt(cut2) to cidx from c on; the next free c.
+    Every j is written and c advanced by the test (no branch on it); c never passes k, so the
+    writes stay in i's own slots."""
     xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
     for k in range(k0, k1):
         j = idx[k]
         dx = xi - pos[j, 0]
         dy = yi - pos[j, 1]
         dz = zi - pos[j, 2]
-        if dx * dx + dy * dy + dz * dz < cut2:
-            cidx[c] = j
-            c += 1
+        cidx[c] = j
+        c += dx * dx + dy * dy + dz * dz < cut2
     return c
 
 

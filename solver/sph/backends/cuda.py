@@ -30,7 +30,7 @@ from solver.physics.constants import G
 from solver.sph import diagnostics as dg
 from solver.sph.backends.base import BackendUnavailable, StageBackend
 from solver.sph.backends.cuda_kernels import SUM_CHUNKS, _grid, _kernels, cuda_status
-from solver.sph.neighbors import cell_grid
+from solver.sph.neighbors import CELL_SPLIT, list_cell_grid
 from solver.sph.rates import J_GR, J_MT, J_ND, J_P, J_RHO, J_S, J_U, J_UV, J_VOL, J_X, NJ
 
 
@@ -148,18 +148,18 @@ class CudaBackend(StageBackend):
 
     def _build_list(self):
         """The Verlet list (2h + skin) of the rows' positions, built on the device by a counting
-        sort into cells and two passes (count, fill) over the 27 neighbouring cells."""
+        sort into cells and two passes (count, fill) over the neighbouring columns of cells
+        (neighbors.scan_row)."""
         K, cu = self.K, self.cuda
         nf, nt = self.nf, self.nt
         reach = self.disc.reach
-        lo, ncell, inv_cell = cell_grid(reach, -reach * np.ones(3), self.bounds + reach)
+        lo, ncell, inv_cell = list_cell_grid(reach, -reach * np.ones(3), self.bounds + reach)
         ncells = int(np.prod(ncell))
-        d_ncell = cu.to_device(ncell)
+        d_ncell, d_lo, d_inv = cu.to_device(ncell), cu.to_device(lo), cu.to_device(inv_cell)
         cc = cu.device_array((nt, 3), np.int64)
         cell_of = cu.device_array(nt, np.int64)
         cell_count = cu.to_device(np.zeros(ncells, np.int64))
-        K["k_cells"][_grid(nt)](nt, self.pos_all, cu.to_device(lo), cu.to_device(inv_cell),
-                                d_ncell, cc, cell_of, cell_count)
+        K["k_cells"][_grid(nt)](nt, self.pos_all, d_lo, d_inv, d_ncell, cc, cell_of, cell_count)
         cell_start = self._prefix(cell_count)
         d_cell_start = cu.to_device(cell_start)
         order = cu.device_array(nt, np.int64)
@@ -172,15 +172,17 @@ class CudaBackend(StageBackend):
         dummy = cu.device_array(1, np.int32)
         dstart = cu.to_device(np.zeros(nf + 1, np.int64))
         cut2 = reach * reach
-        K["k_neigh"][_grid(nf)](nf, self.pos_all, ps, order, cc, d_ncell, d_cell_start, cut2,
-                                dstart, dstart, dummy, False, counts, fluid)
+        K["k_neigh"][_grid(nf)](nf, self.pos_all, ps, order, cc, d_ncell, d_cell_start, d_lo,
+                                d_inv, CELL_SPLIT, cut2, dstart, dstart, dummy, False, counts,
+                                fluid)
         start = self._prefix(counts)
         fl = fluid.copy_to_host()
         self.start = cu.to_device(start)
         self.gstart = cu.to_device(start[:-1] + fl)
         self.idx = cu.device_array(max(1, int(start[-1])), np.int32)
-        K["k_neigh"][_grid(nf)](nf, self.pos_all, ps, order, cc, d_ncell, d_cell_start, cut2,
-                                self.start, cu.to_device(fl), self.idx, True, counts, fluid)
+        K["k_neigh"][_grid(nf)](nf, self.pos_all, ps, order, cc, d_ncell, d_cell_start, d_lo,
+                                d_inv, CELL_SPLIT, cut2, self.start, cu.to_device(fl), self.idx,
+                                True, counts, fluid)
         self.cidx = cu.device_array(self.idx.shape[0], np.int32)
         self.cgstart = cu.device_array(nf, np.int64)
         self.cend = cu.device_array(nf, np.int64)
