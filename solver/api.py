@@ -136,7 +136,7 @@ def run(case, output=None, threads=None, overrides=(), progress=False, restart=F
                 run_case(c, out_path=output, progress=progress, restart=restart, threads=n,
                          settle_cache=settle_cache)
             return load(output)
-    except BackendUnavailable as exc:  # a case the backend cannot run (a rotating tank on cuda)
+    except BackendUnavailable as exc:  # the backend cannot run here after all (make_backend)
         raise CaseError(str(exc)) from None
     st = r["stats"]
     # the root attributes an output file would have (simulation.root_attrs), and its stats

@@ -111,7 +111,8 @@ def test_every_cuda_kernel_compiles_for_the_device(tmp_path):
         pytest.skip("the CUDA compilers (libnvvm, NVRTC) are not usable here: "
                     + next(iter(failed.values()))[:200])
     assert not failed, failed
-    with open(os.path.join(os.path.dirname(HERE), "solver", "backends", "cuda.py")) as fh:
+    with open(os.path.join(os.path.dirname(HERE), "solver", "sph", "backends",
+                           "cuda_kernels.py")) as fh:
         n_kernels = sum(1 for line in fh if line.strip().startswith("def k_"))
     assert len(res) == 2 * n_kernels  # every kernel, float32 and float64 pair loops
 
@@ -133,30 +134,33 @@ def test_a_cuda_campaign_job_asks_for_one_gpu_and_says_its_throughput_is_assumed
     assert gpu["mem_mb"] == cpu["mem_mb"]  # the host keeps the state and builds the lists
 
 
-def test_a_rotating_tank_on_the_cuda_backend_is_a_clear_error(tmp_path):
-    """Rotations run on the cpu backend only: the cuda backend (here in the simulator) refuses a
-    rotating motion table with BackendUnavailable (exit 2 in the CLI), naming the limit."""
-    code = f"""
-import sys
-sys.path.insert(0, {HERE!r})
-import numpy as np
-from conftest import make_raw
-from solver.sph.backends.base import BackendUnavailable
-from solver.case import resolve
-from solver.sph.integrate import Solver
-t = np.linspace(0.0, 1.0, 11)
-np.savetxt({str(tmp_path / 'roll.csv')!r}, np.column_stack([t, 2 * np.sin(6 * t)]), delimiter=',',
-           header='t,roll', comments='')
-case = resolve(make_raw(duration_periods=0.5, forcing={{'period': 1.0}},
-                        motion={{'file': {str(tmp_path / 'roll.csv')!r}}}))
-try:
-    Solver(case, 'cuda')
-except BackendUnavailable as exc:
-    print('refused:', exc)
-"""
-    env = dict(os.environ, NUMBA_ENABLE_CUDASIM="1", NUMBA_DISABLE_JIT="1",
-               PYTHONPATH=os.path.dirname(HERE))
-    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300,
-                       env=env)
-    assert r.returncode == 0, r.stderr[-3000:]
-    assert "refused:" in r.stdout and "rotating tank" in r.stdout and "cpu" in r.stdout
+def test_the_rotating_frame_terms_on_the_cuda_backend_are_the_cpu_ones():
+    """One stage of the jittered state in a rotating frame (every component of omega and alpha
+    non-zero, an off-centre pivot; float64) on both backends: the accelerations, the ghosts'
+    pressures (their extrapolation with the frame's position terms) and the stage sums the frame
+    terms enter (P_NF, the global force, dE_K) agree to round-off, while the frame's share of
+    each is far above it: without the terms on the device this fails."""
+    r = _py("frame", sim=True)
+    dev, share = r["deviation"], r["frame_share"]
+    assert dev["acc"] < 1e-12 and dev["drho"] < 1e-12 and dev["p_ghost"] < 1e-12, dev
+    assert dev["wall_acc"] < 1e-12, dev
+    for k, v in dev.items():
+        assert v < 1e-10, (k, v)
+    for k, v in share.items():
+        assert v > 1e-3, (k, v)
+
+
+def test_a_rotating_tank_on_the_cuda_backend_agrees_with_the_cpu(tmp_path):
+    """The tiny case in a tank that rolls, pitches and yaws (frame terms of several m/s^2) run
+    whole on the simulated cuda backend and on the cpu backend: every series of the float32 test,
+    the global force (the frame terms taken out) and the final positions agree to the tolerance
+    of the translating case above."""
+    ref, dev_out = str(tmp_path / "cpu.h5"), str(tmp_path / "cuda.h5")
+    full = _py("run-rotating", "cpu", ref, "float32")
+    assert full["steps"] >= 6
+    assert _py("run-rotating", "cuda", dev_out, "float32", sim=True)["steps"] == full["steps"]
+    dev = _py("compare", ref, dev_out)
+    assert dev["backend"] == ["cpu", "cuda"]
+    for k in SERIES + ("F_global_x", "F_global_y", "F_global_z", "E_diss_balance"):
+        assert dev[k] < 1e-5, (k, dev[k])
+    assert dev["final/position_abs"] < 1e-4 * dev["dx"], dev["final/position_abs"] / dev["dx"]

@@ -1,7 +1,7 @@
 """What a hostile but ordinary user tried: commands that would write over a run, YAML
 alias bombs, memory limits other than MemAvailable, huge motion tables, I/O-error statuses,
-partial files read back, the Python API's arguments, a rotating tank on the cuda backend.  Tiny
-cases through the command line and the API; each test asserts what must hold on disk."""
+partial files read back, the Python API's arguments.  Tiny cases through the command line and
+the API; each test asserts what must hold on disk."""
 import os
 import resource
 import subprocess
@@ -319,20 +319,3 @@ def test_load_says_what_a_file_is_when_it_is_not_a_run(run_file, tmp_path):
         f["pos"] = np.zeros((2, 3))
     with pytest.raises(solver.RunFileError, match="checkpoint"):
         solver.load(tmp_path / "ck.h5")
-
-
-# --- 10. a rotating tank on the cuda backend -----------------------------------------------------
-
-def test_a_rotating_tank_on_cuda_is_one_line_from_the_cli(tmp_path):
-    t = np.linspace(0.0, 1.0, 11)
-    np.savetxt(tmp_path / "roll.csv", np.column_stack([t, 2 * np.sin(6 * t)]), delimiter=",",
-               header="t,roll", comments="")
-    case = tmp_path / "roll.yaml"
-    case.write_text(yaml.safe_dump(make_raw(duration_periods=0.5, forcing={"period": 1.0},
-                                            motion={"file": str(tmp_path / "roll.csv")})))
-    env = dict(quiet_env(), NUMBA_ENABLE_CUDASIM="1", NUMBA_DISABLE_JIT="1",
-               PYTHONPATH=os.path.dirname(HERE))
-    r = _cli("run", case, "-o", tmp_path / "roll.h5", "--backend", "cuda", env=env)
-    line = _one_error_line(r)
-    assert "rotating tank" in line or "cuda" in line
-    assert sorted(os.listdir(tmp_path)) == ["roll.csv", "roll.yaml"]

@@ -16,6 +16,7 @@ from solver.runtime.stop import Interrupted
 from solver.sph import diagnostics as dg
 from solver.sph.diagnostics import S
 from solver.sph.eos import pressure
+from solver.sph.frame import rotation_accelerations
 from solver.sph.integrate import DT_LIMITS, INTEGRATED, Solver, State
 
 
@@ -41,7 +42,7 @@ class Recorder:
         acc, wall_acc = solver.backend.fluid_accelerations()
         body, _, rot = solver.frame_terms(state.t)
         if rot is not None:  # the global balance without the rotating frame's terms
-            acc = acc - dg.rotation_accelerations(state.pos, state.vel, *rot)
+            acc = acc - rotation_accelerations(state.pos, state.vel, *rot)
         mom, mom_g = dg.moments(state.pos, state.mass, acc, wall_acc, body, solver.pivot)
         row = {
             "t": state.t, "E_K": s[S["E_K"]], "E_P": s[S["E_P"]], "E_M": E_M, "E_C": s[S["E_C"]],

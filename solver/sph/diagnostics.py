@@ -17,7 +17,6 @@ import numpy as np
 
 from solver.sph.eos import pressure
 from solver.sph.kernels import wendland_w_array
-from solver.sph.walls import add_coriolis, frame_acceleration
 
 SUMS = ("E_K", "E_P", "E_C", "P_NF", "P_V", "P_V_turb", "P_D", "P_shift_C", "P_shift_M",
         "P_shift_g", "P_wall", "dE_K", "dE_P", "dE_C", "F_x", "F_y", "F_z", "Fg_x", "Fg_y", "Fg_z",
@@ -181,22 +180,6 @@ def derived_powers(s):
     resid72 = (s[S["dE_K"]] + s[S["dE_P"]] + s[S["dE_C"]] - s[S["P_NF"]] - s[S["P_V"]]
                - s[S["P_V_turb"]])
     return p_n, p_n72, resid72
-
-
-@nb.njit(cache=True)
-def rotation_accelerations(pos, vel, omega, alpha, pivot):
-    """The rotating frame's per-particle terms -alpha x r' - omega x (omega x r') - 2 omega x u
-    (r' = r - pivot), as backends/cpu.frame_rotation_terms adds them (walls.frame_acceleration
-    and the Coriolis term)."""
-    out = np.empty_like(pos)
-    wx, wy, wz = omega[0], omega[1], omega[2]
-    for i in range(pos.shape[0]):
-        fx, fy, fz = frame_acceleration(pos[i, 0] - pivot[0], pos[i, 1] - pivot[1],
-                                        pos[i, 2] - pivot[2], wx, wy, wz, alpha[0], alpha[1],
-                                        alpha[2])
-        ux, uy, uz = vel[i, 0], vel[i, 1], vel[i, 2]
-        out[i, 0], out[i, 1], out[i, 2] = add_coriolis(fx, fy, fz, wx, wy, wz, ux, uy, uz)
-    return out
 
 
 def moments(pos, mass, acc, wall_acc, body, pivot):

@@ -71,11 +71,6 @@ class Solver:
         self.pivot = (np.array(case.motion["pivot"]) if case.motion is not None else
                       np.array([0.5 * case.length, 0.5 * case.width, 0.0]))
         self.rotating = bool(getattr(self.forcing, "rotating", False))
-        if self.rotating and self.backend.name != "cpu":
-            from solver.sph.backends.base import BackendUnavailable
-            raise BackendUnavailable(f"backend: '{self.backend.name}' cannot run a rotating tank "
-                                     "yet (motion.file with roll, pitch or yaw): use the cpu "
-                                     "backend")
         self.settling = False
         self.dt_limit_counts = dict.fromkeys(DT_LIMITS, 0)
 

@@ -93,7 +93,8 @@ def _mirror(x, c, bound):
 def frame_acceleration(rx, ry, rz, wx, wy, wz, ax, ay, az):
     """The rotating tank frame's position terms per unit mass at r' = (rx, ry, rz) from the
     pivot: Euler -alpha x r' and centrifugal -omega x (omega x r') (tank axes; docs/model.md
-    §0.1a). Shared by the frame pass after loop B, the ghosts' extrapolation and the samples."""
+    §0.1a). Shared by the per-particle frame terms (frame.frame_row) and the ghosts'
+    extrapolation (ghost_state_row)."""
     cx, cy, cz = wy * rz - wz * ry, wz * rx - wx * rz, wx * ry - wy * rx  # omega x r'
     return (-(ay * rz - az * ry) - (wy * cz - wz * cy),
             -(az * rx - ax * rz) - (wz * cx - wx * cz),

@@ -53,11 +53,15 @@ def record(path):
 
     simk.FakeCUDAKernel.__call__ = call
     from cuda_vs_cpu import run
-    # float32 pair loops, and a second pass in float64 for the double-precision variants
-    run("cuda", path + ".f32.h5", "float32", 1)  # one step launches every kernel
+    # float32 pair loops, and a second pass in float64 for the double-precision variants; one
+    # step of the tiny case launches every kernel but the rotating frame's, one step of its
+    # rotating variant those
+    run("cuda", path + ".f32.h5", "float32", 1)
+    run("cuda", path + ".f32r.h5", "float32", 1, rotating=True)
     f32 = dict(sigs)
     sigs.clear()
     run("cuda", path + ".f64.h5", "float64", 1)
+    run("cuda", path + ".f64r.h5", "float64", 1, rotating=True)
     out = {"float32": f32, "float64": dict(sigs)}
     with open(path, "w") as fh:
         json.dump(out, fh)

@@ -21,12 +21,13 @@ from solver.sph import diagnostics as dg
 from solver.sph.backends.base import StageBackend
 from solver.sph.backends.rows import (accumulate_next_row, accumulate_row, axpy_row,
                                       displacement_row, finish_row, load_row, reflect_row)
+from solver.sph.frame import N_FRAME, add_frame_sums, frame_block, frame_vector
 from solver.sph.rowread import loop_rows
 from solver.sph.neighbors import build_neighbour_slots, compact_neighbour_slots, slot_capacity
 from solver.sph.rates import (J_GR, J_MT, J_ND, J_P, J_RHO, J_S, J_U, J_UV, J_VOL, J_X, NJ,
                               loop_a2_shifting, loop_a_gradients, loop_b_rates,
                               mark_surface_vicinity)
-from solver.sph.walls import add_coriolis, copy_ghost_lambda, frame_acceleration, generate_ghosts
+from solver.sph.walls import copy_ghost_lambda, generate_ghosts
 
 
 @nb.njit(cache=True, parallel=True)
@@ -159,7 +160,7 @@ class CpuBackend(StageBackend):
     def _load(self, pos, vel, rho, mass, body, stage, rotation=None):
         # a rotating tank: the ghosts' pressure extrapolation gets the frame's terms too
         if rotation is not None:
-            body = np.concatenate([body, rotation[0], rotation[1], rotation[2]])
+            body = frame_vector(body, *rotation)
         _load_stage(pos, vel, rho, mass, self.c0, self.rho0, self.parent, self.code, self.bounds,
                     body, stage.no_slip, False, self.pos_all, self.u_fs, self.u_vis, self.rho_all,
                     self.p_all, self.vol_all, self.jd, self.single, self.x_off, self.jd_loops)
@@ -234,24 +235,17 @@ class CpuBackend(StageBackend):
                      self.wall_acc, pv, pt, pd, psc, psm, pw)
 
     def _sums(self, pos, vel, rho, mass, body, a_tank, stage, full, rotation):
-        if rotation is not None:  # a rotating tank: the per-particle frame terms
-            omega, alpha, pivot = rotation
-            part = np.zeros((dg.N_BLOCKS, 4))
-            frame_rotation_terms(self.nf, pos, vel, mass, omega, alpha, pivot, self.acc, part)
+        if rotation is not None:  # a rotating tank: the per-particle frame terms (frame.py)
+            part = np.zeros((dg.N_BLOCKS, N_FRAME))
+            frame_rotation_terms(self.nf, pos, vel, mass, *rotation, self.acc, part)
         pv, pt, pd, psc, psm, pw = self.powers
         wall_band = self.two_h  # the wall-dissipation band: particles within 2h of a wall
         sums = dg.stage_sums(pos, vel, rho, mass, self.shift, self.acc, self.wall_acc, self.drho,
                              self.mu_t, self.nu_delta, pv, pt, pd, psc, psm, pw, body, a_tank, G,
                              self.c0, self.rho0, stage.mu, self.two_h, self.bounds, wall_band,
                              full)
-        if rotation is not None:
-            tot = np.zeros(4)
-            for blk in range(dg.N_BLOCKS):  # block order: reproducible
-                tot += part[blk]
-            sums[dg.S["P_NF"]] += tot[3]
-            # the global balance's force on the tank: the frame terms are not wall forces
-            for k, name in enumerate(("Fg_x", "Fg_y", "Fg_z")):
-                sums[dg.S[name]] += tot[k]
+        if rotation is not None:  # the frame's power into P_NF, its force out of Fg
+            add_frame_sums(part, sums)
         return sums
 
     # -- RK4 combination ---------------------------------------------------------------------
@@ -301,26 +295,8 @@ class CpuBackend(StageBackend):
 
 @nb.njit(cache=True, parallel=True)
 def frame_rotation_terms(nf, pos, vel, mass, omega, alpha, pivot, acc, part):
-    """The rotating tank frame's per-particle terms, added to acc: Euler -alpha x r',
-    centrifugal -omega x (omega x r') and Coriolis -2 omega x u (r' = r - pivot; tank axes);
-    per block of particles into part: sum m f (the global force balance) and the power
-    sum m u . f of the Euler and centrifugal terms (the Coriolis term does no work)."""
-    wx, wy, wz = omega[0], omega[1], omega[2]
-    ax, ay, az = alpha[0], alpha[1], alpha[2]
+    """frame.frame_block of each of the dg.N_BLOCKS fixed particle blocks: the rotating frame's
+    terms added to acc, each block's sums into its row of part."""
     for blk in nb.prange(dg.N_BLOCKS):
-        lo, hi = blk * nf // dg.N_BLOCKS, (blk + 1) * nf // dg.N_BLOCKS
-        sx = sy = sz = pw = 0.0
-        for i in range(lo, hi):
-            fx, fy, fz = frame_acceleration(pos[i, 0] - pivot[0], pos[i, 1] - pivot[1],
-                                            pos[i, 2] - pivot[2], wx, wy, wz, ax, ay, az)
-            ux, uy, uz = vel[i, 0], vel[i, 1], vel[i, 2]
-            m = mass[i]
-            pw += m * (ux * fx + uy * fy + uz * fz)
-            fx, fy, fz = add_coriolis(fx, fy, fz, wx, wy, wz, ux, uy, uz)
-            acc[i, 0] += fx
-            acc[i, 1] += fy
-            acc[i, 2] += fz
-            sx += m * fx
-            sy += m * fy
-            sz += m * fz
-        part[blk, 0], part[blk, 1], part[blk, 2], part[blk, 3] = sx, sy, sz, pw
+        frame_block(blk * nf // dg.N_BLOCKS, (blk + 1) * nf // dg.N_BLOCKS, pos, vel, mass, omega,
+                    alpha, pivot, acc, part[blk])

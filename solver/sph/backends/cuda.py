@@ -2,10 +2,10 @@
 
 The physics is not copied: every kernel here is one thread per row calling the same per-row
 functions the CPU loops call (rates.loop_a_row, vicinity_row, shifting_row, loop_b_row,
-backends.cpu.load_row, finish_row, accumulate_next_row, axpy_row, reflect_row,
-neighbors.compact_row, diagnostics._block_sums and combine_blocks).  Pair loops in gather form
-(one thread per fluid particle, no atomics), in the precision of model.precision with a float64
-state, as on the CPU.
+backends.rows.load_row, finish_row, accumulate_next_row, axpy_row, reflect_row,
+neighbors.compact_row, diagnostics._block_sums and combine_blocks, and for a rotating tank
+frame.frame_block and add_frame_sums).  Pair loops in gather form (one thread per fluid
+particle, no atomics), in the precision of model.precision with a float64 state, as on the CPU.
 
 What lives on the device: the particle rows, the ghost rows, both neighbour lists, the RK4
 stage states and sums, the per-particle powers; the stage sums are reduced on the device in a
@@ -30,6 +30,7 @@ from solver.physics.constants import G
 from solver.sph import diagnostics as dg
 from solver.sph.backends.base import BackendUnavailable, StageBackend
 from solver.sph.backends.cuda_kernels import SUM_CHUNKS, _grid, _kernels, cuda_status
+from solver.sph.frame import N_FRAME, frame_vector
 from solver.sph.neighbors import cell_grid
 from solver.sph.rates import J_GR, J_MT, J_ND, J_P, J_RHO, J_S, J_U, J_UV, J_VOL, J_X, NJ
 
@@ -53,6 +54,8 @@ class CudaBackend(StageBackend):
         self.d_inner = None
         self.nf = -1
         self._reflections = 0
+        self._rotation = None  # (omega, alpha, pivot) of the stage, host arrays, or None
+        self._frame = None  # the stage's frame.frame_vector (device), for a rotating tank
 
     # -- device buffers ----------------------------------------------------------------------
     def _state_buffers(self, nf):
@@ -73,6 +76,7 @@ class CudaBackend(StageBackend):
         self.hits = cu.device_array(nf, np.int64)
         self.nchunks = max(1, min(SUM_CHUNKS, nf))
         self.part = cu.device_array((self.nchunks, dg.I_MASS + 1))
+        self.part_frame = cu.device_array((self.nchunks, N_FRAME))
         self.sums = cu.device_array(dg.I_MASS)
         self.disp = cu.device_array((self.nchunks, 2))
         self._mass_src = None
@@ -215,9 +219,11 @@ class CudaBackend(StageBackend):
 
     def _load(self, pos, vel, rho, mass, body, stage, rotation=None):
         c2 = self.c0 * self.c0
+        # a rotating tank: the ghosts' pressure extrapolation gets the frame's terms too
+        g_eff = body if rotation is None else self._frame
         self.K["k_load"][_grid(self.nt)](
             self.nt, self.nf, pos, vel, rho, mass, c2, 1.0 / c2, self.rho0, self.parent,
-            self.code, self.d_bounds, body, stage.no_slip, False, self.pos_all, self.u_fs,
+            self.code, self.d_bounds, g_eff, stage.no_slip, False, self.pos_all, self.u_fs,
             self.u_vis, self.rho_all, self.p_all, self.vol_all, self.jd, self.single,
             self.d_x_off, self.jd_loops)
 
@@ -238,8 +244,7 @@ class CudaBackend(StageBackend):
 
     # -- the steps of one stage (StageBackend.rates) ------------------------------------------
     def _stage_state(self, pos, vel, rho, mass, rotation):
-        # a rotating tank is refused by Solver before the first stage
-        assert rotation is None, "the cuda backend has no rotating-frame terms"
+        self._rotation = rotation  # for _body: the frame goes up with the body force
         return self._device_state(pos, vel, rho, mass)
 
     def _displacements(self, pos):
@@ -252,7 +257,13 @@ class CudaBackend(StageBackend):
         return False, float(d[:, 0].max()), float(d[:, 1].max())
 
     def _body(self, body):
-        return self.cuda.to_device(np.ascontiguousarray(body, dtype=np.float64))
+        """The body force on the device; for a rotating tank in one copy with the frame,
+        frame.frame_vector (b, omega, alpha, p): the body force is its first 3 entries."""
+        if self._rotation is None:
+            self._frame = None
+            return self.cuda.to_device(np.ascontiguousarray(body, dtype=np.float64))
+        self._frame = self.cuda.to_device(frame_vector(body, *self._rotation))
+        return self._frame[:3]
 
     def _loop_a(self, stage):
         nf = self.nf
@@ -294,6 +305,11 @@ class CudaBackend(StageBackend):
             psc, psm, pw)
 
     def _sums(self, pos, vel, rho, mass, body, a_tank, stage, full, rotation):
+        if rotation is not None:  # a rotating tank: the per-particle frame terms (frame.py)
+            fr = self._frame
+            self.K["k_frame"][_grid(self.nchunks)](self.nchunks, self.nf, pos, vel, mass,
+                                                   fr[3:6], fr[6:9], fr[9:12], self.acc,
+                                                   self.part_frame)
         pv, pt, pd, psc, psm, pw = self.powers
         wall_band = self.two_h  # the wall-dissipation band: particles within 2h of a wall
         self.K["k_block_sums"][_grid(self.nchunks)](
@@ -302,6 +318,8 @@ class CudaBackend(StageBackend):
             self.rho0, stage.mu, self.two_h, self.d_bounds, wall_band, full, self.part)
         self.K["k_combine"][1, 1](self.part, self.cuda.to_device(
             np.ascontiguousarray(a_tank, np.float64)), self.sums)
+        if rotation is not None:  # the frame's power into P_NF, its force out of Fg
+            self.K["k_frame_sums"][1, 1](self.part_frame, self.sums)
         return self.sums.copy_to_host()
 
     # -- RK4 combination ---------------------------------------------------------------------

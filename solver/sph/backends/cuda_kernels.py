@@ -1,5 +1,5 @@
 """The CUDA kernels of the cuda backend: one thread per row, each calling the shared per-row
-functions (rows.py, rates.py, walls.py, neighbors.py, diagnostics.py); compiled on first use, so
+functions (rows.py, rates.py, walls.py, frame.py, neighbors.py, diagnostics.py); compiled on first use, so
 that importing this module needs no GPU. ``cuda_status`` says whether they can run here."""
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ import os
 from solver.sph import diagnostics as dg
 from solver.sph.backends.rows import (accumulate_next_row, accumulate_row, axpy_row,
                                       displacement_row, finish_row, load_row, reflect_row)
+from solver.sph.frame import add_frame_sums, frame_block
 from solver.sph.neighbors import cell_index, cell_row, compact_row, count_or_fill_row
 from solver.sph.rates import loop_a_row, loop_b_row, shifting_row, vicinity_row
 from solver.sph.walls import ghost_count_row, ghost_fill_row
@@ -126,6 +127,18 @@ def _stage_kernels():
         if i < nf:
             loop_b_row(i, start, gstart, end, idx, jd, kc, mu, rho_off, body, drho_dt, acc,
                        wall_acc, pv, pt, pd, psc, psm, pw)
+
+    @cuda.jit(cache=True)
+    def k_frame(nchunks, nf, pos, vel, mass, omega, alpha, pivot, acc, part):
+        c = cuda.grid(1)
+        if c < nchunks:  # a rotating tank: the frame terms into acc, a chunk's sums into part[c]
+            frame_block(c * nf // nchunks, (c + 1) * nf // nchunks, pos, vel, mass, omega, alpha,
+                        pivot, acc, part[c])
+
+    @cuda.jit(cache=True)
+    def k_frame_sums(part, sums):
+        if cuda.grid(1) == 0:  # one thread: the chunks in their order
+            add_frame_sums(part, sums)
 
     @cuda.jit(cache=True)
     def k_block_sums(nchunks, nf, pos, vel, rho, mass, shift, acc, wall_acc, drho_dt, mu_t,
