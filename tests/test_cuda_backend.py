@@ -3,6 +3,8 @@ which call the same per-row functions as the CPU loops, on a tiny case (~150 par
 forcing, an initial wave, no-slip walls, LES, shifting, density diffusion) for 3 RK4 steps, and
 stops there with a checkpoint; the CPU backend resumes it to the end.  The whole result must agree
 with an uninterrupted CPU run to the float32 tolerance of test_precision.py, for every series.
+The same for the tiny case in a rolling, pitching and yawing tank (the rotating frame's terms),
+run whole on each backend, and one stage of it in a rotating frame element by element.
 
 What this proves: the kernels' indexing, launches, the device lists and ghosts, the RK4 sums,
 the fixed-order reduction of the stage sums and the state transfers are right, and a cuda
@@ -161,6 +163,6 @@ def test_a_rotating_tank_on_the_cuda_backend_agrees_with_the_cpu(tmp_path):
     assert _py("run-rotating", "cuda", dev_out, "float32", sim=True)["steps"] == full["steps"]
     dev = _py("compare", ref, dev_out)
     assert dev["backend"] == ["cpu", "cuda"]
-    for k in SERIES + ("F_global_x", "F_global_y", "F_global_z", "E_diss_balance"):
+    for k in SERIES + ("F_global_x", "F_global_y", "F_global_z", "P_NF"):
         assert dev[k] < 1e-5, (k, dev[k])
     assert dev["final/position_abs"] < 1e-4 * dev["dx"], dev["final/position_abs"] / dev["dx"]
