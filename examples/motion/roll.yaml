@@ -2,7 +2,7 @@
 # 0.15 m, rolls about the x axis through its bottom centre, 3 degrees at the first natural
 # period of its transverse mode (0,1), after a two-period smooth start (make_tables.py writes
 # roll.csv): a ship's tank in beam seas. Gauges at both side walls, a side-wall pressure sensor;
-# the roll moment about the pivot is the series M_x. cpu backend only (rotations).
+# the roll moment about the pivot is the series M_x. Either backend (--backend cpu|cuda).
 #   sph-slosh run examples/motion/roll.yaml -o roll.h5
 #   python examples/motion/plot_probes.py roll.h5 roll.png
 name: roll
