@@ -10,8 +10,8 @@ and in the tank's axes, beyond the uniform body force b = g_b - a_b of the stage
 
 (walls.frame_acceleration, walls.add_coriolis). Its power u . f = u . (-alpha x r'
 - omega x (omega x r')) belongs to P_NF (the Coriolis term does no work, u . (omega x u) = 0;
-docs/model.md §0.1a "Energy identity"), and sum m f is no force of the walls: the global force
-balance Fg = -sum m (a - b) takes it out.
+docs/model.md §0.1a "Energy identity"), and sum m f is no force on the tank: the global force
+balance leaves it out, Fg = -sum m (a - b - f).
 """
 from __future__ import annotations
 
@@ -69,7 +69,7 @@ def frame_block(lo, hi, pos, vel, mass, omega, alpha, pivot, acc, out):
 def add_frame_sums(part, sums):
     """The frame_block rows of ``part`` summed in block order into the stage sums (computed
     from the accelerations with the frame terms): P_NF += sum m u . f (the frame's power), and
-    Fg += sum m f, so that Fg = -sum m (a - b - f), the force of the walls alone."""
+    Fg += sum m f, so that Fg = -sum m (a - b - f), the global balance without the frame."""
     tx = ty = tz = tp = 0.0
     for blk in range(part.shape[0]):
         tx += part[blk, 0]

@@ -1,6 +1,7 @@
 """The CUDA kernels of the cuda backend: one thread per row, each calling the shared per-row
-functions (rows.py, rates.py, walls.py, frame.py, neighbors.py, diagnostics.py); compiled on first use, so
-that importing this module needs no GPU. ``cuda_status`` says whether they can run here."""
+functions (rows.py, rates.py, walls.py, frame.py, neighbors.py, diagnostics.py); compiled on
+first use, so that importing this module needs no GPU. ``cuda_status`` says whether they can run
+here."""
 from __future__ import annotations
 
 import os
