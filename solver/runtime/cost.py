@@ -65,7 +65,19 @@ SMALL_N_THROUGHPUT = {2: 0.7, 3: 0.75, 4: 0.8, 5: 0.85, 6: 0.89, 7: 0.93, 8: 0.9
 # 42.0 min this gives (-17 %, inside the +-30 %); the one-pass build makes the list upkeep (about
 # a third of that run) ~1.8x cheaper, so real runs now come in somewhat under these factors
 # (not refitted: no whole run with the new build has been timed on a quiet machine yet).
-SLOSH_FACTOR = {5: 1.05, 7: 1.2, 10: 1.75}
+# Refitted on 2026-12-24 on the whole runs of the refinement work timed on a quiet machine
+# (docs/performance.md, "Estimating a run"): sunflower oil N = 14, 0 -> 55 T, 1920 s against
+# 1643 s with 1.75: 2.05 at N = 14 (the castor-oil N = 14 run of 85 T above: 3029 s against
+# 2952 s with it), constant beyond (the swirl sets the list upkeep, not N).
+SLOSH_FACTOR = {5: 1.05, 7: 1.2, 10: 1.75, 14: 2.05}
+# A run that starts from a refined state (start_from) spends all its steps in the parent's
+# established, swirling and breaking flow, which costs more per step than a whole run's average
+# (a ramp from rest and a planar stage first): the castor-oil N = 12 -> 14 run (30 T, quiet) took
+# 1339 s against 880 s with 1.75, i.e. a factor 2.66, 1.30 times that of a whole run at N = 14;
+# the sunflower-oil N = 14 -> 20 run 5145 s against 3335 s (2.70; a test job beside it for 18 of
+# its 86 min).  Both ran before the cut candidate scan and the branch-free fills of the list
+# builds, which make a swirling N = 14 step about 14 % cheaper (benchmarks/swirl_profile.py).
+ESTABLISHED_FLOW_FACTOR = 1.27
 
 
 def slosh_factor(n):
@@ -273,7 +285,10 @@ def estimate(case, threads=1, jobs=1, cached=None, speed=None):
     cached = kernels_cached() if cached is None else cached
     compile_s = LOAD_SECONDS if cached else COMPILE_SECONDS
     settle_s = settle * per_step
-    run_s = steps * per_step * (slosh_factor(case.resolution) if case.moving else 1.0)
+    slosh = slosh_factor(case.resolution) if case.moving else 1.0
+    if getattr(case, "start_from", None) is not None:  # the parent's established flow throughout
+        slosh = slosh_factor(case.resolution) * ESTABLISHED_FLOW_FACTOR
+    run_s = steps * per_step * slosh
     return {"wall_s": compile_s + settle_s + run_s, "compile_s": compile_s, "settle_s": settle_s,
             "run_s": run_s, "settle_steps": settle, "steps": steps,
             "memory_mb": memory_mb(case), "cached": cached,

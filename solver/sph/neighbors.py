@@ -77,7 +77,7 @@ def _sorted_positions(pos, order):
 # Cells per cut-off along each axis: the cell edge is >= cutoff / CELL_SPLIT and particle i's
 # candidates are the (2 CELL_SPLIT + 1)^2 columns of cells around its own, each cut to the cells
 # the sphere of radius cutoff around i reaches (scan_row).  Measured on a swirling N = 14 state
-# (benchmarks/list_build.py; docs/performance.md, "A swirling step"): 1620 candidates per particle
+# (benchmarks/list_build.py; docs/performance.md, "A swirling step"): 1481 candidates per particle
 # in the whole 27 cells, 983 in the cut columns with 1, 483 with 2; the build 0.70-0.81x the
 # whole-cell scan's time with 1, 0.58-0.63x with 2.  1 is the default: its list is the whole-cell
 # scan's element by element, so every result is bitwise unchanged; 2 orders the neighbours by the
