@@ -34,23 +34,15 @@ def _candidates(pos, ps, order, nf, cc, ncell, cell_start, lo, inv_cell, split, 
     out = np.zeros(nf, np.int64)
     for i in numba.prange(nf):
         xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
-        ex, ey = 1.0 / inv_cell[0], 1.0 / inv_cell[1]
-        ez = 1.0 / inv_cell[2]
         n = 0
         for ax in range(max(cc[i, 0] - split, 0), min(cc[i, 0] + split + 1, ncell[0])):
-            gx = nbm._axis_gap(xi, ax, lo[0], ex, ncell[0])
+            gx = nbm._axis_gap(xi, ax, lo[0], 1.0 / inv_cell[0], ncell[0])
             if gx * gx >= cut2:
                 continue
             for ay in range(max(cc[i, 1] - split, 0), min(cc[i, 1] + split + 1, ncell[1])):
-                gy = nbm._axis_gap(yi, ay, lo[1], ey, ncell[1])
-                g2 = gx * gx + gy * gy
-                if g2 >= cut2:
-                    continue
-                hz = np.sqrt(cut2 - g2) * (1.0 + 1e-9) + 1e-9 * ez
-                z0 = nbm._cell_of(zi - hz, lo[2], inv_cell[2], ncell[2])
-                z1 = nbm._cell_of(zi + hz, lo[2], inv_cell[2], ncell[2])
-                col = (ax * ncell[1] + ay) * ncell[2]
-                n += cell_start[col + z1 + 1] - cell_start[col + z0]
+                s0, s1 = nbm.column_span(xi, yi, zi, ax, ay, gx * gx, lo, inv_cell, ncell,
+                                         cell_start, cut2)
+                n += s1 - s0
         out[i] = n
     return out
 

@@ -88,6 +88,14 @@ def slosh_factor(n):
         if n <= n1:
             return f0 + (f1 - f0) * (n - n0) / (n1 - n0)
     return points[-1][1]
+def run_slosh(case):
+    """The slosh factor of a run's steps: slosh_factor for a forced or disturbed liquid (1 at
+    rest), times ESTABLISHED_FLOW_FACTOR for a run that starts from a refined state."""
+    if getattr(case, "start_from", None) is not None:  # the parent's established flow throughout
+        return slosh_factor(case.resolution) * ESTABLISHED_FLOW_FACTOR
+    return slosh_factor(case.resolution) if case.moving else 1.0
+
+
 # Two single-thread jobs on the two cores of the development machine (the campaign): the first
 # period of the N = 7 runs took 18.5 ms per step, 1.55 times the single-job lattice cost.
 SHARING_FACTOR_PER_EXTRA_JOB = 0.55
@@ -285,10 +293,7 @@ def estimate(case, threads=1, jobs=1, cached=None, speed=None):
     cached = kernels_cached() if cached is None else cached
     compile_s = LOAD_SECONDS if cached else COMPILE_SECONDS
     settle_s = settle * per_step
-    slosh = slosh_factor(case.resolution) if case.moving else 1.0
-    if getattr(case, "start_from", None) is not None:  # the parent's established flow throughout
-        slosh = slosh_factor(case.resolution) * ESTABLISHED_FLOW_FACTOR
-    run_s = steps * per_step * slosh
+    run_s = steps * per_step * run_slosh(case)
     return {"wall_s": compile_s + settle_s + run_s, "compile_s": compile_s, "settle_s": settle_s,
             "run_s": run_s, "settle_steps": settle, "steps": steps,
             "memory_mb": memory_mb(case), "cached": cached,
@@ -311,7 +316,7 @@ def gpu_estimate(case, fps=None):
     [MB] (the host keeps the state and builds the neighbour lists: as a cpu run)."""
     fps = fps or GPU_FLUID_PARTICLE_STEPS_PER_S
     settle, steps = step_counts(case)
-    run_s = steps * case.n_fluid / fps * (slosh_factor(case.resolution) if case.moving else 1.0)
+    run_s = steps * case.n_fluid / fps * run_slosh(case)
     est = estimate(case, 1, jobs=1, cached=False, speed=1.0)
     return {"wall_s": GPU_COMPILE_SECONDS + settle * case.n_fluid / fps + run_s,
             "memory_mb": est["memory_mb"], "fps": fps}

@@ -137,38 +137,47 @@ def _cell_of(z, lo, inv, n):
 
 
 @nb.njit(cache=True, inline="always")
+def column_span(xi, yi, zi, ax, ay, gx2, lo, inv_cell, ncell, cell_start, cut2):
+    """[s0, s1): the cell-sorted rows of column (ax, ay) that the sphere of radius sqrt(cut2)
+    around (xi, yi, zi) can reach, gx2 being the squared x-gap of column ax (_axis_gap): the
+    column's cells from z - h_z to z + h_z, h_z = sqrt(cut2 - gap_xy^2) (the sphere's half-height
+    over the column's nearest point, plus a round-off margin); empty (s0 = s1) when the column's
+    slab lies beyond the sphere.  Along z the cells of a column are adjacent in the sorted order,
+    so the span is one contiguous range."""
+    gy = _axis_gap(yi, ay, lo[1], 1.0 / inv_cell[1], ncell[1])
+    g2 = gx2 + gy * gy
+    if g2 >= cut2:
+        return 0, 0
+    hz = math.sqrt(cut2 - g2) * (1.0 + 1e-9) + 1e-9 / inv_cell[2]
+    z0 = _cell_of(zi - hz, lo[2], inv_cell[2], ncell[2])
+    z1 = _cell_of(zi + hz, lo[2], inv_cell[2], ncell[2])
+    col = (ax * ncell[1] + ay) * ncell[2]
+    return cell_start[col + z0], cell_start[col + z1 + 1]
+
+
+@nb.njit(cache=True, inline="always")
 def scan_row(i, pos, ps, order, nf, cc, ncell, cell_start, lo, inv_cell, split, cut2, f0, f_end,
              g0, g_end, idx, fill_pass):
     """The candidate scan of count_or_fill_row and fill_slots_row.
 
-    The candidates of i are the columns of cells within ``split`` cells of its own in x and y
-    whose slab comes within the cut-off of i, and in each column the cells from z_i - h_z to
-    z_i + h_z, h_z = sqrt(cut2 - gap_xy^2) (the sphere's half-height over the column's nearest
-    point, plus a round-off margin).  Along z the cells of a column are adjacent in the sorted
-    order, so each column is one contiguous range of the cell-sorted positions ``ps`` (streamed,
-    not gathered).  The neighbours come in column order (x, then y), by cell along z, and by
+    The candidates of i are the columns of cells within ``split`` cells of its own in x and y,
+    each cut to the cells the cut-off sphere reaches over it (column_span): contiguous ranges of
+    the cell-sorted positions ``ps`` (streamed, not gathered).  The neighbours come in column order (x, then y), by cell along z, and by
     index within a cell; columns and cells that cannot hold a neighbour are skipped, so the
     order of those found is that of the full scan.  (A branch-free fill, writing every
     candidate, measured 3x slower than this.)
     """
     xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
-    ex, ey, ez = 1.0 / inv_cell[0], 1.0 / inv_cell[1], 1.0 / inv_cell[2]
     kf, kg = f0, g0
     cnt = cf = 0
     for ax in range(max(cc[i, 0] - split, 0), min(cc[i, 0] + split + 1, ncell[0])):
-        gx = _axis_gap(xi, ax, lo[0], ex, ncell[0])
+        gx = _axis_gap(xi, ax, lo[0], 1.0 / inv_cell[0], ncell[0])
         if gx * gx >= cut2:
             continue
         for ay in range(max(cc[i, 1] - split, 0), min(cc[i, 1] + split + 1, ncell[1])):
-            gy = _axis_gap(yi, ay, lo[1], ey, ncell[1])
-            g2 = gx * gx + gy * gy
-            if g2 >= cut2:
-                continue
-            hz = math.sqrt(cut2 - g2) * (1.0 + 1e-9) + 1e-9 * ez
-            z0 = _cell_of(zi - hz, lo[2], inv_cell[2], ncell[2])
-            z1 = _cell_of(zi + hz, lo[2], inv_cell[2], ncell[2])
-            col = (ax * ncell[1] + ay) * ncell[2]
-            for s in range(cell_start[col + z0], cell_start[col + z1 + 1]):
+            s0, s1 = column_span(xi, yi, zi, ax, ay, gx * gx, lo, inv_cell, ncell, cell_start,
+                                 cut2)
+            for s in range(s0, s1):
                 dx = xi - ps[s, 0]
                 dy = yi - ps[s, 1]
                 dz = zi - ps[s, 2]
@@ -222,23 +231,15 @@ def buffered_scan_row(i, pos, ps, order, nf, cc, ncell, cell_start, lo, inv_cell
     advanced by the test (no branch on it: the test's outcome is a coin toss for the branch
     predictor, and most candidates fail it)."""
     xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
-    ex, ey, ez = 1.0 / inv_cell[0], 1.0 / inv_cell[1], 1.0 / inv_cell[2]
     n = 0
     cap = buf.shape[0]
     for ax in range(max(cc[i, 0] - split, 0), min(cc[i, 0] + split + 1, ncell[0])):
-        gx = _axis_gap(xi, ax, lo[0], ex, ncell[0])
+        gx = _axis_gap(xi, ax, lo[0], 1.0 / inv_cell[0], ncell[0])
         if gx * gx >= cut2:
             continue
         for ay in range(max(cc[i, 1] - split, 0), min(cc[i, 1] + split + 1, ncell[1])):
-            gy = _axis_gap(yi, ay, lo[1], ey, ncell[1])
-            g2 = gx * gx + gy * gy
-            if g2 >= cut2:
-                continue
-            hz = math.sqrt(cut2 - g2) * (1.0 + 1e-9) + 1e-9 * ez
-            z0 = _cell_of(zi - hz, lo[2], inv_cell[2], ncell[2])
-            z1 = _cell_of(zi + hz, lo[2], inv_cell[2], ncell[2])
-            col = (ax * ncell[1] + ay) * ncell[2]
-            s0, s1 = cell_start[col + z0], cell_start[col + z1 + 1]
+            s0, s1 = column_span(xi, yi, zi, ax, ay, gx * gx, lo, inv_cell, ncell, cell_start,
+                                 cut2)
             if n + (s1 - s0) > cap:
                 return -1
             for s in range(s0, s1):
