@@ -15,7 +15,8 @@ import re
 
 import numpy as np
 
-from solver.sph.rates import NJ, loop_constants
+from solver.sph.layout import NJ
+from solver.sph.records import Closures, Geometry, PairList, Rates, loop_constants
 
 
 def _ratio(a, b):
@@ -64,9 +65,24 @@ def reference_f64(cap):
     a_in[4], a_in[5], a_in[6] = cap["a_rows64"].reshape(-1), kc, float(be.w_dx)
     b_in[5], b_in[6], b_in[7], b_in[8] = cap["b_rows64"].reshape(-1), kc, float(stage.mu), 0.0
     oa, ob = fresh(cap["a_out"], cap["a_view"]), fresh(cap["b_out"], cap["b_view"])
-    loop_a_gradients(*a_in, *oa)
-    loop_b_rates(*b_in, *ob)
+    call_a(loop_a_gradients, a_in, oa)
+    call_b(loop_b_rates, b_in, ob)
     return {"a": oa, "b": ob}
+
+
+def call_a(loop, a_in, oa):
+    """rates.loop_a_gradients (or a compiled copy, ``loop``) on the positional inputs of the
+    capture (nf, start, end, idx, rows, kc, w_dx, les_coef, delta_coef, delta_const,
+    nu_delta_cap, shift_coef) and the outputs ``oa`` (records.Geometry's fields in order)."""
+    nf, start, end, idx, rows, kc = a_in[:6]
+    loop(nf, PairList(start, end, end, idx), rows, kc, Closures(*a_in[6:12]), Geometry(*oa))
+
+
+def call_b(loop, b_in, ob):
+    """rates.loop_b_rates on the positional inputs (nf, start, gstart, end, idx, rows, kc, mu,
+    rho_off, body) and the outputs ``ob`` (records.Rates' fields in order)."""
+    nf, start, gstart, end, idx, rows, kc, mu, rho_off, body = b_in
+    loop(nf, PairList(start, gstart, end, idx), rows, kc, mu, rho_off, body, Rates(*ob))
 
 
 # -- assembly -----------------------------------------------------------------------------------
@@ -113,11 +129,12 @@ def _solver_synthetic():
     jd = np.zeros((nf, NJ))
     kc = loop_constants(1.65 * dx, np.float32)
     z1, z3 = (lambda: np.zeros(nf)), (lambda: np.zeros((nf, 3)))
-    a = (nf, start, end, idx, flat, kc, np.float32(1.0), 1.0, 1.0, 0.0, 1.0, 1.0, z1(),
-         np.zeros((nf, 9)), z3(), z3(), jd[:, 12:15], z1(), jd[:, 15], jd[:, 16],
-         np.zeros(nf, np.int64))
-    b = (nf, start, end, end, idx, flat, kc, np.float32(1e-3), np.float32(1000.0), np.zeros(3),
-         z1(), z3(), z3()) + tuple(z1() for _ in range(6))
+    pairs = PairList(start, end, end, idx)
+    a = (nf, pairs, flat, kc, Closures(np.float32(1.0), 1.0, 1.0, 0.0, 1.0, 1.0),
+         Geometry(z1(), np.zeros((nf, 9)), z3(), z3(), jd[:, 12:15], z1(), jd[:, 15], jd[:, 16],
+                  np.zeros(nf, np.int64)))
+    b = (nf, pairs, flat, kc, np.float32(1e-3), np.float32(1000.0), np.zeros(3),
+         Rates(z1(), z3(), z3(), *(z1() for _ in range(6))))
     return a, b
 
 

@@ -22,7 +22,7 @@ import math
 import numba as nb
 import numpy as np
 
-from solver.sph.rates import NJ
+from solver.sph.layout import NJ
 
 CI = 4  # i-cluster width (GROMACS's CPU i-cluster)
 FAR = 1.0e4  # position of the dummy slots [m, rows' coordinates]: beyond every support

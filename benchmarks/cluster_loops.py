@@ -32,11 +32,9 @@ from numba.extending import intrinsic
 
 from cluster_kernels import CI, near_box
 from solver.sph.kernels import wendland_pair
-from solver.sph.rates import (J_GR, J_MT, J_ND, J_P, J_RHO, J_S, J_U, J_UV, J_VOL, K_VISC,
-                              KC_AF, KC_AW, KC_EPS2, KC_HALF, KC_INV_H, KC_KVISC, KC_ONE,
-                              KC_SHIFT_R, KC_TINY, KC_TWO, KC_TWO_H, KC_WALL_L2, KC_ZERO,
-                              LAMBDA_SPLASH, MIN_NEIGHBOURS, invert3, normalised,
-                              symmetric_eigenvalues, wall_damping)
+from solver.sph.layout import J_GR, J_MT, J_ND, J_P, J_RHO, J_S, J_U, J_UV, J_VOL
+from solver.sph.rates import invert3, normalised, symmetric_eigenvalues
+from solver.sph.terms import K_VISC, LAMBDA_SPLASH, MIN_NEIGHBOURS, wall_damping
 
 
 @nb.njit(inline="always")
@@ -44,7 +42,7 @@ def a_finish(i, acc, xi, yi, zi, kc, les_coef, delta_coef, delta_const, nu_delta
              shift_coef, lam, lmat, normal, shift_raw, grad_rho, norm_d, nu_delta, mu_t, n_neigh):
     """The tail of rates.loop_a_row (after its pair loop), the same arithmetic, on i's sums
     (acc: NA sums of one or more lanes each, in a_pair's order)."""
-    zero = kc[KC_ZERO]
+    zero = kc.zero
     m00, m01, m02 = acc[0].sum(), acc[1].sum(), acc[2].sum()
     m11, m12, m22 = acc[3].sum(), acc[4].sum(), acc[5].sum()
     u00, u01, u02 = acc[6].sum(), acc[7].sum(), acc[8].sum()
@@ -98,7 +96,7 @@ def a_finish(i, acc, xi, yi, zi, kc, les_coef, delta_coef, delta_const, nu_delta
         nu_delta[i] = 0.0
     else:
         mu_t[i] = les_coef * nd
-        if kc[KC_WALL_L2] > zero:
+        if kc.wall_l2 > zero:
             mu_t[i] *= wall_damping(kc, xi, yi, zi)
         nu_delta[i] = delta_const if delta_const > 0.0 else min(delta_coef * nd, nu_delta_cap)
 
@@ -292,16 +290,16 @@ def make_kernels(cj, form="ref", prune=False):
     @nb.njit(inline="always")
     def a_sums(si, ci, cps, cpe, cjl, bbj, r2, X, kc, w_dx):
         """i's 25 sums over the j-clusters of its i-cluster's list."""
-        one = kc[KC_ONE]
-        c = (kc[KC_INV_H], kc[KC_AW], kc[KC_AF], kc[KC_TWO_H], kc[KC_ZERO], kc[KC_HALF], one,
-             kc[KC_TWO], kc[KC_SHIFT_R], one / w_dx)
+        one = kc.one
+        c = (kc.inv_h, kc.aw, kc.af, kc.two_h, kc.zero, kc.half, one,
+             kc.two, kc.shift_r, one / w_dx)
         usi = nb.uint64(si)
         ii = (X[0][usi], X[1][usi], X[2][usi], X[J_U][usi], X[J_U + 1][usi], X[J_U + 2][usi],
               X[J_RHO][usi])
         acc = nb.carray(stack_f32(SA), (NA, W))
         for k in range(NA):
             for lane in range(W):
-                acc[k, lane] = kc[KC_ZERO]
+                acc[k, lane] = kc.zero
         for p in range(nb.uint64(cps[ci]), nb.uint64(cpe[ci])):
             if PRUNE and not near_box(ii[0], ii[1], ii[2], bbj, cjl[p], r2):
                 continue
@@ -324,8 +322,8 @@ def make_kernels(cj, form="ref", prune=False):
         loop, as in rates._loop_b_pairs after inlining)."""
 
         def b_sums(si, p0, p1, cjl, bbj, r2, X, kc, mu, rho_off):
-            c = (kc[KC_INV_H], kc[KC_AW], kc[KC_AF], kc[KC_EPS2], kc[KC_ZERO], kc[KC_HALF],
-                 kc[KC_ONE], kc[KC_TWO], kc[KC_TINY], kc[KC_KVISC], kc[KC_TWO_H], mu, rho_off)
+            c = (kc.inv_h, kc.aw, kc.af, kc.eps2, kc.zero, kc.half,
+                 kc.one, kc.two, kc.tiny, kc.k_visc, kc.two_h, mu, rho_off)
             usi = nb.uint64(si)
             ii = (X[0][usi], X[1][usi], X[2][usi], X[J_U][usi], X[J_U + 1][usi],
                   X[J_U + 2][usi], X[J_RHO][usi], X[J_VOL][usi], X[J_P][usi], X[J_S][usi],
@@ -334,7 +332,7 @@ def make_kernels(cj, form="ref", prune=False):
             acc = nb.carray(stack_f32(SB), (NB, W))
             for k in range(NB):
                 for lane in range(W):
-                    acc[k, lane] = kc[KC_ZERO]
+                    acc[k, lane] = kc.zero
             for p in range(nb.uint64(p0), nb.uint64(p1)):
                 if PRUNE and not near_box(ii[0], ii[1], ii[2], bbj, cjl[p], r2):
                     continue

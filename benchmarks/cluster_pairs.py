@@ -40,11 +40,11 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-from cluster_check import asm_report, compare, fresh, reference_f64  # noqa: E402
+from cluster_check import asm_report, call_a, call_b, compare, fresh, reference_f64  # noqa: E402
 from cluster_kernels import (CI, build_layout, build_pairs, fill_soa, pair_counts,  # noqa: E402
                              pruned_count)
 from cluster_loops import make_kernels  # noqa: E402
-from solver.sph.rates import NJ  # noqa: E402
+from solver.sph.layout import NJ  # noqa: E402
 
 A_OUT = ("lam", "lmat", "normal", "shift_raw", "grad_rho", "norm_d", "nu_delta", "mu_t", "n_neigh")
 B_OUT = ("drho", "acc", "wall_acc", "pow_visc", "pow_turb", "pow_diff", "pow_shift_c",
@@ -86,15 +86,28 @@ def capture(args):
     be = solver.backend
     got = {}
 
+    def positional(name, a):
+        """The call's records as the positional lists the experiment reads: loop A (nf, start,
+        end, idx, rows, kc, *Closures) and Geometry's fields; loop B (nf, start, gstart, end,
+        idx, rows, kc, mu, rho_off, body) and Rates' fields."""
+        if name == "a":
+            nf, pairs, rows, kc, co, geo = a
+            return [nf, pairs.start, pairs.end, pairs.idx, rows, kc, *co], list(geo)
+        nf, pairs, rows, kc, mu, rho_off, body, out = a
+        return [nf, pairs.start, pairs.gstart, pairs.end, pairs.idx, rows, kc, mu, rho_off,
+                body], list(out)
+
     def wrapped(name, orig, n_in):
         def call(*a):
-            got[name + "_in"] = [x.copy() if isinstance(x, np.ndarray) else x for x in a[:n_in]]
+            ins, outs = positional(name, a)
+            assert len(ins) == n_in
+            got[name + "_in"] = [x.copy() if isinstance(x, np.ndarray) else x for x in ins]
             got[name + "_rows64"] = be.jd.copy()
             out = orig(*a)
-            got[name + "_out"] = [np.array(x) for x in a[n_in:]]
+            got[name + "_out"] = [np.array(x) for x in outs]
             # the outputs that are views of the rows (grad_rho, nu_delta, mu_t): a rerun gets
             # views too, so that it calls the same compiled kernel (numba types them layout A)
-            got[name + "_view"] = [not x.flags.c_contiguous for x in a[n_in:]]
+            got[name + "_view"] = [not x.flags.c_contiguous for x in outs]
             return out
         return call
 
@@ -116,7 +129,8 @@ def solver_loops(cap):
     from solver.sph.rates import loop_a_gradients, loop_b_rates
     a_in, b_in = cap["a_in"], cap["b_in"]
     oa, ob = fresh(cap["a_out"], cap["a_view"]), fresh(cap["b_out"], cap["b_view"])
-    return (lambda: loop_a_gradients(*a_in, *oa)), (lambda: loop_b_rates(*b_in, *ob)), oa, ob
+    return ((lambda: call_a(loop_a_gradients, a_in, oa)), (lambda: call_b(loop_b_rates, b_in, ob)),
+            oa, ob)
 
 
 def cluster_setup(cap, args):

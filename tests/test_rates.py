@@ -1,7 +1,7 @@
 """The pair loops of solver.sph.rates tested directly, against properties they must have exactly or
 against analytical operators.
 
-The harness below builds the particle rows (columns rates.J_*) and the neighbour lists of a free
+The harness below builds the particle rows (columns layout.J_*) and the neighbour lists of a free
 particle cloud (no walls, no ghosts) and calls loop A, the shifting loop and loop B as
 ``Solver.rates`` does.  The tests:
 
@@ -20,15 +20,18 @@ import numpy as np
 import pytest
 
 from solver.sph.neighbors import build_neighbour_list_split, compact_neighbour_list
-from solver.sph.rates import (J_GR, J_MT, J_ND, J_P, J_RHO, J_S, J_U, J_UV, J_VOL, J_X, K_VISC, NJ,
-                              loop_a2_shifting, loop_a_gradients, loop_b_rates, loop_constants)
+from solver.sph.layout import J_GR, J_MT, J_ND, J_P, J_RHO, J_S, J_U, J_UV, J_VOL, J_X, NJ
+from solver.sph.rates import loop_a2_shifting, loop_a_gradients, loop_b_rates
+from solver.sph.records import Closures, Geometry, PairList, Rates, ShiftRule, loop_constants
+from solver.sph.terms import K_VISC
 
 RHO0, C0 = 1000.0, 20.0
 
 
 def pair_loops(pos, vel, rho, mass, h, mu=0.0, les_coef=0.0, delta_coef=0.0, delta_const=0.0,
-               shift_coef=0.0, shifting=False, body=(0.0, 0.0, 0.0), single=False):
-    """Loop A, shifting, loop B over a free cloud; returns a dict of the per-particle outputs."""
+               shift_coef=0.0, shifting=False, body=(0.0, 0.0, 0.0), single=False, blank=0.0):
+    """Loop A, shifting, loop B over a free cloud; returns a dict of the per-particle outputs
+    (allocated filled with ``blank``, -1 for the neighbour counts when it is not 0)."""
     nf = pos.shape[0]
     jd = np.zeros((nf, NJ))
     jd[:, J_X:J_X + 3] = pos
@@ -58,32 +61,33 @@ def pair_loops(pos, vel, rho, mass, h, mu=0.0, les_coef=0.0, delta_coef=0.0, del
         return r.astype(np.float32)
 
     from solver.sph.kernels import wendland_w
-    z3 = lambda: np.zeros((nf, 3))
+    z1, z3 = (lambda: np.full(nf, blank)), (lambda: np.full((nf, 3), blank))
     out = {k: z3() for k in ("normal", "shift_raw", "shift", "acc", "wall_acc")}
-    out.update({k: np.zeros(nf) for k in ("lam", "norm_d", "drho", "pv", "pt", "pd", "psc", "psm",
-                                          "pw")})
-    out["lmat"] = np.zeros((nf, 9))
-    out["n_neigh"] = np.zeros(nf, np.int64)
-    grad_rho, nu_delta, mu_t = z3(), np.zeros(nf), np.zeros(nf)
+    out.update({k: z1() for k in ("lam", "norm_d", "drho", "pv", "pt", "pd", "psc", "psm", "pw")})
+    out["lmat"] = np.full((nf, 9), blank)
+    out["n_neigh"] = np.full(nf, 0 if blank == 0.0 else -1, np.int64)
+    grad_rho, nu_delta, mu_t = z3(), z1(), z1()
     flat = rows().reshape(-1)
-    loop_a_gradients(nf, start, cend, cidx, flat, kc, ftype(wendland_w(np.mean(np.cbrt(mass / rho)),
-                                                                       h)),
-                     les_coef, delta_coef, delta_const, math.inf, shift_coef, out["lam"],
-                     out["lmat"], out["normal"], out["shift_raw"], grad_rho, out["norm_d"],
-                     nu_delta, mu_t, out["n_neigh"])
+    pairs = PairList(start, cgstart, cend, cidx)
+    w_dx = ftype(wendland_w(np.mean(np.cbrt(mass / rho)), h))
+    geo = Geometry(out["lam"], out["lmat"], out["normal"], out["shift_raw"], grad_rho,
+                   out["norm_d"], nu_delta, mu_t, out["n_neigh"])
+    loop_a_gradients(nf, pairs, flat, kc, Closures(w_dx, les_coef, delta_coef, delta_const,
+                                                   math.inf, shift_coef), geo)
     near = np.zeros(nf, np.bool_)
-    loop_a2_shifting(nf, start, cend, cidx, flat, kc, out["lam"], out["lmat"], out["normal"],
-                     out["shift_raw"], out["n_neigh"], 1e30, False, near, False, shifting,
+    loop_a2_shifting(nf, pairs, flat, kc, geo, ShiftRule(1e30, False, False, shifting), near,
                      out["shift"])
     jd[:, J_S:J_S + 3] = out["shift"]
     jd[:, J_GR:J_GR + 3] = grad_rho
     jd[:, J_ND] = nu_delta
     jd[:, J_MT] = mu_t
     out.update(grad_rho=grad_rho, nu_delta=nu_delta, mu_t=mu_t)
-    loop_b_rates(nf, start, cgstart, cend, cidx, rows().reshape(-1), kc, ftype(mu), ftype(rho_off),
-                 np.asarray(body, float), out["drho"], out["acc"], out["wall_acc"], out["pv"],
-                 out["pt"], out["pd"], out["psc"], out["psm"], out["pw"])
+    loop_b_rates(nf, pairs, rows().reshape(-1), kc, ftype(mu), ftype(rho_off),
+                 np.asarray(body, float), Rates(out["drho"], out["acc"], out["wall_acc"], out["pv"],
+                                                out["pt"], out["pd"], out["psc"], out["psm"],
+                                                out["pw"]))
     out["cidx"], out["start"], out["cend"] = cidx, start, cend
+    out["_pairs"], out["_rows"], out["_kc"] = pairs, flat, kc
     return out
 
 

@@ -19,7 +19,7 @@ def wendland_pair(r, inv_h, aw, af, zero, half, one, two):
     """(W, F) for one pair with precomputed constants: aw = alpha, af = -5 alpha / h^2.
 
     zero, half, one, two: the literals in the working precision of the caller (a float64 literal
-    would promote a float32 pair loop to float64, see rates.loop_constants).
+    would promote a float32 pair loop to float64, see records.loop_constants).
 
     Used in the pair loops, where the divisions of ``wendland_w`` per pair would cost more than the
     rest of the kernel evaluation.  Both are exactly 0 for r >= 2h (t is clamped at 0), so a pair

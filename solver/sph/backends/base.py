@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from solver.sph.kernels import wendland_w
-from solver.sph.rates import loop_constants
+from solver.sph.records import Closures, ShiftRule, loop_constants
 
 BACKENDS = ("cpu", "cuda")
 
@@ -44,6 +44,19 @@ class StageBackend:
         self.rho_off = ftype(self.rho0 if self.single else 0.0)
         self.n_rebuilds = 0
         self.n_inner_rebuilds = 0
+        self._stage_records = {}
+
+    def stage_records(self, stage):
+        """(records.Closures, records.ShiftRule) of a StageModel (the run's or the settling
+        phase's), built once per stage kind."""
+        rec = self._stage_records.get(stage.name)
+        if rec is None:
+            disc = self.disc
+            rec = (Closures(self.w_dx_c, stage.les_coef, stage.delta_coef, stage.delta_const,
+                            self.nu_delta_cap, stage.shift_coef),
+                   ShiftRule(stage.u_cap, disc.vicinity, disc.lambda_normal, disc.shifting))
+            self._stage_records[stage.name] = rec
+        return rec
 
     def rates(self, t, pos, vel, rho, mass, body, a_tank, stage, full=True, rotation=None):
         """One RK stage of the ``stage`` model (Discretisation.run or .settling) with the body

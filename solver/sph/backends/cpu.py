@@ -24,9 +24,10 @@ from solver.sph.backends.rows import (accumulate_next_row, accumulate_row, axpy_
 from solver.sph.frame import N_FRAME, add_frame_sums, frame_block, frame_vector
 from solver.sph.rowread import loop_rows
 from solver.sph.neighbors import build_neighbour_slots, compact_neighbour_slots, slot_capacity
-from solver.sph.rates import (J_GR, J_MT, J_ND, J_P, J_RHO, J_S, J_U, J_UV, J_VOL, J_X, NJ,
-                              loop_a2_shifting, loop_a_gradients, loop_b_rates,
+from solver.sph.layout import J_GR, J_MT, J_ND, J_P, J_RHO, J_S, J_U, J_UV, J_VOL, J_X, NJ
+from solver.sph.rates import (loop_a2_shifting, loop_a_gradients, loop_b_rates,
                               mark_surface_vicinity)
+from solver.sph.records import Geometry, PairList, Rates
 from solver.sph.walls import copy_ghost_lambda, generate_ghosts
 
 
@@ -114,7 +115,7 @@ class CpuBackend(StageBackend):
         z3 = lambda n: np.zeros((n, 3))
         self.nf, self.ng = nf, ng
         # What the pair loops read of a neighbour j sits in one row of self.jd (fluid and ghosts,
-        # columns in rates.J_*): one address per neighbour instead of one per array, which made
+        # columns in layout.J_*): one address per neighbour instead of one per array, which made
         # the vectorised pair loops 15-20 % faster.  The named arrays are views of it.
         self.jd = np.zeros((nt, NJ))
         jd = self.jd
@@ -133,6 +134,9 @@ class CpuBackend(StageBackend):
         if not hasattr(self, "acc") or self.acc.shape[0] != nf:
             self.acc, self.wall_acc, self.drho = z3(nf), z3(nf), np.zeros(nf)
             self.powers = [np.zeros(nf) for _ in range(6)]
+            self.out = Rates(self.drho, self.acc, self.wall_acc, *self.powers)
+        self.geo = Geometry(self.lam, self.lmat, self.normal, self.shift_raw, self.grad_rho,
+                            self.norm_d, self.nu_delta, self.mu_t, self.n_neigh)
 
     def _rebuild(self, pos):
         parent, code = generate_ghosts(pos, self.bounds, self.disc.reach)
@@ -186,6 +190,7 @@ class CpuBackend(StageBackend):
         self.cidx = np.empty_like(self.idx)
         self.cgstart = np.empty(self.nf, np.int64)
         self.cend = np.empty(self.nf, np.int64)
+        self.pairs = PairList(self.start, self.cgstart, self.cend, self.cidx)
 
     # -- the steps of one stage (StageBackend.rates) ------------------------------------------
     def _stage_state(self, pos, vel, rho, mass, rotation):
@@ -203,25 +208,19 @@ class CpuBackend(StageBackend):
 
     def _loop_a(self, stage):
         self._jflat = loop_rows(self.jd_loops)  # float32 rows as 64-bit words: two columns each
-        loop_a_gradients(self.nf, self.start, self.cend, self.cidx, self._jflat, self.kc,
-                         self.w_dx_c, stage.les_coef, stage.delta_coef, stage.delta_const,
-                         self.nu_delta_cap, stage.shift_coef, self.lam, self.lmat, self.normal,
-                         self.shift_raw, self.grad_rho, self.norm_d, self.nu_delta, self.mu_t,
-                         self.n_neigh)
+        loop_a_gradients(self.nf, self.pairs, self._jflat, self.kc, self.stage_records(stage)[0],
+                         self.geo)
 
     def _ghost_lambda(self):
         copy_ghost_lambda(self.nf, self.parent, self.lam)
 
     def _mark_vicinity(self):
-        mark_surface_vicinity(self.nf, self.start, self.cend, self.cidx, self._jflat, self.kc,
-                              self.lam, self.parent, self.near_surface)
+        mark_surface_vicinity(self.nf, self.pairs, self._jflat, self.kc, self.lam, self.parent,
+                              self.near_surface)
 
     def _shifting(self, stage):
-        disc = self.disc
-        loop_a2_shifting(self.nf, self.start, self.cend, self.cidx, self._jflat, self.kc,
-                         self.lam, self.lmat, self.normal, self.shift_raw, self.n_neigh,
-                         stage.u_cap, disc.vicinity, self.near_surface, disc.lambda_normal,
-                         disc.shifting, self.shift)
+        loop_a2_shifting(self.nf, self.pairs, self._jflat, self.kc, self.geo,
+                         self.stage_records(stage)[1], self.near_surface, self.shift)
 
     def _finish_rows(self, body):
         _finish_rows(self.nf, self.parent, self.code, body, self.c0, False, self.rho_all,
@@ -229,10 +228,8 @@ class CpuBackend(StageBackend):
                      self.x_off, self.rho0, self.jd_loops)
 
     def _loop_b(self, stage, body):
-        pv, pt, pd, psc, psm, pw = self.powers
-        loop_b_rates(self.nf, self.start, self.cgstart, self.cend, self.cidx, self._jflat,
-                     self.kc, stage.mu_loops, self.rho_off, body, self.drho, self.acc,
-                     self.wall_acc, pv, pt, pd, psc, psm, pw)
+        loop_b_rates(self.nf, self.pairs, self._jflat, self.kc, stage.mu_loops, self.rho_off, body,
+                     self.out)
 
     def _sums(self, pos, vel, rho, mass, body, a_tank, stage, full, rotation):
         if rotation is not None:  # a rotating tank: the per-particle frame terms (frame.py)

@@ -32,7 +32,8 @@ from solver.sph.backends.base import BackendUnavailable, StageBackend
 from solver.sph.backends.cuda_kernels import SUM_CHUNKS, _grid, _kernels, cuda_status
 from solver.sph.frame import N_FRAME, frame_vector
 from solver.sph.neighbors import CELL_SPLIT, list_cell_grid
-from solver.sph.rates import J_GR, J_MT, J_ND, J_P, J_RHO, J_S, J_U, J_UV, J_VOL, J_X, NJ
+from solver.sph.records import Geometry, PairList, Rates
+from solver.sph.layout import J_GR, J_MT, J_ND, J_P, J_RHO, J_S, J_U, J_UV, J_VOL, J_X, NJ
 
 
 class CudaBackend(StageBackend):
@@ -48,8 +49,7 @@ class CudaBackend(StageBackend):
         self.K = _kernels()
         self.cuda = self.K["cuda"]
         cu = self.cuda
-        self.d_kc, self.d_bounds, self.d_x_off = (cu.to_device(self.kc), cu.to_device(self.bounds),
-                                                  cu.to_device(self.x_off))
+        self.d_bounds, self.d_x_off = cu.to_device(self.bounds), cu.to_device(self.x_off)
         self.d_ref = None  # the list reference positions (device; ref_pos / inner_ref: host copies)
         self.d_inner = None
         self.nf = -1
@@ -267,14 +267,19 @@ class CudaBackend(StageBackend):
         self._frame = self.cuda.to_device(frame_vector(body, *self._rotation))
         return self._frame[:3]
 
+    def _records(self):
+        """(PairList, Geometry, Rates) of the current device buffers (records.py)."""
+        pairs = PairList(self.start, self.cgstart, self.cend, self.cidx)
+        geo = Geometry(self.d_lam, self.lmat, self.normal, self.shift_raw, self.grad_rho,
+                       self.norm_d, self.nu_delta, self.mu_t, self.n_neigh)
+        return pairs, geo, Rates(self.drho, self.acc, self.wall_acc, *self.powers)
+
     def _loop_a(self, stage):
         nf = self.nf
         self._jflat = self.jd_loops.reshape(self.nt * NJ)
-        self.K["k_loop_a"][_grid(nf)](
-            nf, self.start, self.cend, self.cidx, self._jflat, self.d_kc, self.w_dx_c,
-            stage.les_coef, stage.delta_coef, stage.delta_const, self.nu_delta_cap,
-            stage.shift_coef, self.d_lam, self.lmat, self.normal, self.shift_raw, self.grad_rho,
-            self.norm_d, self.nu_delta, self.mu_t, self.n_neigh)
+        pairs, geo, _ = self._records()
+        self.K["k_loop_a"][_grid(nf)](nf, pairs, self._jflat, self.kc,
+                                      self.stage_records(stage)[0], geo)
 
     def _ghost_lambda(self):
         if self.ng:
@@ -282,16 +287,16 @@ class CudaBackend(StageBackend):
 
     def _mark_vicinity(self):
         gf = _grid(self.nf)
+        pairs, _, _ = self._records()
         self.K["k_clear"][gf](self.nf, self.near_surface)
-        self.K["k_vicinity"][gf](self.nf, self.start, self.cend, self.cidx, self._jflat,
-                                 self.d_kc, self.d_lam, self.parent, self.near_surface)
+        self.K["k_vicinity"][gf](self.nf, pairs, self._jflat, self.kc, self.d_lam, self.parent,
+                                 self.near_surface)
 
     def _shifting(self, stage):
-        disc = self.disc
-        self.K["k_shifting"][_grid(self.nf)](
-            self.nf, self.start, self.cend, self.cidx, self._jflat, self.d_kc, self.d_lam,
-            self.lmat, self.normal, self.shift_raw, self.n_neigh, stage.u_cap, disc.vicinity,
-            self.near_surface, disc.lambda_normal, disc.shifting, self.shift)
+        pairs, geo, _ = self._records()
+        self.K["k_shifting"][_grid(self.nf)](self.nf, pairs, self._jflat, self.kc, geo,
+                                             self.stage_records(stage)[1], self.near_surface,
+                                             self.shift)
 
     def _finish_rows(self, body):
         self.K["k_finish"][_grid(self.nt)](
@@ -300,11 +305,9 @@ class CudaBackend(StageBackend):
             self.single, self.d_x_off, self.rho0, self.jd_loops)
 
     def _loop_b(self, stage, body):
-        pv, pt, pd, psc, psm, pw = self.powers
-        self.K["k_loop_b"][_grid(self.nf)](
-            self.nf, self.start, self.cgstart, self.cend, self.cidx, self._jflat, self.d_kc,
-            stage.mu_loops, self.rho_off, body, self.drho, self.acc, self.wall_acc, pv, pt, pd,
-            psc, psm, pw)
+        pairs, _, out = self._records()
+        self.K["k_loop_b"][_grid(self.nf)](self.nf, pairs, self._jflat, self.kc, stage.mu_loops,
+                                           self.rho_off, body, out)
 
     def _sums(self, pos, vel, rho, mass, body, a_tank, stage, full, rotation):
         if rotation is not None:  # a rotating tank: the per-particle frame terms (frame.py)

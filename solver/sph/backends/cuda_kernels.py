@@ -78,14 +78,10 @@ def _stage_kernels():
                      x_off, jd32)
 
     @cuda.jit(fastmath=True, cache=True)
-    def k_loop_a(nf, start, end, idx, jd, kc, w_dx, les_coef, delta_coef, delta_const,
-                 nu_delta_cap, shift_coef, lam, lmat, normal, shift_raw, grad_rho, norm_d,
-                 nu_delta, mu_t, n_neigh):
+    def k_loop_a(nf, pairs, jd, kc, co, geo):
         i = cuda.grid(1)
         if i < nf:
-            loop_a_row(i, start, end, idx, jd, kc, w_dx, les_coef, delta_coef, delta_const,
-                       nu_delta_cap, shift_coef, lam, lmat, normal, shift_raw, grad_rho, norm_d,
-                       nu_delta, mu_t, n_neigh)
+            loop_a_row(i, pairs, jd, kc, co, geo)
 
     @cuda.jit(cache=True)
     def k_ghost_lambda(nf, ng, parent, lam):
@@ -100,18 +96,16 @@ def _stage_kernels():
             flags[i] = False
 
     @cuda.jit(fastmath=True, cache=True)
-    def k_vicinity(nf, start, end, idx, jd, kc, lam, parent, near):
+    def k_vicinity(nf, pairs, jd, kc, lam, parent, near):
         p = cuda.grid(1)
         if p < nf:
-            vicinity_row(p, nf, start, end, idx, jd, kc, lam, parent, near)
+            vicinity_row(p, nf, pairs, jd, kc, lam, parent, near)
 
     @cuda.jit(fastmath=True, cache=True)
-    def k_shifting(nf, start, end, idx, jd, kc, lam, lmat, normal, shift_raw, n_neigh, u_cap,
-                   vicinity, near_surface, lambda_normal, enabled, shift):
+    def k_shifting(nf, pairs, jd, kc, geo, rule, near_surface, shift):
         i = cuda.grid(1)
         if i < nf:
-            shifting_row(i, start, end, idx, jd, kc, lam, lmat, normal, shift_raw, n_neigh, u_cap,
-                         vicinity, near_surface, lambda_normal, enabled, shift)
+            shifting_row(i, pairs, jd, kc, geo, rule, near_surface, shift)
 
     @cuda.jit(cache=True)
     def k_finish(nt, nf, parent, code, g_eff, inv_c2, clone, rho_all, shift, grad_rho, nu_delta,
@@ -122,12 +116,10 @@ def _stage_kernels():
                        nu_delta, mu_t, jd, single, x_off, rho0, jd32)
 
     @cuda.jit(fastmath=True, cache=True)
-    def k_loop_b(nf, start, gstart, end, idx, jd, kc, mu, rho_off, body, drho_dt, acc, wall_acc,
-                 pv, pt, pd, psc, psm, pw):
+    def k_loop_b(nf, pairs, jd, kc, mu, rho_off, body, out):
         i = cuda.grid(1)
         if i < nf:
-            loop_b_row(i, start, gstart, end, idx, jd, kc, mu, rho_off, body, drho_dt, acc,
-                       wall_acc, pv, pt, pd, psc, psm, pw)
+            loop_b_row(i, pairs, jd, kc, mu, rho_off, body, out)
 
     @cuda.jit(cache=True)
     def k_frame(nchunks, nf, pos, vel, mass, omega, alpha, pivot, acc, part):

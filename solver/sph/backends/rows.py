@@ -7,7 +7,7 @@ from __future__ import annotations
 import numba as nb
 
 from solver.sph.eos import pressure
-from solver.sph.rates import J_MT, J_P, J_RHO, J_S, J_UV, J_X, NJ
+from solver.sph.layout import J_MT, J_P, J_RHO, J_S, J_UV, J_X, NJ
 from solver.sph.walls import ghost_fields_row, ghost_state_row
 
 
