@@ -1,13 +1,14 @@
 """The pair loops with records against the same loops with positional arguments, in one process.
 
     python benchmarks/records_check.py [--old-commit f27beda] [--N 10] [--run 0.3]
-                                       [--threads 1 2] [--calls 200] [--json FILE]
+                                       [--threads 1 2] [--calls 200] [--sums] [--json FILE]
 
 The positional form is the previous version of solver/sph/rates.py, read from git (``git show
 COMMIT:solver/sph/rates.py``) and imported beside the current one as ``rates_positional``.  The
 state: the paper's tank at N (water, the paper's forcing with a 1-period ramp, ``--run`` s after
 the settling), float32 rows as the solver runs them; one ``Solver.rates`` call with fresh lists,
-then both forms of loop A, the vicinity marks, the shifting pass and loop B on its arrays.
+then both forms of loop A, the vicinity marks, the shifting pass and loop B on its arrays (and
+with ``--sums`` of diagnostics.stage_sums, the old form from the same commit).
 
 Check: every output of the two forms is bitwise equal.  Timing: the two forms called in turn,
 ``--calls`` times each per loop and thread count (the machine's drift falls on both alike),
@@ -32,20 +33,20 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 
 
-def load_positional(commit):
-    """The rates module of ``commit`` as the module ``rates_positional``."""
-    src = subprocess.run(["git", "show", f"{commit}:solver/sph/rates.py"], cwd=ROOT, check=True,
+def load_positional(commit, source="solver/sph/rates.py", name="rates_positional"):
+    """The module ``source`` of ``commit`` as the module ``name``."""
+    src = subprocess.run(["git", "show", f"{commit}:{source}"], cwd=ROOT, check=True,
                          capture_output=True, text=True).stdout
-    d = tempfile.mkdtemp(prefix="rates-positional-")
-    path = os.path.join(d, "rates_positional.py")
+    d = tempfile.mkdtemp(prefix=f"{name}-")
+    path = os.path.join(d, f"{name}.py")
     with open(path, "w") as f:
         f.write(src)
     sys.path.insert(0, d)
     # fromcache's compiling child imports the module by name
     os.environ["PYTHONPATH"] = os.pathsep.join(p for p in (d, os.environ.get("PYTHONPATH")) if p)
-    spec = importlib.util.spec_from_file_location("rates_positional", path)
+    spec = importlib.util.spec_from_file_location(name, path)
     mod = importlib.util.module_from_spec(spec)
-    sys.modules["rates_positional"] = mod
+    sys.modules[name] = mod
     spec.loader.exec_module(mod)
     return mod
 
@@ -62,20 +63,20 @@ def capture(N, run):
     st, solver = r["state"], r["solver"]
     solver.invalidate_lists()
     solver.rates(st.t, st.pos, st.vel, st.rho, st.mass)
-    return solver.backend, solver.disc.stage(False)
+    return solver.backend, solver.disc.stage(False), (st.pos, st.vel, st.rho, st.mass)
 
 
 def fresh_like(a):
     return np.zeros_like(a)
 
 
-def forms(be, stage, old):
+def forms(be, stage, old, old_dg, state):
     """{loop: (positional call, records call, positional outputs, records outputs)}."""
     from solver.sph import rates
     from solver.sph.records import Geometry, Rates
     lo, hi = (-be.x_off, be.x_off) if be.single else (np.zeros(3), be.bounds)
     kc_old = old.loop_constants(be.h, be.disc.ftype, be.disc.les_wall_len2, lo, hi)
-    co, rule = be.stage_records(stage)
+    co, rule = be.stage_records(stage)[:2]  # closures, shift_rule
     p, jd = be.pairs, be._jflat
     nf = be.nf
     # the outputs that are column views of the rows (grad_rho, nu_delta, mu_t) stay views
@@ -115,6 +116,23 @@ def forms(be, stage, old):
             lambda: rates.loop_b_rates(nf, p, jd, be.kc, stage.mu_loops, be.rho_off, body, rb),
             list(ra), list(rb)),
     }
+    if old_dg is not None:
+        from solver.physics.constants import G
+        from solver.sph import diagnostics as dg
+        from solver.sph.records import Particles
+        pos, vel, rho, mass = state
+        res_a, res_b = np.zeros(dg.I_MASS), np.zeros(dg.I_MASS)
+
+        def sums_old():
+            res_a[:] = old_dg.stage_sums(pos, vel, rho, mass, be.shift, *out[1:3], out[0],
+                                         be.mu_t, be.nu_delta, *out[3:], body, np.zeros(3), G,
+                                         be.c0, be.rho0, stage.mu, be.two_h, be.bounds, be.two_h,
+                                         True)
+
+        def sums_new():
+            res_b[:] = dg.stage_sums(Particles(pos, vel, rho, mass), out, be.fields, body,
+                                     np.zeros(3), be.stage_records(stage).sums, True)
+        calls["stage_sums"] = (sums_old, sums_new, [res_a], [res_b])
     return calls
 
 
@@ -126,10 +144,14 @@ def main(argv=None):
     ap.add_argument("--threads", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--calls", type=int, default=200)
     ap.add_argument("--json", default=None)
+    ap.add_argument("--sums", action="store_true",
+                    help="also diagnostics.stage_sums (records since the commit after f27beda)")
     args = ap.parse_args(argv)
     old = load_positional(args.old_commit)
-    be, stage = capture(args.N, args.run)
-    calls = forms(be, stage, old)
+    old_dg = (load_positional(args.old_commit, "solver/sph/diagnostics.py", "diagnostics_positional")
+              if args.sums else None)
+    be, stage, state = capture(args.N, args.run)
+    calls = forms(be, stage, old, old_dg, state)
     print(f"N = {args.N}: {be.nf} fluid, {be.ng} ghosts, {int(be.pairs.end[:be.nf].sum() - be.pairs.start[:be.nf].sum())} "
           f"pairs in the inner list; rows {be.jd_loops.dtype}; old form {args.old_commit}; "
           f"load {os.getloadavg()[0]:.2f}", flush=True)

@@ -36,22 +36,20 @@ I_MASS = len(SUMS)  # the block's mass, after the SUMS slots of a block row
 
 
 @nb.njit(cache=True, parallel=True)
-def stage_sums(pos, vel, rho, mass, shift, acc, wall_acc, drho_dt, mu_t, nu_delta,
-               pow_visc, pow_turb, pow_diff, pow_shift_c, pow_shift_m, pow_wall,
-               body, a_tank, g, c0, rho0, mu, two_h, bounds, tol, full=True):
+def stage_sums(fluid, rates, fields, body, a_tank, consts, full=True):
     """The SUMS of one stage: N_BLOCKS fixed blocks of particles summed in parallel (each in
     particle order), then combined in block order (sums), or by max / min.
 
-    ``full=False`` (RK stages 2-4, whose sums only feed the powers integrated over the step and
-    the finiteness check): the energies, forces, centre of mass, extrema and time-step sums are
-    left at 0 (they cost a log, two square roots and a division per particle)."""
-    nf = pos.shape[0]
+    fluid: records.Particles (the stage state), rates: loop B's records.Rates, fields:
+    records.StageFields, body = g - a_tank, consts: records.SumConstants.  ``full=False`` (RK
+    stages 2-4, whose sums only feed the powers integrated over the step and the finiteness
+    check): the energies, forces, centre of mass, extrema and time-step sums are left at 0
+    (they cost a log, two square roots and a division per particle)."""
+    nf = fluid.pos.shape[0]
     part = np.zeros((N_BLOCKS, I_MASS + 1))
     for blk in nb.prange(N_BLOCKS):
-        _block_sums(blk * nf // N_BLOCKS, (blk + 1) * nf // N_BLOCKS, pos, vel, rho, mass, shift,
-                    acc, wall_acc, drho_dt, mu_t, nu_delta, pow_visc, pow_turb, pow_diff,
-                    pow_shift_c, pow_shift_m, pow_wall, body, g, c0, rho0, mu, two_h, bounds, tol,
-                    full, part[blk])
+        _block_sums(blk * nf // N_BLOCKS, (blk + 1) * nf // N_BLOCKS, fluid, rates, fields, body,
+                    consts, full, part[blk])
     out = np.zeros(I_MASS)
     combine_blocks(part, a_tank, out)
     return out
@@ -84,13 +82,18 @@ def combine_blocks(part, a_tank, out):
 
 
 @nb.njit(cache=True, inline="always")
-def _block_sums(lo, hi, pos, vel, rho, mass, shift, acc, wall_acc, drho_dt, mu_t, nu_delta,
-                pow_visc, pow_turb, pow_diff, pow_shift_c, pow_shift_m, pow_wall,
-                body, g, c0, rho0, mu, two_h, bounds, tol, full, out):
+def _block_sums(lo, hi, fluid, rates, fields, body, consts, full, out):
     """Sums of particles [lo, hi) into out (a row of SUMS slots + the mass).
 
     Local accumulators, stored once at the end: accumulating into out[k] directly chains every
     addition through memory (out may alias the inputs for the compiler) and was 4x slower."""
+    pos, vel, rho, mass = fluid.pos, fluid.vel, fluid.rho, fluid.mass
+    acc, wall_acc, drho_dt = rates.acc, rates.wall_acc, rates.drho_dt
+    pow_visc, pow_turb, pow_diff = rates.pow_visc, rates.pow_turb, rates.pow_diff
+    pow_shift_c, pow_shift_m, pow_wall = rates.pow_shift_c, rates.pow_shift_m, rates.pow_wall
+    shift, mu_t, nu_delta = fields.shift, fields.mu_t, fields.nu_delta
+    g, c0, rho0, mu, two_h = consts.g, consts.c0, consts.rho0, consts.mu, consts.two_h
+    bounds, tol = consts.bounds, consts.outside_tol
     c2 = c0 * c0
     finite = True
     mtot = e_k = e_p = e_c = mom_x = mom_y = mom_z = 0.0

@@ -96,6 +96,15 @@ Rates = namedtuple("Rates", ("drho_dt", "acc", "wall_acc", "pow_visc", "pow_turb
                              "pow_shift_c", "pow_shift_m", "pow_wall"))
 
 
+# The stage sums (diagnostics.stage_sums) read the fluid's stage state, loop B's Rates, the
+# fields below, and these constants: g, c0, rho0, the dynamic viscosity mu (float64), 2h, the
+# tank's (L, W, D) and the distance outside the box beyond which a particle counts as outside.
+Particles = namedtuple("Particles", ("pos", "vel", "rho", "mass"))
+StageFields = namedtuple("StageFields", ("shift", "mu_t", "nu_delta"))
+SumConstants = namedtuple("SumConstants", ("g", "c0", "rho0", "mu", "two_h", "bounds",
+                                           "outside_tol"))
+
+
 def loop_constants(h, dtype=np.float64, wall_len2=0.0, lo=(0.0, 0.0, 0.0), hi=(0.0, 0.0, 0.0)):
     """The ``LoopConstants`` of kernel half-width ``h`` in ``dtype``: wall_len2 = (C_s 2h/kappa)^2
     (0: no near-wall damping), lo and hi the tank's walls in the rows' coordinates."""

@@ -8,12 +8,17 @@ two neighbour lists and the RK4 buffers, and fills in the steps of :meth:`StageB
 ``_mark_vicinity``, ``_shifting``, ``_finish_rows``, ``_loop_b`` and ``_sums``."""
 from __future__ import annotations
 
+from collections import namedtuple
+
 import numpy as np
 
 from solver.sph.kernels import wendland_w
-from solver.sph.records import Closures, ShiftRule, loop_constants
+from solver.physics.constants import G
+from solver.sph.records import Closures, ShiftRule, SumConstants, loop_constants
 
 BACKENDS = ("cpu", "cuda")
+# the records of one kind of stage (StageBackend.stage_records)
+StageRecords = namedtuple("StageRecords", ("closures", "shift_rule", "sums"))
 
 
 class BackendUnavailable(ValueError):
@@ -37,6 +42,7 @@ class StageBackend:
         ftype = disc.ftype
         self.bounds = np.array(disc.bounds)
         self.x_off = 0.5 * self.bounds  # the tank centre: the float32 rows' origin
+        self.sum_bounds = self.bounds
         # the walls in the coordinates of the loops' rows
         lo, hi = ((-self.x_off, self.x_off) if self.single else (np.zeros(3), self.bounds))
         self.kc = loop_constants(self.h, ftype, disc.les_wall_len2, lo, hi)
@@ -47,14 +53,20 @@ class StageBackend:
         self._stage_records = {}
 
     def stage_records(self, stage):
-        """(records.Closures, records.ShiftRule) of a StageModel (the run's or the settling
-        phase's), built once per stage kind."""
+        """The StageRecords of a StageModel (the run's or the settling phase's), built once per
+        stage kind: loop A's records.Closures, the records.ShiftRule and the stage sums'
+        records.SumConstants, which read the tank's (L, W, D) from ``self.sum_bounds`` (the
+        host array, or the cuda backend's device copy)."""
         rec = self._stage_records.get(stage.name)
         if rec is None:
             disc = self.disc
-            rec = (Closures(self.w_dx_c, stage.les_coef, stage.delta_coef, stage.delta_const,
-                            self.nu_delta_cap, stage.shift_coef),
-                   ShiftRule(stage.u_cap, disc.vicinity, disc.lambda_normal, disc.shifting))
+            wall_band = self.two_h  # the wall-dissipation band: particles within 2h of a wall
+            rec = StageRecords(
+                Closures(self.w_dx_c, stage.les_coef, stage.delta_coef, stage.delta_const,
+                         self.nu_delta_cap, stage.shift_coef),
+                ShiftRule(stage.u_cap, disc.vicinity, disc.lambda_normal, disc.shifting),
+                SumConstants(G, self.c0, self.rho0, stage.mu, self.two_h, self.sum_bounds,
+                             wall_band))
             self._stage_records[stage.name] = rec
         return rec
 

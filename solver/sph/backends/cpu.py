@@ -16,7 +16,6 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from solver.physics.constants import G
 from solver.sph import diagnostics as dg
 from solver.sph.backends.base import StageBackend
 from solver.sph.backends.rows import (accumulate_next_row, accumulate_row, axpy_row,
@@ -27,7 +26,7 @@ from solver.sph.neighbors import build_neighbour_slots, compact_neighbour_slots,
 from solver.sph.layout import J_GR, J_MT, J_ND, J_P, J_RHO, J_S, J_U, J_UV, J_VOL, J_X, NJ
 from solver.sph.rates import (loop_a2_shifting, loop_a_gradients, loop_b_rates,
                               mark_surface_vicinity)
-from solver.sph.records import Geometry, PairList, Rates
+from solver.sph.records import Geometry, PairList, Particles, Rates, StageFields
 from solver.sph.walls import copy_ghost_lambda, generate_ghosts
 
 
@@ -137,6 +136,7 @@ class CpuBackend(StageBackend):
             self.out = Rates(self.drho, self.acc, self.wall_acc, *self.powers)
         self.geo = Geometry(self.lam, self.lmat, self.normal, self.shift_raw, self.grad_rho,
                             self.norm_d, self.nu_delta, self.mu_t, self.n_neigh)
+        self.fields = StageFields(self.shift, self.mu_t, self.nu_delta)
 
     def _rebuild(self, pos):
         parent, code = generate_ghosts(pos, self.bounds, self.disc.reach)
@@ -208,8 +208,8 @@ class CpuBackend(StageBackend):
 
     def _loop_a(self, stage):
         self._jflat = loop_rows(self.jd_loops)  # float32 rows as 64-bit words: two columns each
-        loop_a_gradients(self.nf, self.pairs, self._jflat, self.kc, self.stage_records(stage)[0],
-                         self.geo)
+        loop_a_gradients(self.nf, self.pairs, self._jflat, self.kc,
+                         self.stage_records(stage).closures, self.geo)
 
     def _ghost_lambda(self):
         copy_ghost_lambda(self.nf, self.parent, self.lam)
@@ -220,7 +220,7 @@ class CpuBackend(StageBackend):
 
     def _shifting(self, stage):
         loop_a2_shifting(self.nf, self.pairs, self._jflat, self.kc, self.geo,
-                         self.stage_records(stage)[1], self.near_surface, self.shift)
+                         self.stage_records(stage).shift_rule, self.near_surface, self.shift)
 
     def _finish_rows(self, body):
         _finish_rows(self.nf, self.parent, self.code, body, self.c0, False, self.rho_all,
@@ -235,12 +235,8 @@ class CpuBackend(StageBackend):
         if rotation is not None:  # a rotating tank: the per-particle frame terms (frame.py)
             part = np.zeros((dg.N_BLOCKS, N_FRAME))
             frame_rotation_terms(self.nf, pos, vel, mass, *rotation, self.acc, part)
-        pv, pt, pd, psc, psm, pw = self.powers
-        wall_band = self.two_h  # the wall-dissipation band: particles within 2h of a wall
-        sums = dg.stage_sums(pos, vel, rho, mass, self.shift, self.acc, self.wall_acc, self.drho,
-                             self.mu_t, self.nu_delta, pv, pt, pd, psc, psm, pw, body, a_tank, G,
-                             self.c0, self.rho0, stage.mu, self.two_h, self.bounds, wall_band,
-                             full)
+        sums = dg.stage_sums(Particles(pos, vel, rho, mass), self.out, self.fields, body, a_tank,
+                             self.stage_records(stage).sums, full)
         if rotation is not None:  # the frame's power into P_NF, its force out of Fg
             add_frame_sums(part, sums)
         return sums

@@ -26,13 +26,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from solver.physics.constants import G
 from solver.sph import diagnostics as dg
 from solver.sph.backends.base import BackendUnavailable, StageBackend
 from solver.sph.backends.cuda_kernels import SUM_CHUNKS, _grid, _kernels, cuda_status
 from solver.sph.frame import N_FRAME, frame_vector
 from solver.sph.neighbors import CELL_SPLIT, list_cell_grid
-from solver.sph.records import Geometry, PairList, Rates
+from solver.sph.records import Geometry, PairList, Particles, Rates, StageFields
 from solver.sph.layout import J_GR, J_MT, J_ND, J_P, J_RHO, J_S, J_U, J_UV, J_VOL, J_X, NJ
 
 
@@ -50,6 +49,7 @@ class CudaBackend(StageBackend):
         self.cuda = self.K["cuda"]
         cu = self.cuda
         self.d_bounds, self.d_x_off = cu.to_device(self.bounds), cu.to_device(self.x_off)
+        self.sum_bounds = self.d_bounds  # the stage sums read the tank's size on the device
         self.d_ref = None  # the list reference positions (device; ref_pos / inner_ref: host copies)
         self.d_inner = None
         self.nf = -1
@@ -279,7 +279,7 @@ class CudaBackend(StageBackend):
         self._jflat = self.jd_loops.reshape(self.nt * NJ)
         pairs, geo, _ = self._records()
         self.K["k_loop_a"][_grid(nf)](nf, pairs, self._jflat, self.kc,
-                                      self.stage_records(stage)[0], geo)
+                                      self.stage_records(stage).closures, geo)
 
     def _ghost_lambda(self):
         if self.ng:
@@ -294,9 +294,9 @@ class CudaBackend(StageBackend):
 
     def _shifting(self, stage):
         pairs, geo, _ = self._records()
-        self.K["k_shifting"][_grid(self.nf)](self.nf, pairs, self._jflat, self.kc, geo,
-                                             self.stage_records(stage)[1], self.near_surface,
-                                             self.shift)
+        rule = self.stage_records(stage).shift_rule
+        self.K["k_shifting"][_grid(self.nf)](self.nf, pairs, self._jflat, self.kc, geo, rule,
+                                             self.near_surface, self.shift)
 
     def _finish_rows(self, body):
         self.K["k_finish"][_grid(self.nt)](
@@ -315,12 +315,11 @@ class CudaBackend(StageBackend):
             self.K["k_frame"][_grid(self.nchunks)](self.nchunks, self.nf, pos, vel, mass,
                                                    fr[3:6], fr[6:9], fr[9:12], self.acc,
                                                    self.part_frame)
-        pv, pt, pd, psc, psm, pw = self.powers
-        wall_band = self.two_h  # the wall-dissipation band: particles within 2h of a wall
+        _, _, out = self._records()
         self.K["k_block_sums"][_grid(self.nchunks)](
-            self.nchunks, self.nf, pos, vel, rho, mass, self.shift, self.acc, self.wall_acc,
-            self.drho, self.mu_t, self.nu_delta, pv, pt, pd, psc, psm, pw, body, G, self.c0,
-            self.rho0, stage.mu, self.two_h, self.d_bounds, wall_band, full, self.part)
+            self.nchunks, self.nf, Particles(pos, vel, rho, mass), out,
+            StageFields(self.shift, self.mu_t, self.nu_delta), body,
+            self.stage_records(stage).sums, full, self.part)
         self.K["k_combine"][1, 1](self.part, self.cuda.to_device(
             np.ascontiguousarray(a_tank, np.float64)), self.sums)
         if rotation is not None:  # the frame's power into P_NF, its force out of Fg

@@ -134,14 +134,11 @@ def _stage_kernels():
             add_frame_sums(part, sums)
 
     @cuda.jit(cache=True)
-    def k_block_sums(nchunks, nf, pos, vel, rho, mass, shift, acc, wall_acc, drho_dt, mu_t,
-                     nu_delta, pv, pt, pd, psc, psm, pw, body, g, c0, rho0, mu, two_h, bounds,
-                     tol, full, part):
+    def k_block_sums(nchunks, nf, fluid, rates, fields, body, consts, full, part):
         c = cuda.grid(1)
         if c < nchunks:
-            dg._block_sums(c * nf // nchunks, (c + 1) * nf // nchunks, pos, vel, rho, mass, shift,
-                           acc, wall_acc, drho_dt, mu_t, nu_delta, pv, pt, pd, psc, psm, pw, body,
-                           g, c0, rho0, mu, two_h, bounds, tol, full, part[c])
+            dg._block_sums(c * nf // nchunks, (c + 1) * nf // nchunks, fluid, rates, fields, body,
+                           consts, full, part[c])
 
     @cuda.jit(cache=True)
     def k_combine(part, a_tank, out):
