@@ -8,7 +8,7 @@ and their linear trend (%/T).
     python benchmarks/window_length.py RUN.h5 [RUN.h5 ...] [--end 85] [--window 20]
                                        [--lengths 5 8 10 12 15 20] [--json FILE]
 
-The question of issue "the window only as long as it must be": a run could stop once the
+Whether a window could be shorter: a run could stop once the
 interval is small, if the blocks were independent and the flow stationary; the lag-1
 autocorrelation and the deviation of the short windows from the full one say whether they are.
 """
