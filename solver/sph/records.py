@@ -113,8 +113,3 @@ def loop_constants(h, dtype=np.float64, wall_len2=0.0, lo=(0.0, 0.0, 0.0), hi=(0
     values = (inv_h, aw, af, 2.0 * h, 1e-12 * h * h, 0.0, 0.5, 1.0, 2.0, tiny, K_VISC, SHIFT_R,
               wall_len2, *lo, *hi)
     return LoopConstants(*(np.dtype(dtype).type(v) for v in values))
-
-
-def pair_list(start, gstart, end, idx):
-    """The ``PairList`` of an inner list (int64 arrays)."""
-    return PairList(start, gstart, end, idx)
