@@ -26,11 +26,14 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 import swirl_profile  # noqa: E402
 from solver.sph import neighbors as nbm  # noqa: E402
+from solver.sph.records import Candidates  # noqa: E402
 
 
 @numba.njit(parallel=True)
-def _candidates(pos, ps, order, nf, cc, ncell, cell_start, lo, inv_cell, split, cut2):
+def _candidates(cand):
     """Candidates scanned per fluid particle (the same column and cell cuts as scan_row)."""
+    pos, nf, cc, ncell = cand.pos, cand.nf, cand.cc, cand.ncell
+    lo, inv_cell, split, cut2 = cand.lo, cand.inv_cell, cand.split, cand.cut2
     out = np.zeros(nf, np.int64)
     for i in numba.prange(nf):
         xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
@@ -40,8 +43,7 @@ def _candidates(pos, ps, order, nf, cc, ncell, cell_start, lo, inv_cell, split, 
             if gx * gx >= cut2:
                 continue
             for ay in range(max(cc[i, 1] - split, 0), min(cc[i, 1] + split + 1, ncell[1])):
-                s0, s1 = nbm.column_span(xi, yi, zi, ax, ay, gx * gx, lo, inv_cell, ncell,
-                                         cell_start, cut2)
+                s0, s1 = nbm.column_span(xi, yi, zi, ax, ay, gx * gx, cand)
                 n += s1 - s0
         out[i] = n
     return out
@@ -81,7 +83,8 @@ def main(argv=None):
         cc = nbm._cell_coords(rows, glo, inv, ncell)
         cs, order = nbm._counting_sort(cc, ncell)
         ps = nbm._sorted_positions(rows, order)
-        cand = _candidates(rows, ps, order, nf, cc, ncell, cs, glo, inv, sp, reach * reach)
+        cand = _candidates(Candidates(rows, ps, order, nf, cc, ncell, cs, glo, inv, sp,
+                                       reach * reach))
         pairs = int((fend - start[:-1]).sum() + (gend - gstart).sum())
         res[sp] = {"cells": [int(c) for c in ncell], "candidates_per_particle":
                    float(cand.mean()), "verlet_pairs": pairs}
@@ -98,11 +101,10 @@ def main(argv=None):
     for _ in range(args.calls):
         for sp in args.splits:
             t0 = time.perf_counter()
-            st, fe, gs, ge, ix = nbm.build_neighbour_slots(rows, nf, reach, lo, hi, caps[sp],
-                                                           split=sp)
-            cidx = np.empty_like(ix)  # as the cpu backend: the inner list in the same slots
+            slots = nbm.build_neighbour_slots(rows, nf, reach, lo, hi, caps[sp], split=sp)
+            cidx = np.empty_like(slots.idx)  # as the cpu backend: the inner list in the same slots
             t1 = time.perf_counter()
-            nbm.compact_neighbour_slots(nf, st, fe, gs, ge, ix, rows, cut * cut, cidx, cg, ce)
+            nbm.compact_neighbour_slots(nf, slots, rows, cut * cut, cidx, cg, ce)
             t2 = time.perf_counter()
             t[sp]["build"].append(t1 - t0)
             t[sp]["inner"].append(t2 - t1)

@@ -5,6 +5,7 @@ import pytest
 from solver.sph.neighbors import (brute_force_neighbours, build_neighbour_list_split,
                                   build_neighbour_slots, compact_neighbour_list,
                                   compact_neighbour_slots, slot_capacity, SLOT_STATS)
+from solver.sph.records import Slots
 
 
 def test_neighbour_list_equals_brute_force():
@@ -92,7 +93,7 @@ def test_the_slot_list_holds_the_csr_list_in_the_same_order(margin):
     moved = pos + rng.uniform(-0.002, 0.002, size=pos.shape)
     out = [np.empty_like(idx), np.empty(nf, np.int64), np.empty(nf, np.int64)]
     ref = [np.empty_like(cidx_csr), np.empty(nf, np.int64), np.empty(nf, np.int64)]
-    compact_neighbour_slots(nf, start, fend, gstart, gend, idx, moved, inner * inner, *out)
+    compact_neighbour_slots(nf, Slots(start, fend, gstart, gend, idx), moved, inner * inner, *out)
     compact_neighbour_list(nf, cs, cg, cidx_csr, moved, inner * inner, *ref)
     for i in range(nf):
         assert np.array_equal(out[0][start[i]:out[2][i]], ref[0][cs[i]:ref[2][i]]), i
@@ -157,7 +158,8 @@ def test_the_inner_list_refresh_keeps_exactly_the_pairs_within_its_cut():
         pos, nf, cut, lo, hi, slot_capacity(*_exact(pos, nf, cut, lo, hi)))
     cidx = np.full_like(idx, -7)
     cg, ce = np.empty(nf, np.int64), np.empty(nf, np.int64)
-    compact_neighbour_slots(nf, start, fend, gstart, gend, idx, pos, inner * inner, cidx, cg, ce)
+    compact_neighbour_slots(nf, Slots(start, fend, gstart, gend, idx), pos, inner * inner, cidx, cg,
+                            ce)
     for i in range(nf):
         for k0, k1, c0, c1 in ((start[i], fend[i], start[i], cg[i]), (gstart[i], gend[i], cg[i],
                                                                      ce[i])):

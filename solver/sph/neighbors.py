@@ -15,6 +15,8 @@ import math
 import numba as nb
 import numpy as np
 
+from solver.sph.records import Candidates, Slots
+
 
 @nb.njit(cache=True, inline="always")
 def cell_row(p, pos, lo, inv_cell, ncell, cc):
@@ -92,28 +94,23 @@ def list_cell_grid(cutoff, lo, hi, split=CELL_SPLIT):
 
 
 @nb.njit(cache=True, inline="always")
-def count_or_fill_row(i, pos, ps, order, nf, cc, ncell, cell_start, lo, inv_cell, split, cut2,
-                      start, n_fluid, idx, fill_pass):
+def count_or_fill_row(i, cand, start, n_fluid, idx, fill_pass):
     """Neighbours of fluid particle i.  Count pass: returns (all, fluid) neighbour counts; fill
     pass: writes them to idx[start[i]:], the fluid ones (j < nf) first, the ghosts after them
     from start[i] + n_fluid[i] on (returns the numbers found, fluid and ghost).  The cell grid
-    (lo, ncell, inv_cell) has cells of edge >= cutoff / split (list_cell_grid)."""
+    of ``cand`` (records.Candidates) has cells of edge >= cutoff / split (list_cell_grid)."""
     if fill_pass:
         f0, g0 = start[i], start[i] + n_fluid[i]
-        return fill_slots_row(i, pos, ps, order, nf, cc, ncell, cell_start, lo, inv_cell, split,
-                              cut2, f0, g0, g0, start[i + 1], idx)
-    return scan_row(i, pos, ps, order, nf, cc, ncell, cell_start, lo, inv_cell, split, cut2, 0, 0,
-                    0, 0, idx, False)
+        return fill_slots_row(i, cand, f0, g0, g0, start[i + 1], idx)
+    return scan_row(i, cand, 0, 0, 0, 0, idx, False)
 
 
 @nb.njit(cache=True, inline="always")
-def fill_slots_row(i, pos, ps, order, nf, cc, ncell, cell_start, lo, inv_cell, split, cut2, f0,
-                   f_end, g0, g_end, idx):
+def fill_slots_row(i, cand, f0, f_end, g0, g_end, idx):
     """Fill pass of particle i into its slots: the fluid neighbours from idx[f0] on, the ghosts
     from idx[g0] on, each written only below f_end / g_end (a slot may be too small: the caller
     checks); returns the numbers (fluid, ghost) found."""
-    return scan_row(i, pos, ps, order, nf, cc, ncell, cell_start, lo, inv_cell, split, cut2, f0,
-                    f_end, g0, g_end, idx, True)
+    return scan_row(i, cand, f0, f_end, g0, g_end, idx, True)
 
 
 @nb.njit(cache=True, inline="always")
@@ -137,13 +134,14 @@ def _cell_of(z, lo, inv, n):
 
 
 @nb.njit(cache=True, inline="always")
-def column_span(xi, yi, zi, ax, ay, gx2, lo, inv_cell, ncell, cell_start, cut2):
+def column_span(xi, yi, zi, ax, ay, gx2, cand):
     """[s0, s1): the cell-sorted rows of column (ax, ay) that the sphere of radius sqrt(cut2)
     around (xi, yi, zi) can reach, gx2 being the squared x-gap of column ax (_axis_gap): the
     column's cells from z - h_z to z + h_z, h_z = sqrt(cut2 - gap_xy^2) (the sphere's half-height
     over the column's nearest point, plus a round-off margin); empty (s0 = s1) when the column's
     slab lies beyond the sphere.  Along z the cells of a column are adjacent in the sorted order,
     so the span is one contiguous range."""
+    lo, inv_cell, ncell, cut2 = cand.lo, cand.inv_cell, cand.ncell, cand.cut2
     gy = _axis_gap(yi, ay, lo[1], 1.0 / inv_cell[1], ncell[1])
     g2 = gx2 + gy * gy
     if g2 >= cut2:
@@ -152,12 +150,11 @@ def column_span(xi, yi, zi, ax, ay, gx2, lo, inv_cell, ncell, cell_start, cut2):
     z0 = _cell_of(zi - hz, lo[2], inv_cell[2], ncell[2])
     z1 = _cell_of(zi + hz, lo[2], inv_cell[2], ncell[2])
     col = (ax * ncell[1] + ay) * ncell[2]
-    return cell_start[col + z0], cell_start[col + z1 + 1]
+    return cand.cell_start[col + z0], cand.cell_start[col + z1 + 1]
 
 
 @nb.njit(cache=True, inline="always")
-def scan_row(i, pos, ps, order, nf, cc, ncell, cell_start, lo, inv_cell, split, cut2, f0, f_end,
-             g0, g_end, idx, fill_pass):
+def scan_row(i, cand, f0, f_end, g0, g_end, idx, fill_pass):
     """The candidate scan of count_or_fill_row and fill_slots_row.
 
     The candidates of i are the columns of cells within ``split`` cells of its own in x and y,
@@ -167,6 +164,8 @@ def scan_row(i, pos, ps, order, nf, cc, ncell, cell_start, lo, inv_cell, split, 
     order of those found is that of the full scan.  (A branch-free fill, writing every
     candidate, measured 3x slower than this.)
     """
+    pos, ps, order, nf, cc, ncell = cand.pos, cand.ps, cand.order, cand.nf, cand.cc, cand.ncell
+    lo, inv_cell, split, cut2 = cand.lo, cand.inv_cell, cand.split, cand.cut2
     xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
     kf, kg = f0, g0
     cnt = cf = 0
@@ -175,8 +174,7 @@ def scan_row(i, pos, ps, order, nf, cc, ncell, cell_start, lo, inv_cell, split, 
         if gx * gx >= cut2:
             continue
         for ay in range(max(cc[i, 1] - split, 0), min(cc[i, 1] + split + 1, ncell[1])):
-            s0, s1 = column_span(xi, yi, zi, ax, ay, gx * gx, lo, inv_cell, ncell, cell_start,
-                                 cut2)
+            s0, s1 = column_span(xi, yi, zi, ax, ay, gx * gx, cand)
             for s in range(s0, s1):
                 dx = xi - ps[s, 0]
                 dy = yi - ps[s, 1]
@@ -202,14 +200,13 @@ def scan_row(i, pos, ps, order, nf, cc, ncell, cell_start, lo, inv_cell, split, 
 
 
 @nb.njit(cache=True, parallel=True)
-def _count_or_fill(pos, ps, order, nf, cc, ncell, cell_start, lo, inv_cell, split, cut2, start,
-                   n_fluid, idx, fill_pass):
+def _count_or_fill(cand, start, n_fluid, idx, fill_pass):
     """count_or_fill_row for every fluid particle; the counts of the count pass."""
+    nf = cand.nf
     counts = np.zeros(nf, dtype=np.int64)
     fluid = np.zeros(nf, dtype=np.int64)
     for i in nb.prange(nf):
-        c, f = count_or_fill_row(i, pos, ps, order, nf, cc, ncell, cell_start, lo, inv_cell,
-                                 split, cut2, start, n_fluid, idx, fill_pass)
+        c, f = count_or_fill_row(i, cand, start, n_fluid, idx, fill_pass)
         if not fill_pass:
             counts[i] = c
             fluid[i] = f
@@ -224,12 +221,13 @@ FILL_BUFFER = 4096
 
 
 @nb.njit(cache=True, inline="always")
-def buffered_scan_row(i, pos, ps, order, nf, cc, ncell, cell_start, lo, inv_cell, split, cut2,
-                      buf):
+def buffered_scan_row(i, cand, buf):
     """Particle i's neighbours (fluid and ghosts, in scan_row's order) into buf[:n]; returns n,
     or -1 when its candidates outnumber the buffer.  Every candidate is written and the count
     advanced by the test (no branch on it: the test's outcome is a coin toss for the branch
     predictor, and most candidates fail it)."""
+    pos, ps, order, cc, ncell = cand.pos, cand.ps, cand.order, cand.cc, cand.ncell
+    lo, inv_cell, split, cut2 = cand.lo, cand.inv_cell, cand.split, cand.cut2
     xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
     n = 0
     cap = buf.shape[0]
@@ -238,8 +236,7 @@ def buffered_scan_row(i, pos, ps, order, nf, cc, ncell, cell_start, lo, inv_cell
         if gx * gx >= cut2:
             continue
         for ay in range(max(cc[i, 1] - split, 0), min(cc[i, 1] + split + 1, ncell[1])):
-            s0, s1 = column_span(xi, yi, zi, ax, ay, gx * gx, lo, inv_cell, ncell, cell_start,
-                                 cut2)
+            s0, s1 = column_span(xi, yi, zi, ax, ay, gx * gx, cand)
             if n + (s1 - s0) > cap:
                 return -1
             for s in range(s0, s1):
@@ -253,22 +250,19 @@ def buffered_scan_row(i, pos, ps, order, nf, cc, ncell, cell_start, lo, inv_cell
 
 
 @nb.njit(cache=True, parallel=True)
-def _fill_slots(pos, ps, order, nf, cc, ncell, cell_start, lo, inv_cell, split, cut2, start,
-                gstart, idx, n_fluid, n_ghost, buf_size):
+def _fill_slots(cand, start, gstart, idx, n_fluid, n_ghost, buf_size):
     """fill_slots_row for every fluid particle: its fluid neighbours into [start[i], gstart[i]),
     its ghosts into [gstart[i], start[i + 1]); the numbers found into n_fluid, n_ghost.  Through a
     buffer per block of FILL_BLOCK particles (buffered_scan_row), the neighbours then dealt into
     the fluid and ghost slots in order: the same list as fill_slots_row's."""
+    nf = cand.nf
     nblocks = (nf + FILL_BLOCK - 1) // FILL_BLOCK
     for b in nb.prange(nblocks):
         buf = np.empty(buf_size, np.int32)
         for i in range(b * FILL_BLOCK, min(nf, (b + 1) * FILL_BLOCK)):
-            n = buffered_scan_row(i, pos, ps, order, nf, cc, ncell, cell_start, lo, inv_cell,
-                                  split, cut2, buf)
+            n = buffered_scan_row(i, cand, buf)
             if n < 0:
-                f, g = fill_slots_row(i, pos, ps, order, nf, cc, ncell, cell_start, lo, inv_cell,
-                                      split, cut2, start[i], gstart[i], gstart[i], start[i + 1],
-                                      idx)
+                f, g = fill_slots_row(i, cand, start[i], gstart[i], gstart[i], start[i + 1], idx)
             else:
                 kf, kg = start[i], gstart[i]
                 f_end, g_end = gstart[i], start[i + 1]
@@ -324,18 +318,18 @@ def build_neighbour_slots(pos, nf, cutoff, lo, hi, capacity=None, split=CELL_SPL
     it, or when a slot proves too small, the list is filled again into slots of the exact counts
     (then the layout is the CSR one: fend = gstart, gend = start[1:]).  ``split``: cells per
     cut-off (CELL_SPLIT); ``fill_buffer``: the candidates a particle may have for the buffered
-    fill (more: the branching fill).  Returns (start, fend, gstart, gend, idx).
+    fill (more: the branching fill).  Returns records.Slots (start, fend, gstart, gend, idx).
     """
     lo, ncell, inv_cell = list_cell_grid(cutoff, lo, hi, split)
     cc = _cell_coords(pos, lo, inv_cell, ncell)
     cell_start, order = _counting_sort(cc, ncell)
     ps = _sorted_positions(pos, order)
-    cut2 = cutoff * cutoff
+    cand = Candidates(pos, ps, order, nf, cc, ncell, cell_start, lo, inv_cell, split,
+                      cutoff * cutoff)
     if capacity is None:
         dummy_idx = np.empty(0, dtype=np.int32)
         dummy_start = np.zeros(nf + 1, dtype=np.int64)
-        counts, fluid = _count_or_fill(pos, ps, order, nf, cc, ncell, cell_start, lo, inv_cell,
-                                       split, cut2, dummy_start, dummy_start, dummy_idx, False)
+        counts, fluid = _count_or_fill(cand, dummy_start, dummy_start, dummy_idx, False)
         capacity = (fluid, counts - fluid)
     else:
         SLOT_STATS["builds"] += 1
@@ -347,10 +341,9 @@ def build_neighbour_slots(pos, nf, cutoff, lo, hi, capacity=None, split=CELL_SPL
         np.cumsum(cap_f + cap_g, out=start[1:])
         gstart = start[:-1] + cap_f
         idx = np.empty(start[-1], dtype=np.int32)
-        _fill_slots(pos, ps, order, nf, cc, ncell, cell_start, lo, inv_cell, split, cut2, start,
-                    gstart, idx, n_fluid, n_ghost, fill_buffer)
+        _fill_slots(cand, start, gstart, idx, n_fluid, n_ghost, fill_buffer)
         if np.all(n_fluid <= cap_f) and np.all(n_ghost <= cap_g):
-            return start, start[:-1] + n_fluid, gstart, gstart + n_ghost, idx
+            return Slots(start, start[:-1] + n_fluid, gstart, gstart + n_ghost, idx)
         capacity = (n_fluid.copy(), n_ghost.copy())  # a slot was too small: exact sizes
         SLOT_STATS["refills"] += 1
 
@@ -376,19 +369,20 @@ def brute_force_neighbours(pos, nf, cutoff):
 
 @nb.njit(cache=True, inline="always")
 def compact_row(i, start, gstart, idx, pos, cut2, cidx, cgstart, cend):
-    """The inner-list slots of particle i (compact_neighbour_list's body)."""
-    compact_slots_row(i, start[i], gstart[i], gstart[i], start[i + 1], idx, pos, cut2, cidx,
-                      cgstart, cend)
+    """The inner-list slots of particle i from the CSR list (compact_neighbour_list's body)."""
+    c = _keep_within(i, start[i], gstart[i], start[i], idx, pos, cut2, cidx)
+    cgstart[i] = c
+    cend[i] = _keep_within(i, gstart[i], start[i + 1], c, idx, pos, cut2, cidx)
 
 
 @nb.njit(cache=True, inline="always")
-def compact_slots_row(i, f0, f1, g0, g1, idx, pos, cut2, cidx, cgstart, cend):
-    """The inner list of particle i from its Verlet neighbours idx[f0:f1] (fluid) and
-    idx[g0:g1] (ghosts): those closer than sqrt(cut2), in order, into cidx from f0 on, the
-    fluid ones in cidx[f0:cgstart[i]], the ghosts in cidx[cgstart[i]:cend[i]]."""
-    c = _keep_within(i, f0, f1, f0, idx, pos, cut2, cidx)
+def compact_slots_row(i, slots, pos, cut2, cidx, cgstart, cend):
+    """The inner list of particle i from its Verlet neighbours in ``slots`` (records.Slots): those
+    closer than sqrt(cut2), in order, into cidx from slots.start[i] on, the fluid ones in
+    cidx[start[i]:cgstart[i]], the ghosts in cidx[cgstart[i]:cend[i]]."""
+    c = _keep_within(i, slots.start[i], slots.fend[i], slots.start[i], slots.idx, pos, cut2, cidx)
     cgstart[i] = c
-    cend[i] = _keep_within(i, g0, g1, c, idx, pos, cut2, cidx)
+    cend[i] = _keep_within(i, slots.gstart[i], slots.gend[i], c, slots.idx, pos, cut2, cidx)
 
 
 @nb.njit(cache=True, inline="always")
@@ -419,8 +413,7 @@ def compact_neighbour_list(nf, start, gstart, idx, pos, cut2, cidx, cgstart, cen
 
 
 @nb.njit(cache=True, parallel=True)
-def compact_neighbour_slots(nf, start, fend, gstart, gend, idx, pos, cut2, cidx, cgstart, cend):
-    """compact_neighbour_list for the slot list of build_neighbour_slots."""
+def compact_neighbour_slots(nf, slots, pos, cut2, cidx, cgstart, cend):
+    """compact_neighbour_list for the slot list of build_neighbour_slots (records.Slots)."""
     for i in nb.prange(nf):
-        compact_slots_row(i, start[i], fend[i], gstart[i], gend[i], idx, pos, cut2, cidx, cgstart,
-                          cend)
+        compact_slots_row(i, slots, pos, cut2, cidx, cgstart, cend)

@@ -73,6 +73,17 @@ LoopConstants = namedtuple("LoopConstants", (
 # idx[start[i]:end[i]], fluid first, ghosts from gstart[i] on.
 PairList = namedtuple("PairList", ("start", "gstart", "end", "idx"))
 
+# The neighbour-list builds (neighbors.py): the candidates of a build, i.e. the rows' positions
+# (fluid first), the same positions in cell order (ps[s] = pos[order[s]]), the number nf of fluid
+# rows, each row's cell coordinates cc, the grid (ncell cells from lo, inv_cell = 1/edge), the
+# start of each cell in the sorted order, the cells per cut-off ``split`` and the squared cut-off.
+Candidates = namedtuple("Candidates", ("pos", "ps", "order", "nf", "cc", "ncell", "cell_start",
+                                       "lo", "inv_cell", "split", "cut2"))
+
+# The Verlet list in slots (neighbors.build_neighbour_slots): the fluid neighbours of fluid i in
+# idx[start[i]:fend[i]], its ghosts in idx[gstart[i]:gend[i]].
+Slots = namedtuple("Slots", ("start", "fend", "gstart", "gend", "idx"))
+
 # Loop A's coefficients of the stage (StageModel and Discretisation): w_dx = W(dx) in the loops'
 # precision; les_coef = rho0 (C_s 2h)^2; delta_coef = (C_delta l)^2; delta_const > 0 selects the
 # constant delta-SPH coefficient delta h c0; nu_delta_cap caps the dynamic one; shift_coef =

@@ -126,8 +126,10 @@ def _cholesky_solve(A, B, min_pivot):
 
 
 @nb.njit(cache=True, parallel=True)
-def _mls(points, src, vol, fields, lo, cell, dims, start, order, h, min_pivot):
-    """First-order MLS values of ``fields`` (n_src, k) at ``points``; returns (values, used_mls)."""
+def _mls(points, src, vol, fields, grid, h, min_pivot):
+    """First-order MLS values of ``fields`` (n_src, k) at ``points``; returns (values, used_mls).
+    ``grid``: the cell grid of ``src`` (_grid: lo, cell, dims, start, order)."""
+    lo, cell, dims, start, order = grid
     n, k = points.shape[0], fields.shape[1]
     out = np.zeros((n, k))
     used = np.zeros(n, np.bool_)
@@ -285,9 +287,8 @@ def interpolate(points, pos, vol, fields, h, box):
     """First-order MLS values of ``fields`` (n_coarse, k) of the coarse particles at ``points``;
     returns (values (n, k), share of the points where the MLS fit was used)."""
     pos = np.ascontiguousarray(pos, dtype=np.float64)
-    lo, cell, dims, start, order = _grid(pos, h, box)
     vals, used = _mls(np.ascontiguousarray(points, dtype=np.float64), pos,
                       np.asarray(vol, dtype=np.float64),
-                      np.ascontiguousarray(fields, dtype=np.float64), lo, cell, dims, start, order,
-                      h, MLS_MIN_PIVOT)
+                      np.ascontiguousarray(fields, dtype=np.float64), _grid(pos, h, box), h,
+                      MLS_MIN_PIVOT)
     return vals, float(used.mean()) if len(used) else 1.0

@@ -171,8 +171,8 @@ class CpuBackend(StageBackend):
 
     def _compact_list(self, pos):
         cut = self.disc.inner_cut
-        compact_neighbour_slots(self.nf, self.start, self.fend, self.gstart, self.gend, self.idx,
-                                self.pos_all, cut * cut, self.cidx, self.cgstart, self.cend)
+        compact_neighbour_slots(self.nf, self.slots, self.pos_all, cut * cut, self.cidx,
+                                self.cgstart, self.cend)
         self.inner_ref = pos.copy()
         self.n_inner_rebuilds += 1
 
@@ -183,8 +183,8 @@ class CpuBackend(StageBackend):
         # one pass into slots sized from the previous build (neighbors.build_neighbour_slots);
         # a backend's first build counts first
         capacity = self._capacity if getattr(self, "_capacity_nf", None) == self.nf else None
-        self.start, self.fend, self.gstart, self.gend, self.idx = build_neighbour_slots(
-            self.pos_all, self.nf, reach, lo, hi, capacity)
+        self.slots = build_neighbour_slots(self.pos_all, self.nf, reach, lo, hi, capacity)
+        self.start, self.fend, self.gstart, self.gend, self.idx = self.slots
         self._capacity = slot_capacity(self.fend, self.start, self.gend, self.gstart)
         self._capacity_nf = self.nf
         self.cidx = np.empty_like(self.idx)

@@ -31,7 +31,7 @@ from solver.sph.backends.base import BackendUnavailable, StageBackend
 from solver.sph.backends.cuda_kernels import SUM_CHUNKS, _grid, _kernels, cuda_status
 from solver.sph.frame import N_FRAME, frame_vector
 from solver.sph.neighbors import CELL_SPLIT, list_cell_grid
-from solver.sph.records import Geometry, PairList, Particles, Rates, StageFields
+from solver.sph.records import Candidates, Geometry, PairList, Particles, Rates, StageFields
 from solver.sph.layout import J_GR, J_MT, J_ND, J_P, J_RHO, J_S, J_U, J_UV, J_VOL, J_X, NJ
 
 
@@ -176,17 +176,16 @@ class CudaBackend(StageBackend):
         dummy = cu.device_array(1, np.int32)
         dstart = cu.to_device(np.zeros(nf + 1, np.int64))
         cut2 = reach * reach
-        K["k_neigh"][_grid(nf)](nf, self.pos_all, ps, order, cc, d_ncell, d_cell_start, d_lo,
-                                d_inv, CELL_SPLIT, cut2, dstart, dstart, dummy, False, counts,
-                                fluid)
+        cand = Candidates(self.pos_all, ps, order, nf, cc, d_ncell, d_cell_start, d_lo, d_inv,
+                          CELL_SPLIT, cut2)
+        K["k_neigh"][_grid(nf)](nf, cand, dstart, dstart, dummy, False, counts, fluid)
         start = self._prefix(counts)
         fl = fluid.copy_to_host()
         self.start = cu.to_device(start)
         self.gstart = cu.to_device(start[:-1] + fl)
         self.idx = cu.device_array(max(1, int(start[-1])), np.int32)
-        K["k_neigh"][_grid(nf)](nf, self.pos_all, ps, order, cc, d_ncell, d_cell_start, d_lo,
-                                d_inv, CELL_SPLIT, cut2, self.start, cu.to_device(fl), self.idx,
-                                True, counts, fluid)
+        K["k_neigh"][_grid(nf)](nf, cand, self.start, cu.to_device(fl), self.idx, True, counts,
+                                fluid)
         self.cidx = cu.device_array(self.idx.shape[0], np.int32)
         self.cgstart = cu.device_array(nf, np.int64)
         self.cend = cu.device_array(nf, np.int64)

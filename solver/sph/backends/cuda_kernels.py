@@ -241,12 +241,10 @@ def _list_kernels():
             ps[s, 2] = pos[p, 2]
 
     @cuda.jit(cache=True)
-    def k_neigh(nf, pos, ps, order, cc, ncell, cell_start, lo, inv_cell, split, cut2, start,
-                n_fluid, idx, fill_pass, counts, fluid):
+    def k_neigh(nf, cand, start, n_fluid, idx, fill_pass, counts, fluid):
         i = cuda.grid(1)
         if i < nf:
-            c, f = count_or_fill_row(i, pos, ps, order, nf, cc, ncell, cell_start, lo, inv_cell,
-                                     split, cut2, start, n_fluid, idx, fill_pass)
+            c, f = count_or_fill_row(i, cand, start, n_fluid, idx, fill_pass)
             if not fill_pass:
                 counts[i] = c
                 fluid[i] = f
