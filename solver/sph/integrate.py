@@ -18,6 +18,7 @@ from solver.physics.motion import motion_of
 from solver.sph import diagnostics as dg
 from solver.sph.diagnostics import S
 from solver.sph.discretisation import Discretisation
+from solver.sph.records import Particles
 
 
 # ----------------------------------------------------------------------------------------------
@@ -111,7 +112,7 @@ class Solver:
         sums (with ``full=False`` only the powers and the finiteness flag)."""
         stage = self.disc.stage(self.settling)
         body, a_eff, rot = self.frame_terms(t, stage.forcing)
-        return self.backend.rates(t, pos, vel, rho, mass, body, a_eff, stage, full,
+        return self.backend.rates(Particles(pos, vel, rho, mass), body, a_eff, stage, full,
                                   rotation=rot)
 
     # -- time step ---------------------------------------------------------------------------

@@ -28,6 +28,7 @@ sys.path.insert(0, os.path.dirname(HERE))
 sys.path.insert(0, os.path.dirname(os.path.dirname(HERE)))
 
 from conftest import make_raw  # noqa: E402
+from solver.sph.records import Particles  # noqa: E402
 
 
 def tiny_raw(precision="float32"):
@@ -131,7 +132,7 @@ def lists():
     out = {}
     for name in ("cpu", "cuda"):
         b = make_backend(name, disc)
-        b.rates(0.0, pos, vel, rho, mass, body, np.zeros(3), disc.run, True)
+        b.rates(Particles(pos, vel, rho, mass), body, np.zeros(3), disc.run, True)
         get = (lambda a: a) if name == "cpu" else (lambda a: a.copy_to_host())
         nf = pos.shape[0]
         cend = get(b.cend)
@@ -164,7 +165,7 @@ def frame():
     out = {}
     for name, rot in (("cpu", rotation), ("cuda", rotation), ("still", None)):
         b = make_backend("cuda" if name == "cuda" else "cpu", disc)
-        sums = b.rates(0.0, pos, vel, rho, mass, body, a_eff, disc.run, True, rotation=rot)
+        sums = b.rates(Particles(pos, vel, rho, mass), body, a_eff, disc.run, True, rotation=rot)
         get = (lambda a: a) if name != "cuda" else (lambda a: a.copy_to_host())
         acc, wall_acc = b.fluid_accelerations()
         _, p_rows, _ = b.rows()

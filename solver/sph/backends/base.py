@@ -70,8 +70,9 @@ class StageBackend:
             self._stage_records[stage.name] = rec
         return rec
 
-    def rates(self, t, pos, vel, rho, mass, body, a_tank, stage, full=True, rotation=None):
-        """One RK stage of the ``stage`` model (Discretisation.run or .settling) with the body
+    def rates(self, particles, body, a_tank, stage, full=True, rotation=None):
+        """One RK stage of the ``stage`` model (Discretisation.run or .settling) of the fluid
+        ``particles`` (records.Particles: pos, vel, rho, mass; host arrays) with the body
         force ``body`` = g - a_tank: fills the backend's acc, drho and shift; returns the stage
         sums as a host array (with ``full=False`` only the powers and the finiteness flag:
         diagnostics.stage_sums). ``rotation`` = (omega, alpha, pivot) of a rotating tank.
@@ -79,7 +80,7 @@ class StageBackend:
         Two lists: the Verlet list (2h + skin, cell-list build, with the ghost set) and the
         inner list the pair loops use (2h + inner skin, compacted from the Verlet list); when
         each is due: Discretisation.list_refresh."""
-        pos, vel, rho, mass = self._stage_state(pos, vel, rho, mass, rotation)
+        pos, vel, rho, mass = self._stage_state(*particles, rotation)
         stale, d_outer, d_inner = self._displacements(pos)
         rebuild, inner = self.disc.list_refresh(stale, d_outer, d_inner)
         body_rows = self._body(body)
