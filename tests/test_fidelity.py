@@ -242,6 +242,31 @@ def test_convergence_table_gives_no_order_across_a_change_of_regime():
     assert not t["regime_change"].any() and np.isfinite(t["observed_order"]).all()
 
 
+def test_convergence_report_marks_refined_rows_and_keeps_full_runs_for_the_order():
+    """A row refined from a coarser run (sph-slosh refine) is marked in the report with the wall
+    time of its path; where a refined and a full run share an N, the order comes from the full
+    one (so the refined row cannot change it)."""
+    rows = [{"liquid": "water", "N": n, "variant": np.nan, "n_realizations": 2,
+             "P_diss_W": 8 - 40 / n ** 2, "refined_from_N": np.nan} for n in (5, 7, 10)]
+    rows.append({"liquid": "water", "N": 10, "variant": np.nan, "n_realizations": 2,
+                 "P_diss_W": 5.0, "refined_from_N": 7.0, "wall_seconds": 4.0,
+                 "wall_path_seconds": 9.0})
+    t = convergence_table(_dissipation(rows))
+    assert t["observed_order"].iloc[0] == pytest.approx(2.0, rel=1e-6)  # not from the 5.0 W row
+    ref = t[t["refined_from_N"] == 7.0]
+    assert len(ref) == 1 and ref["wall_path_seconds"].iloc[0] == 9.0
+    assert np.isnan(t[t.N == 5]["refined_from_N"].iloc[0])
+    md = convergence_markdown(t)
+    assert "refined_from_N" in md and "wall_path_seconds" in md
+    rows = [r for r in rows[:3]] + [{"liquid": "water", "N": 14, "variant": np.nan,
+                                     "n_realizations": 2, "P_diss_W": 7.8, "refined_from_N": 10.0}]
+    md = convergence_markdown(convergence_table(_dissipation(rows)))
+    assert "finest complete N = 14 (refined from N = 10)" in md
+    # a report of runs from rest only has no refinement columns
+    md = convergence_markdown(convergence_table(_dissipation(rows[:3])))
+    assert "refined_from_N" not in md
+
+
 def test_table_ii_takes_each_liquids_finest_n_with_two_realizations():
     """The Table II summary of the convergence report: per liquid the finest complete N with
     K >= 2 (a finer N with one realization does not count yet), within 15 % of the paper's N = 80

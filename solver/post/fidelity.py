@@ -156,6 +156,10 @@ def convergence_table(dissipation):
     for liquid, g in df.groupby("liquid", sort=False):
         g = g.sort_values("N")
         done = g[(g["status"] == "complete") & np.isfinite(g["P_diss_W"])]
+        # one row per N for the order: where a refined run and a full run share an N, the full
+        # one (a refined row is marked in the table: refined_from_N)
+        done = done.assign(_refined=_refined_from(done).notna()).sort_values(
+            ["N", "_refined"]).drop_duplicates("N").drop(columns="_refined")
         supports = (done.sort_values("N", ascending=False)["kernel_support"].head(3)
                     if "kernel_support" in done else pd.Series(dtype=float))
         mixed = supports.nunique() > 1
@@ -188,8 +192,26 @@ def convergence_table(dissipation):
                          "regime_change": rich["regime_change"],
                          "P_diss_richardson_W": rich["f_extrapolated"],
                          "gci_fine": rich["gci_fine"],
-                         "wall_seconds": r["wall_seconds"]})
+                         "wall_seconds": r["wall_seconds"],
+                         "refined_from_N": _refined_from(r),
+                         "wall_path_seconds": (r.get("wall_path_seconds", math.nan)
+                                               if _refined_from(r) == _refined_from(r)
+                                               else math.nan)})
     return pd.DataFrame(rows)
+
+
+def _refined_from(rows):
+    """The coarse N a row (or each row of a frame) was refined from (sph-slosh refine), or NaN
+    (None in a frame) for a run from rest."""
+    if isinstance(rows, pd.DataFrame):
+        col = rows["refined_from_N"] if "refined_from_N" in rows else pd.Series(np.nan, rows.index)
+        return pd.to_numeric(col, errors="coerce").where(lambda v: np.isfinite(v))
+    v = rows.get("refined_from_N", math.nan)
+    try:
+        v = float(v)
+    except (TypeError, ValueError):
+        return math.nan
+    return v if np.isfinite(v) else math.nan
 
 
 def convergence_markdown(table, wall_note=""):
@@ -202,9 +224,19 @@ def convergence_markdown(table, wall_note=""):
              ""]
     if wall_note:
         lines += [wall_note, ""]
-    lines.append(markdown_table(table[["liquid", "N", "K", "status", "kernel_support",
-                                       "P_diss_W", "P_diss_ci95_W", "P_input_W",
-                                       "rel_diff_paper_N80", "regime", "wall_seconds"]]))
+    columns = ["liquid", "N", "K", "status", "kernel_support", "P_diss_W", "P_diss_ci95_W",
+               "P_input_W", "rel_diff_paper_N80", "regime", "wall_seconds"]
+    refined = ("refined_from_N" in table and
+               np.isfinite(pd.to_numeric(table["refined_from_N"], errors="coerce")).any())
+    if refined:
+        columns += ["refined_from_N", "wall_path_seconds"]
+        lines += ["Rows with a `refined_from_N` ran from the state of a coarser run at a switch time "
+                  "(`sph-slosh refine`): the transient at that N, the window at the row's. "
+                  "`wall_seconds` is the time of a row's runs, summed over its K realizations; "
+                  "`wall_path_seconds`, for a refined row, the time of one realization's path "
+                  "(its refined run and its coarse run up to the switch; the mean over the "
+                  "realizations).", ""]
+    lines.append(markdown_table(table[columns]))
     lines += ["", "## Per liquid", ""]
     for liquid, g in table.groupby("liquid", sort=False):
         done = g[g["status"] == "complete"]
@@ -214,7 +246,10 @@ def convergence_markdown(table, wall_note=""):
             lines.append(words + "no complete N yet.")
             continue
         f = done.iloc[-1]
-        words += (f"finest complete N = {int(f['N'])}: {f['P_diss_W']:.3g} W "
+        rf = _refined_from(f)
+        words += (f"finest complete N = {int(f['N'])}"
+                  + (f" (refined from N = {int(rf)})" if rf == rf else "")
+                  + f": {f['P_diss_W']:.3g} W "
                   f"({100 * f['rel_diff_paper_N80']:+.0f} % from the paper's N = {REFERENCE_N})")
         if 10 not in set(done["N"]):
             words += "; N = 10 not complete yet"
