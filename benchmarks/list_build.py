@@ -43,7 +43,8 @@ def _candidates(cand):
             if gx * gx >= cut2:
                 continue
             for ay in range(max(cc[i, 1] - split, 0), min(cc[i, 1] + split + 1, ncell[1])):
-                s0, s1 = nbm.column_span(xi, yi, zi, ax, ay, gx * gx, cand)
+                s0, s1 = nbm.column_span(xi, yi, zi, ax, ay, gx * gx, nbm._axes_yz(cand),
+                                         cand.cell_start)
                 n += s1 - s0
         out[i] = n
     return out

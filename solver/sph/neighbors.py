@@ -134,23 +134,33 @@ def _cell_of(z, lo, inv, n):
 
 
 @nb.njit(cache=True, inline="always")
-def column_span(xi, yi, zi, ax, ay, gx2, cand):
+def column_span(xi, yi, zi, ax, ay, gx2, yz, cell_start):
     """[s0, s1): the cell-sorted rows of column (ax, ay) that the sphere of radius sqrt(cut2)
     around (xi, yi, zi) can reach, gx2 being the squared x-gap of column ax (_axis_gap): the
     column's cells from z - h_z to z + h_z, h_z = sqrt(cut2 - gap_xy^2) (the sphere's half-height
     over the column's nearest point, plus a round-off margin); empty (s0 = s1) when the column's
     slab lies beyond the sphere.  Along z the cells of a column are adjacent in the sorted order,
-    so the span is one contiguous range."""
-    lo, inv_cell, ncell, cut2 = cand.lo, cand.inv_cell, cand.ncell, cand.cut2
-    gy = _axis_gap(yi, ay, lo[1], 1.0 / inv_cell[1], ncell[1])
+    so the span is one contiguous range.  ``yz``: the grid's y and z axes and the cut-off as
+    scalars, (lo_y, 1/edge_y, n_y, lo_z, 1/edge_z, n_z, cut2) (_axes_yz); ``cell_start``: the
+    start of each cell in the sorted order."""
+    lo_y, inv_y, n_y, lo_z, inv_z, n_z, cut2 = yz
+    gy = _axis_gap(yi, ay, lo_y, 1.0 / inv_y, n_y)
     g2 = gx2 + gy * gy
     if g2 >= cut2:
         return 0, 0
-    hz = math.sqrt(cut2 - g2) * (1.0 + 1e-9) + 1e-9 / inv_cell[2]
-    z0 = _cell_of(zi - hz, lo[2], inv_cell[2], ncell[2])
-    z1 = _cell_of(zi + hz, lo[2], inv_cell[2], ncell[2])
-    col = (ax * ncell[1] + ay) * ncell[2]
-    return cand.cell_start[col + z0], cand.cell_start[col + z1 + 1]
+    hz = math.sqrt(cut2 - g2) * (1.0 + 1e-9) + 1e-9 / inv_z
+    z0 = _cell_of(zi - hz, lo_z, inv_z, n_z)
+    z1 = _cell_of(zi + hz, lo_z, inv_z, n_z)
+    col = (ax * n_y + ay) * n_z
+    return cell_start[col + z0], cell_start[col + z1 + 1]
+
+
+@nb.njit(cache=True, inline="always")
+def _axes_yz(cand):
+    """column_span's scalars of the grid of ``cand`` (records.Candidates): read once per row,
+    so that the scan of a row's columns takes no array out of the record."""
+    return (cand.lo[1], cand.inv_cell[1], cand.ncell[1], cand.lo[2], cand.inv_cell[2],
+            cand.ncell[2], cand.cut2)
 
 
 @nb.njit(cache=True, inline="always")
@@ -166,6 +176,7 @@ def scan_row(i, cand, f0, f_end, g0, g_end, idx, fill_pass):
     """
     pos, ps, order, nf, cc, ncell = cand.pos, cand.ps, cand.order, cand.nf, cand.cc, cand.ncell
     lo, inv_cell, split, cut2 = cand.lo, cand.inv_cell, cand.split, cand.cut2
+    yz, cell_start = _axes_yz(cand), cand.cell_start
     xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
     kf, kg = f0, g0
     cnt = cf = 0
@@ -174,7 +185,7 @@ def scan_row(i, cand, f0, f_end, g0, g_end, idx, fill_pass):
         if gx * gx >= cut2:
             continue
         for ay in range(max(cc[i, 1] - split, 0), min(cc[i, 1] + split + 1, ncell[1])):
-            s0, s1 = column_span(xi, yi, zi, ax, ay, gx * gx, cand)
+            s0, s1 = column_span(xi, yi, zi, ax, ay, gx * gx, yz, cell_start)
             for s in range(s0, s1):
                 dx = xi - ps[s, 0]
                 dy = yi - ps[s, 1]
@@ -228,6 +239,7 @@ def buffered_scan_row(i, cand, buf):
     predictor, and most candidates fail it)."""
     pos, ps, order, cc, ncell = cand.pos, cand.ps, cand.order, cand.cc, cand.ncell
     lo, inv_cell, split, cut2 = cand.lo, cand.inv_cell, cand.split, cand.cut2
+    yz, cell_start = _axes_yz(cand), cand.cell_start
     xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
     n = 0
     cap = buf.shape[0]
@@ -236,7 +248,7 @@ def buffered_scan_row(i, cand, buf):
         if gx * gx >= cut2:
             continue
         for ay in range(max(cc[i, 1] - split, 0), min(cc[i, 1] + split + 1, ncell[1])):
-            s0, s1 = column_span(xi, yi, zi, ax, ay, gx * gx, cand)
+            s0, s1 = column_span(xi, yi, zi, ax, ay, gx * gx, yz, cell_start)
             if n + (s1 - s0) > cap:
                 return -1
             for s in range(s0, s1):
