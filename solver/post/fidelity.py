@@ -177,6 +177,7 @@ def convergence_table(dissipation):
         rich["regime_change"] = bool(regime_change)
         ref = paper_reference(liquid)
         for _, r in g.iterrows():
+            rf = _refined_from(r)
             rows.append({"liquid": liquid, "N": int(r["N"]), "K": int(r["n_realizations"]),
                          "status": r["status"], "Re": r.get("Re", math.nan),
                          "kernel_support": r.get("kernel_support", math.nan),
@@ -193,16 +194,15 @@ def convergence_table(dissipation):
                          "P_diss_richardson_W": rich["f_extrapolated"],
                          "gci_fine": rich["gci_fine"],
                          "wall_seconds": r["wall_seconds"],
-                         "refined_from_N": _refined_from(r),
+                         "refined_from_N": rf,
                          "wall_path_seconds": (r.get("wall_path_seconds", math.nan)
-                                               if _refined_from(r) == _refined_from(r)
-                                               else math.nan)})
+                                               if np.isfinite(rf) else math.nan)})
     return pd.DataFrame(rows)
 
 
 def _refined_from(rows):
     """The coarse N a row (or each row of a frame) was refined from (sph-slosh refine), or NaN
-    (None in a frame) for a run from rest."""
+    for a run from rest."""
     if isinstance(rows, pd.DataFrame):
         col = rows["refined_from_N"] if "refined_from_N" in rows else pd.Series(np.nan, rows.index)
         return pd.to_numeric(col, errors="coerce").where(lambda v: np.isfinite(v))
@@ -226,9 +226,7 @@ def convergence_markdown(table, wall_note=""):
         lines += [wall_note, ""]
     columns = ["liquid", "N", "K", "status", "kernel_support", "P_diss_W", "P_diss_ci95_W",
                "P_input_W", "rel_diff_paper_N80", "regime", "wall_seconds"]
-    refined = ("refined_from_N" in table and
-               np.isfinite(pd.to_numeric(table["refined_from_N"], errors="coerce")).any())
-    if refined:
+    if _refined_from(table).notna().any():
         columns += ["refined_from_N", "wall_path_seconds"]
         lines += ["Rows with a `refined_from_N` ran from the state of a coarser run at a switch time "
                   "(`sph-slosh refine`): the transient at that N, the window at the row's. "
@@ -248,7 +246,7 @@ def convergence_markdown(table, wall_note=""):
         f = done.iloc[-1]
         rf = _refined_from(f)
         words += (f"finest complete N = {int(f['N'])}"
-                  + (f" (refined from N = {int(rf)})" if rf == rf else "")
+                  + (f" (refined from N = {int(rf)})" if np.isfinite(rf) else "")
                   + f": {f['P_diss_W']:.3g} W "
                   f"({100 * f['rel_diff_paper_N80']:+.0f} % from the paper's N = {REFERENCE_N})")
         if 10 not in set(done["N"]):
