@@ -35,19 +35,54 @@ def _run(args, log):
         raise SystemExit(f"failed ({r.returncode}): {' '.join(map(str, args))}; see {log}")
 
 
-def fit(path, t_from, series="eta_x0"):
-    """Damped-sinusoid fit of one series over t >= t_from: the wall elevation eta_x0 (the
-    surface's motion) or the force F_x (which also carries the pressure noise)."""
-    from solver.post.decay import fit_damped
+def _series(path, series):
     with h5py.File(path, "r") as f:
-        t, x = f["timeseries/t"][()], f[f"timeseries/{series}"][()]
+        return f["timeseries/t"][()], f[f"timeseries/{series}"][()]
+
+
+def fit(path, t_from, series="eta_x0", boot=200, seed=1):
+    """Damped-sinusoid fit of one series over t >= t_from: the wall elevation eta_x0 (the
+    surface's motion at one wall), the liquid's centre of mass x_cm (the mode's integral: the
+    wall force integrated twice, so the pressure noise enters it divided by omega^2) or the
+    force F_x (which carries the pressure noise in full).
+
+    ``gamma_se_per_s`` is the standard error of the damping rate from a moving-block bootstrap
+    of the fit's residuals (blocks of one period, ``boot`` resamples, 1.4826 x the median absolute
+    deviation of the refitted rates; nan where more than a tenth of the refits lose the mode).
+    """
+    from solver.post.decay import fit_damped
+    t, x = _series(path, series)
+    nan = float("nan")
     try:
         r = fit_damped(t, x, t_from)
     except (np.linalg.LinAlgError, ValueError):  # (noise without a mode: no fit)
-        nan = float("nan")
-        return {"period_s": nan, "gamma_per_s": nan, "rms": nan}
+        return {"period_s": nan, "gamma_per_s": nan, "rms": nan, "gamma_se_per_s": nan}
+    keep = t >= t_from
+    tk = t[keep]
+    model = r["offset"] + r["amplitude"] * np.exp(-r["gamma"] * (tk - tk[0])) * np.cos(
+        r["omega"] * (tk - tk[0]) + r["phase"])
+    if np.std(x[keep] - model) > np.std(x[keep] - (2 * r["offset"] - model)):
+        model = 2 * r["offset"] - model  # (the fit reports |A|: take the sign that fits)
+    res = x[keep] - model
+    n = res.size
+    block = max(1, int(round(2 * np.pi / r["omega"] / (tk[1] - tk[0]))))
+    rng = np.random.default_rng(seed)
+    rates = []
+    with np.errstate(all="ignore"):
+        for _ in range(boot if n > 2 * block else 0):
+            starts = rng.integers(0, n - block, size=n // block + 1)
+            idx = (starts[:, None] + np.arange(block)[None, :]).ravel()[:n]
+            try:
+                g = fit_damped(tk, model + res[idx], t_from)["gamma"]
+            except (np.linalg.LinAlgError, ValueError):
+                continue
+            if np.isfinite(g) and 0.0 < g < 3.0 * r["gamma"]:
+                rates.append(g)
+    # nan where more than a tenth of the resamples lose the mode: the fit does not follow them
+    se = (1.4826 * float(np.median(np.abs(np.array(rates) - np.median(rates))))
+          if boot and len(rates) >= 0.9 * boot else nan)
     return {"period_s": 2 * 3.141592653589793 / r["omega"], "gamma_per_s": r["gamma"],
-            "rms": r["rms"]}
+            "rms": r["rms"], "gamma_se_per_s": se}
 
 
 def hf_rms(path, t_from, series="F_x", width=9):
@@ -102,22 +137,32 @@ def main(argv=None):
         period = yaml.safe_load(f.attrs["case_yaml"])["T1"]
     t_from = a.switch + 0.5 * period
     res = {tag: fit(p, t_from) for tag, p in paths.items()}
-    res["F_x"] = {tag: fit(p, t_from, "F_x") for tag, p in paths.items()}
+    res["x_cm"] = {tag: fit(p, t_from, "x_cm") for tag, p in paths.items()}
+    res["F_x"] = {tag: fit(p, t_from, "F_x", boot=0) for tag, p in paths.items()}
     res["F_x_hf_rms_N"] = {tag: hf_rms(p, t_from) for tag, p in paths.items()}
     with h5py.File(out, "r") as f:
         res["jump"] = {k: float(f.attrs[k]) for k in f.attrs if k.startswith("refine_E_")}
         res["wall_seconds"] = {tag: float(h5py.File(p, "r").attrs["wall_seconds"])
                                for tag, p in paths.items()}
-    dT = res["refined"]["period_s"] / res["full"]["period_s"] - 1.0
-    dg = res["refined"]["gamma_per_s"] / res["full"]["gamma_per_s"] - 1.0
-    res["difference"] = {"period": dT, "gamma": dg}
+
+    def difference(fits):
+        full, ref = fits["full"], fits["refined"]
+        dg = ref["gamma_per_s"] / full["gamma_per_s"] - 1.0
+        se = float(np.hypot(ref["gamma_se_per_s"], full["gamma_se_per_s"]) / full["gamma_per_s"])
+        return {"period": ref["period_s"] / full["period_s"] - 1.0, "gamma": dg, "gamma_se": se}
+
+    res["difference"] = difference(res)
+    res["difference_x_cm"] = difference(res["x_cm"])
     print(f"fit window t >= {t_from:.4g} s; linear theory T1 = {period:.5g} s")
-    for tag in ("coarse", "full", "refined"):
-        r = res[tag]
-        print(f"{tag:8s} period {r['period_s']:.5f} s  gamma {r['gamma_per_s']:.5f} 1/s  "
-              f"(fit rms {r['rms']:.3f})  wall {res['wall_seconds'][tag]:.0f} s")
-    print(f"refined vs full at N = {a.fine} (fit to eta_x0): period {100 * dT:+.3f} %, damping "
-          f"rate {100 * dg:+.2f} %")
+    for series, fits in (("eta_x0", res), ("x_cm", res["x_cm"])):
+        for tag in ("coarse", "full", "refined"):
+            r = fits[tag]
+            print(f"{series:6s} {tag:8s} period {r['period_s']:.5f} s  gamma {r['gamma_per_s']:.5f}"
+                  f" +- {r['gamma_se_per_s']:.5f} 1/s  (fit rms {r['rms']:.3f})  wall "
+                  f"{res['wall_seconds'][tag]:.0f} s")
+    for series, d in (("eta_x0", res["difference"]), ("x_cm", res["difference_x_cm"])):
+        print(f"refined vs full at N = {a.fine} (fit to {series}): period {100 * d['period']:+.3f} %,"
+              f" damping rate {100 * d['gamma']:+.2f} % +- {100 * d['gamma_se']:.2f} % (1 s.e.)")
     fx = res["F_x"]
     print("fit to F_x: " + "; ".join(f"{tag} {fx[tag]['period_s']:.5f} s, {fx[tag]['gamma_per_s']:.4f} 1/s "
                                      f"(rms {fx[tag]['rms']:.3g})" for tag in fx))
