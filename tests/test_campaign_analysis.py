@@ -97,6 +97,10 @@ def test_transverse_growth_tells_a_developing_swirl_from_an_established_one():
     assert swirl.developing_note(r, g, "at the switch") is None
     decaying = 0.5 * np.exp(-0.05 * t / T) * np.sin(2 * np.pi * t / T)  # a swirl dying out
     assert swirl.developing_note(*swirl.transverse_growth(t, fx, decaying, T, 0, 5 * T), "x")
+    # a planar wave's transverse residue (1 %) dying out is settled; the same residue growing is not
+    residue = 0.01 * np.exp(-0.06 * t / T) * np.sin(2 * np.pi * t / T)
+    assert swirl.developing_note(*swirl.transverse_growth(t, fx, residue, T, 0, 5 * T), "x") is None
+    assert swirl.developing_note(*swirl.transverse_growth(t, fx, residue[::-1], T, 0, 5 * T), "x")
     assert all(math.isnan(v) for v in swirl.transverse_growth(t, fx, steady, T, 0, 2 * T))
 
 

@@ -214,6 +214,13 @@ def test_convergence_table_order_richardson_and_paper_distance():
     assert n10["rel_diff_paper_N80"] == pytest.approx((7.6 - 7.62) / 7.62)
     md = convergence_markdown(t)
     assert "finest complete N = 10" in md and "observed order 2" in md
+    assert "not in the asymptotic range" not in md
+    # three N converging faster than any order the scheme has (a difference that collapses):
+    # the order is given with the warning that it is no error law
+    fast = [{"liquid": "water", "N": n, "variant": np.nan, "n_realizations": 1,
+             "P_diss_W": 5 - 1e4 / n ** 6} for n in (10, 12, 20)]
+    md_fast = convergence_markdown(convergence_table(_dissipation(fast)))
+    assert "observed order 6" in md_fast and "not in the asymptotic range" in md_fast
     # a finer N than 10: the N = 10 distance is given too; the regime against the paper's
     rows.append({"liquid": "water", "N": 12, "variant": np.nan, "n_realizations": 1,
                  "P_diss_W": 8 - 40 / 144})

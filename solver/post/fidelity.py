@@ -273,6 +273,10 @@ def convergence_markdown(table, wall_note=""):
                       + (" (oscillatory)" if g["oscillatory"].iloc[0] else "")
                       + f", Richardson {g['P_diss_richardson_W'].iloc[0]:.3g} W, "
                         f"GCI {100 * g['gci_fine'].iloc[0]:.0f} %")
+            if p > TREND_ORDERS[1] and not g["oscillatory"].iloc[0]:
+                words += (f" (an order above {TREND_ORDERS[1]:g}, the largest taken for an error "
+                          "law: the three N are not in the asymptotic range, and the GCI "
+                          "understates the error)")
         lines.append(words + ".")
     lines += table_ii_lines(table)
     return "\n".join(lines) + "\n"

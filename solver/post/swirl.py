@@ -162,8 +162,11 @@ def transverse_growth(t, fx, fy, period, t_from, t_to, min_periods=3):
 
 def developing_note(ratio, growth, where):
     """A one-line note when the transverse response still grows (or decays) by more than
-    ESTABLISHED_GROWTH per period ``where`` (e.g. "at the window's start"), else None."""
+    ESTABLISHED_GROWTH per period ``where`` (e.g. "at the window's start"), else None.  A
+    transverse residue below the planar threshold that decays is a planar flow settled: no note."""
     if not (np.isfinite(growth) and abs(growth) > ESTABLISHED_GROWTH):
+        return None
+    if growth < 0 and ratio < REGIME_DEFAULTS["transverse_ratio"]:
         return None
     return (f"regime still developing {where}: amp(F_y)/amp(F_x) = {ratio:.2f}, "
             f"{100 * growth:+.1f} %/T over {GROWTH_PERIODS} periods "
