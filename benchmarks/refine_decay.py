@@ -61,8 +61,6 @@ def fit(path, t_from, series="eta_x0", boot=200, seed=1):
     tk = t[keep]
     model = r["offset"] + r["amplitude"] * np.exp(-r["gamma"] * (tk - tk[0])) * np.cos(
         r["omega"] * (tk - tk[0]) + r["phase"])
-    if np.std(x[keep] - model) > np.std(x[keep] - (2 * r["offset"] - model)):
-        model = 2 * r["offset"] - model  # (the fit reports |A|: take the sign that fits)
     res = x[keep] - model
     n = res.size
     block = max(1, int(round(2 * np.pi / r["omega"] / (tk[1] - tk[0]))))

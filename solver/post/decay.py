@@ -43,8 +43,8 @@ def fit_damped(t, x, t_from=0.0):
     """Least-squares fit x(t) = c + A exp(-gamma t) cos(omega t + phi) over t >= t_from.
 
     Start values from the upward zero crossings (omega) and the half-period extrema (gamma), then
-    Gauss-Newton on the five parameters.  Returns a dict: omega, gamma, amplitude and phase (at
-    the first sample t >= t_from), offset, rms (residual rms / amplitude).
+    Gauss-Newton on the five parameters.  Returns a dict: omega, gamma, amplitude (>= 0) and phase
+    (at the first sample t >= t_from), offset, rms (residual rms / amplitude).
     """
     t = np.asarray(t, dtype=float)
     x = np.asarray(x, dtype=float)
@@ -80,7 +80,9 @@ def fit_damped(t, x, t_from=0.0):
             break
     c, amp, ga, om, ph = par
     res = x - (c + amp * np.exp(-ga * tt) * np.cos(om * tt + ph))
-    return {"omega": float(om), "gamma": float(ga), "amplitude": float(abs(amp)),
+    if amp < 0:  # the same curve with a positive amplitude
+        amp, ph = -amp, ph + math.pi
+    return {"omega": float(om), "gamma": float(ga), "amplitude": float(amp),
             "phase": float(ph), "offset": float(c),
             "rms": float(np.sqrt(np.mean(res ** 2)) / abs(amp))}
 
