@@ -35,6 +35,23 @@ BAD = [
     ("bool as number", {"model": {"cfl": True}}, "model.cfl"),
     ("inner skin above skin", {"model": {"neighbour_skin": 0.1, "neighbour_inner_skin": 0.2}},
      "model.neighbour_inner_skin"),
+    ("early stop of a free decay", {"early_stop": True}, "early_stop"),
+    ("early stop unknown key", {"forcing": {"amplitude": 0.01}, "early_stop": {"ci": 0.01}},
+     "early_stop.ci"),
+    ("early stop negative share", {"forcing": {"amplitude": 0.01},
+                                   "early_stop": {"ci_share": -0.01}}, "early_stop.ci_share"),
+    ("early stop too few periods", {"forcing": {"amplitude": 0.01},
+                                    "early_stop": {"min_periods": 2}}, "early_stop.min_periods"),
+    ("early stop lag above 1", {"forcing": {"amplitude": 0.01}, "early_stop": {"max_lag1": 2}},
+     "early_stop.max_lag1"),
+    ("early stop window longer than the run", {"forcing": {"amplitude": 0.01},
+                                               "early_stop": {"window_periods": 2}},
+     "early_stop.window_periods"),
+    ("early stop minimum beyond the window", {"forcing": {"amplitude": 0.01}, "duration_periods": 9,
+                                              "early_stop": {"window_periods": 4}},
+     "early_stop.min_periods"),
+    ("early stop not a mapping", {"forcing": {"amplitude": 0.01}, "early_stop": "soon"},
+     "early_stop"),
 ]
 
 

@@ -118,7 +118,7 @@ def section_config(config, name, section=None):
 CONVERGENCE_KEYS = {"liquids", "resolutions", "duration_periods", "forcing", "model",
                     "model_per_liquid", "output", "analysis", "variants", "realizations",
                     "realizations_per_liquid", "realizations_per_resolution",
-                    "resolutions_per_liquid", "threads_per_run", "refine"}
+                    "resolutions_per_liquid", "threads_per_run", "refine", "early_stop"}
 
 
 def convergence_section(config, basedir):

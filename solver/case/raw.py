@@ -18,14 +18,14 @@ PAPER_FORCING = {"amplitude": 0.0092, "period": 0.9059, "ramp_periods": 15}
 
 # the keys raw_case writes, in the order of a case file
 RAW_KEYS = ("name", "tank", "fill_height", "liquid", "resolution", "forcing", "duration_periods",
-            "end_time", "initial_wave", "model", "output")
+            "end_time", "initial_wave", "model", "output", "early_stop")
 
 
 def raw_case(tank, fill_height, liquid, resolution, **keys):
     """The raw case mapping of a tank, a depth, a liquid and a resolution, with the other case
-    keys given (name, forcing, duration_periods or end_time, initial_wave, model, output), in the
-    order of RAW_KEYS. The tank and the forcing are copied (one level); the other values are
-    taken as given."""
+    keys given (name, forcing, duration_periods or end_time, initial_wave, model, output,
+    early_stop), in the order of RAW_KEYS. The tank and the forcing are copied (one level); the
+    other values are taken as given."""
     unknown = set(keys) - set(RAW_KEYS)
     if unknown:
         raise TypeError(f"raw_case: unknown case keys {sorted(unknown)}")

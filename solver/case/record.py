@@ -77,6 +77,9 @@ class Case:
     motion: dict | None
     # a refined start (solver/runtime/refine.py): {run (absolute path), time [s]}, or None
     start_from: dict | None = None
+    # the early stop of the measuring window (solver/runtime/window_stop.py): the rule's
+    # parameters, or None (the run goes to its end time)
+    early_stop: dict | None = None
 
     @property
     def moving(self):

@@ -8,7 +8,7 @@ import os
 from solver.case import decisions
 from solver.case.motion_table import resolve_motion
 from solver.case.record import Case, is_disturbed
-from solver.case.schema import (FORCING_SCHEMA, LIQUID_INLINE_KEYS, MODEL_SCHEMA, OUTPUT_SCHEMA,
+from solver.case.schema import (EARLY_STOP_SCHEMA, FORCING_SCHEMA, LIQUID_INLINE_KEYS, MODEL_SCHEMA, OUTPUT_SCHEMA,
                                 TANK_KEYS, TOP_KEYS, WAVE_KEYS, CaseError, apply_schema, case_name,
                                 check_mapping, check_value, fail, validate_probes)
 from solver.case.support_law import expected_period_error
@@ -127,6 +127,33 @@ def _start_from(raw, end_time):
     return out
 
 
+def _early_stop(raw, forcing, motion, end_time, period):
+    """``early_stop``: true (the defaults), a mapping of EARLY_STOP_SCHEMA's keys, or false/null
+    (off, the default).  Only a forced run has a quasi-periodic window to converge."""
+    es = raw.get("early_stop")
+    if es is None or es is False:
+        return None
+    if es is True:
+        es = {}
+    if not isinstance(es, dict):
+        fail("early_stop", es, "allowed: true, false, or a mapping with keys "
+             + ", ".join(EARLY_STOP_SCHEMA))
+    out = apply_schema("early_stop", es, EARLY_STOP_SCHEMA)
+    if not -1.0 <= out["max_lag1"] <= 1.0:
+        fail("early_stop.max_lag1", out["max_lag1"], "allowed: a number from -1 to 1")
+    if not forcing["amplitude"] > 0 and motion is None:
+        fail("early_stop", raw.get("early_stop"), "allowed only for a forced run "
+             "(forcing.amplitude > 0 or a motion table): a free decay has no quasi-periodic "
+             "window to converge")
+    if out["window_periods"] * period > end_time * (1 + 1e-9):
+        fail("early_stop.window_periods", out["window_periods"], "allowed: at most the run's "
+             f"{end_time / period:.4g} periods (the window is the last periods before the end)")
+    if out["min_periods"] > out["window_periods"]:
+        fail("early_stop.min_periods", out["min_periods"], "allowed: at most "
+             f"early_stop.window_periods ({out['window_periods']:g})")
+    return out
+
+
 def _motion(raw, forcing, tank, end_time):
     if raw.get("motion") is None:
         return None
@@ -156,6 +183,7 @@ def resolve(raw: dict) -> Case:
     output["probes"] = validate_probes(output["probes"], L, W, D)
     motion = _motion(raw, forcing, (L, W, D), end_time)
     start_from = _start_from(raw, end_time)
+    early_stop = _early_stop(raw, forcing, motion, end_time, period)
     amplitude = float(forcing["amplitude"])
 
     nx, ny, nz, dx_h, dy_h, dz, dx = lattice(L, W, H, N)
@@ -198,4 +226,4 @@ def resolve(raw: dict) -> Case:
         sigma1=sigma1, T1=T1, sigma1_numerical=sigma1 / (1.0 + period_error),
         period_error_expected=period_error, c0=c0, u_max=u_max, boundary=boundary,
         shifting=shifting, nu_delta_cap=cap, turbulence=turbulence, decisions=dec,
-        start_from=start_from)
+        start_from=start_from, early_stop=early_stop)

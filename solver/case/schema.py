@@ -58,10 +58,21 @@ OUTPUT_SCHEMA = {
     # wave gauges and pressure probes, sampled with the time series (validate_probes)
     "probes": ("probes", None, []),
 }
+# early_stop: the measuring window may end once P_diss over its whole periods is converged
+# (solver/runtime/window_stop.py holds the rule and the same defaults; docs/case-file.md)
+EARLY_STOP_SCHEMA = {
+    "window_periods": ("number", ">0", 20.0),
+    "min_periods": ("int", ">=3", 5),
+    "ci_share": ("number", ">0", 0.01),
+    "max_lag1": ("number", None, 0.5),
+    "max_drift": ("number", ">=0", 0.02),
+    "max_growth": ("number", ">=0", 0.03),
+    "swirl_ratio": ("number", ">0", 0.3),
+}
 PROBE_KEYS = {"elevation": ("name", "type", "x", "y"), "pressure": ("name", "type", "position")}
 
 TOP_KEYS = ("tank", "fill_height", "liquid", "forcing", "resolution", "duration_periods",
-            "end_time", "initial_wave", "model", "output", "name", "motion", "start_from")
+            "end_time", "initial_wave", "model", "output", "name", "motion", "start_from", "early_stop")
 TANK_KEYS = ("length", "width", "height")
 FORCING_SCHEMA = {
     "amplitude": ("number", ">=0", 0.0),
@@ -147,6 +158,8 @@ def check_value(key, value, kind, constraint):
         fail(key, value, "allowed: a number > 0")
     if constraint == ">=0" and not value >= 0:
         fail(key, value, "allowed: a number >= 0")
+    if constraint == ">=3" and not value >= 3:
+        fail(key, value, "allowed: an integer >= 3")
     return value
 
 

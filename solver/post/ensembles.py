@@ -6,18 +6,7 @@ import math
 
 import numpy as np
 
-# Two-sided 95 % quantiles of Student's t distribution, t_{0.975, nu}, nu = 1..30 (standard
-# tables); beyond 30 degrees of freedom the normal quantile 1.96 is within 2 %.
-_T975 = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179,
-         2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064,
-         2.060, 2.056, 2.052, 2.048, 2.045, 2.042)
-
-
-def t975(dof):
-    """t_{0.975, dof} (two-sided 95 %)."""
-    if dof < 1:
-        return math.nan
-    return _T975[dof - 1] if dof <= len(_T975) else 1.96
+from solver.util.blocks import t975  # noqa: F401  (re-exported: t975 lived here)
 
 
 def ensemble_stats(values):

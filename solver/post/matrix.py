@@ -159,9 +159,16 @@ def case_raw(config, liquid, n):
     model = copy.deepcopy(config.get("model", {}))
     model.update(copy.deepcopy(config.get("model_per_liquid", {}).get(liquid, {})))
     output = copy.deepcopy(config.get("output", {}))
+    extra = {}
+    es = config.get("early_stop")
+    if es not in (None, False):  # the early stop's window is the campaign's analysis window
+        es = {} if es is True else copy.deepcopy(es)
+        if isinstance(es, dict) and "window_periods" in (config.get("analysis") or {}):
+            es.setdefault("window_periods", config["analysis"]["window_periods"])
+        extra["early_stop"] = es
     return raw_case(config["tank"], config["fill_height"], liquid, n, name=run_name(liquid, n),
                     forcing=config["forcing"], duration_periods=config["duration_periods"],
-                    model=model, output=output)
+                    model=model, output=output, **extra)
 
 
 def apply_variant(raw, knobs, name="?"):

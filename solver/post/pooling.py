@@ -62,6 +62,12 @@ def pool_case(rows):
     not_qp = [str(r.get("realization", 0)) for r in done if not r.get("quasi_periodic", True)]
     out["quasi_periodic"] = not not_qp
     notes = [r["note"] for r in rows if r.get("note")]
+    early = [r for r in done if r.get("stopped_early")]
+    if early:  # (case key early_stop) their windows are shorter: the table gives the shortest
+        ws = [float(r.get("window_T", math.nan)) for r in done]
+        out["window_T"] = min(ws)
+        notes.insert(0, f"{len(early)} of {len(done)} realizations stopped once the window had "
+                        f"converged (early_stop): windows of {min(ws):g}-{max(ws):g} periods")
     if not_qp:
         notes.insert(0, f"window not quasi-periodic in realization(s) {', '.join(not_qp)} "
                         "(P_input and P_diss differ by more than the tolerance)")

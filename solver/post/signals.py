@@ -9,6 +9,8 @@ import math
 
 import numpy as np
 
+from solver.util.blocks import full_periods, per_period_amplitude  # noqa: F401 (re-exported)
+
 
 def zero_crossings(t, x):
     """Times of the upward zero crossings of x(t) (linear interpolation)."""
@@ -50,27 +52,6 @@ def window_mask(t, t_end, window):
     """Samples with t_end - window <= t <= t_end."""
     t = np.asarray(t, dtype=float)
     return (t >= t_end - window - 1e-12) & (t <= t_end + 1e-12)
-
-
-def full_periods(t, period, t0=0.0):
-    """(k, mask of the samples in [t0 + k T, t0 + (k+1) T)) for every full forcing period with at
-    least two samples."""
-    t = np.asarray(t, dtype=float)
-    n = int(math.floor((t[-1] - t0) / period + 1e-9))
-    for k in range(n):
-        m = (t >= t0 + k * period - 1e-12) & (t < t0 + (k + 1) * period - 1e-12)
-        if m.sum() >= 2:
-            yield k, m
-
-
-def per_period_amplitude(t, x, period, t0=0.0):
-    """(period index k, half peak-to-peak of x over [t0 + k T, t0 + (k+1) T)) for full periods."""
-    x = np.asarray(x, dtype=float)
-    ks, amps = [], []
-    for k, m in full_periods(t, period, t0):
-        ks.append(k)
-        amps.append(0.5 * (x[m].max() - x[m].min()))
-    return np.asarray(ks), np.asarray(amps)
 
 
 def period_means(t, x, period, t0=0.0):

@@ -41,6 +41,10 @@ def summarise_run(path, liquid, n, window_periods=WINDOW_PERIODS, swirl_ratio=SW
     if len(t) < 3:  # failed at once: nothing to analyse
         row.update(unanalysed_columns(t, attrs, case, status))
         return row
+    stopped = bool(attrs.get("stopped_early", False))
+    if stopped:  # the run ended once its window converged (case key early_stop): the window is
+        # the whole periods from the window's start to the end of the series
+        window_periods = round((float(t[-1]) - float(attrs["early_stop_window_start"])) / period)
     window = window_periods * period
     energy = energy_columns(t, s, window, case)
     p_diss, p_in = energy["P_diss_W"], energy["P_input_W"]
@@ -62,6 +66,7 @@ def summarise_run(path, liquid, n, window_periods=WINDOW_PERIODS, swirl_ratio=SW
         "status": status,
         "t_end_T": float(t[-1] / period) if len(t) else 0.0,
         "window_T": window_periods,
+        "stopped_early": stopped,
         "Re": linear.reynolds(float(case["depth"]), float(case["nu"])),
         "Re_paper_printed": PAPER_REYNOLDS.get(liquid, math.nan),
         **energy,

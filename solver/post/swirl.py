@@ -8,6 +8,7 @@ import numpy as np
 
 from solver.post.defaults import SWIRL_PERSIST, SWIRL_RATIO, WINDOW_PERIODS
 from solver.post.signals import per_period_amplitude
+from solver.util.blocks import ratio_growth
 
 
 def swirl_onset(t, fx, fy, period, ratio=SWIRL_RATIO, persist=SWIRL_PERSIST):
@@ -151,13 +152,9 @@ def transverse_growth(t, fx, fy, period, t_from, t_to, min_periods=3):
         return math.nan, math.nan
     k, ax = per_period_amplitude(t[m], np.asarray(fx, dtype=float)[m], period, t_from)
     _, ay = per_period_amplitude(t[m], np.asarray(fy, dtype=float)[m], period, t_from)
-    n = min(len(ax), len(ay))
-    if n < min_periods:
+    if min(len(ax), len(ay)) < min_periods:
         return math.nan, math.nan
-    r = ay[:n] / np.maximum(ax[:n], 1e-300)
-    if np.any(r <= 0):
-        return float(np.mean(r)), math.nan
-    return float(np.mean(r)), float(np.polyfit(np.asarray(k[:n], dtype=float), np.log(r), 1)[0])
+    return ratio_growth(k, ax, ay)
 
 
 def developing_note(ratio, growth, where):

@@ -19,7 +19,7 @@ REALIZATION_COLUMNS = ("case", "liquid", "N", "variant", "frequency_ratio", "amp
                        "swirl_onset_T", "swirl_direction", "regime", "regime_sense",
                        "transverse_ratio", "steady_fraction", "modulation",
                        "transverse_growth_window_per_T", "P_diss_trend_per_T") + STAGE_COLUMNS \
-    + ORBIT_COLUMNS + ("t_end_T", "wall_seconds", "max_rss_MB", "steps", "refined_from_N",
+    + ORBIT_COLUMNS + ("t_end_T", "window_T", "stopped_early", "wall_seconds", "max_rss_MB", "steps", "refined_from_N",
                        "refined_at_T", "parent_transverse_growth_per_T", "note")
 
 

@@ -57,8 +57,9 @@ def case_hash(case):
             d.pop(k)
     if d.get("motion") is None:
         d.pop("motion", None)
-    if d.get("start_from") is None:
-        d.pop("start_from", None)
+    for k in ("start_from", "early_stop"):
+        if d.get(k) is None:
+            d.pop(k, None)
     if d["output"].get("probes") == []:
         d["output"].pop("probes")
     for k, default in (("les_wall_damping", "none"),):

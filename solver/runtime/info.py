@@ -43,6 +43,21 @@ def _ghost_count(case, disc):
                   " (estimated)")
 
 
+def _early_stop_lines(case):
+    """What the case key early_stop does to this run (no line without it)."""
+    es = case.early_stop
+    if es is None:
+        return []
+    from solver.runtime.window_stop import window_start
+    t0 = window_start(case.end_time, case.period, es)
+    first = t0 + es["min_periods"] * case.period
+    return [f"early stop     the window from t = {t0:.4g} s ({t0 / case.period:.4g} T) may end at "
+            f"a whole period from {first:.4g} s ({first / case.period:.4g} T) on, once P_diss is "
+            f"converged (95 % interval < {100 * es['ci_share']:g} %, lag-1 <= "
+            f"{es['max_lag1']:g}, drift <= {100 * es['max_drift']:g} %, regime unchanged); the "
+            "estimates below are for the whole run"]
+
+
 def _info_case_lines(case, disc, ghosts, est):
     from solver.runtime.schedule import sample_count, snapshot_cadence, snapshot_count
     from solver.runtime.settling import settling_time
@@ -72,6 +87,7 @@ def _info_case_lines(case, disc, ghosts, est):
         f"settling       {settling_time(case):.4g} s before t = 0, ~{est['settle_steps']} steps "
         "(cached: runs that share its inputs settle once)",
         f"duration       {case.end_time:.4g} s = {case.end_time / case.period:.4g} forcing periods",
+        *_early_stop_lines(case),
         (f"forcing        A = {case.amplitude} m, T = {case.period:.5g} s (T/T1 = "
          f"{case.period / case.T1:.4g}), ramp {case.ramp_periods} T") if case.motion is None else
         (f"motion         {case.motion['file']}: {', '.join(case.motion['columns'])}, "

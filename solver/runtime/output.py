@@ -194,6 +194,13 @@ class OutputFile:
         self.n_snap += 1
         self.f.flush()  # the file on disk is whole after every write (a later failure keeps it)
 
+    @property
+    def last_snapshot_time(self):
+        """Time [s] of the last snapshot written, nan without one."""
+        if not self.n_snap:
+            return float("nan")
+        return float(self.snaps[f"{self.n_snap - 1:05d}"].attrs["t"])
+
     def set_attrs(self, **attrs):
         if self.broken:
             raise OutputError(self.path, f"not written after an earlier failure ({self.broken})")

@@ -72,6 +72,8 @@ def raw_of_case(d):
            "output": dict(d["output"])}
     if d.get("initial_wave"):
         raw["initial_wave"] = d["initial_wave"]
+    if d.get("early_stop"):  # (a refined run's window may stop early as its parent's)
+        raw["early_stop"] = dict(d["early_stop"])
     if d.get("motion"):
         m = d["motion"]
         raw["motion"] = {"file": m["file"], "pivot": m["pivot"],

@@ -17,13 +17,14 @@ import numpy as np
 from solver.case import Case
 from solver.runtime.checks import check_budget, check_step
 from solver.runtime.observers import (Checkpointer, LoopCounters, Progress, Recorder, Snapshots,
-                                      root_attrs)
+                                      root_attrs, write_snapshot)
 from solver.runtime.output import OutputFile, write_xdmf
 from solver.runtime.resume import open_checkpoint, resume
 from solver.runtime.schedule import snapshot_times
 from solver.runtime.settling import settling_phase, settling_start
 from solver.runtime.stop import Interrupted
 from solver.runtime.storage import OutputError
+from solver.runtime.window_stop import WindowStop
 from solver.sph.integrate import Solver, SolverError
 
 log = logging.getLogger(__name__)
@@ -52,6 +53,7 @@ class RunContext:
     progress: bool
     log_stream: object
     rec: Recorder = None
+    window_stop: WindowStop = None
     prog: Progress = None
     snaps: Snapshots = None
     ckpt: Checkpointer = None
@@ -130,6 +132,7 @@ def _start(case, out_path, restart, stop, threads, log_stream, settle_cache, pro
     ctx = RunContext(case, solver, state, loop, out, paths, ck is not None, stop, threads,
                      settle_cache, progress, log_stream)
     ctx.rec = Recorder(case, out)
+    ctx.window_stop = WindowStop(case)
     if ck is not None and loop.phase == "run":
         ctx.rec.series = {k: list(v) for k, v in ck["series"].items()}
         ctx.rec.E_M0 = ck["loop"]["E_M0"]
@@ -233,11 +236,17 @@ def _steps(ctx):
     while True:
         dt_lim, limit = solver.time_step(sums)
         check_step(case, solver, sums, dt_lim, state)
+        stop_now = False
         if abs(state.t - loop.next_sample) < eps:
             rec.sample(solver, state, sums, dt_lim, limit)
             check_budget(case, rec, state)
             loop.next_sample += sample_dt
+            # the measuring window converged (case key early_stop): the run ends here
+            stop_now = ctx.window_stop.due(state.t) and ctx.window_stop(rec.series)
         snaps.at(state)
+        if stop_now and state.t < case.end_time - eps:
+            _stopped_early(ctx, state)
+            return
         if state.t >= case.end_time - eps:
             if rec.series["t"][-1] < state.t - eps:  # the series always ends at the end
                 rec.sample(solver, state, sums, dt_lim, limit)
@@ -259,6 +268,17 @@ def _steps(ctx):
         after_step(state)
 
 
+def _stopped_early(ctx, state):
+    """The window converged before the end time: say so, keep the final state as a snapshot (as
+    at the end time) and record why in the output's attributes (written when it closes)."""
+    ws = ctx.window_stop
+    if ctx.out is not None and not abs(ctx.out.last_snapshot_time - state.t) < 1e-9 * ctx.case.period:
+        write_snapshot(ctx.out, ctx.case, ctx.solver, state)
+    ctx.log_stream.write(f"[sph-slosh] early stop at t = {state.t:.6g} s "
+                         f"({state.t / ctx.case.period:.2f} T) of {ctx.case.end_time:.6g} s: "
+                         f"{ws.result['reason']}\n")
+
+
 def _finish(ctx, status, reason, wall):
     """The run's statistics; with an output file: close it with its status and, when the run has
     ended (complete or failed), rename it into place and drop the checkpoint."""
@@ -273,8 +293,15 @@ def _finish(ctx, status, reason, wall):
              "dt_limit_counts": dict(solver.dt_limit_counts), "resumed": resumed}
     if out is not None:
         governing = max(solver.dt_limit_counts, key=solver.dt_limit_counts.get)
+        ws = ctx.window_stop
+        extra = {}
+        if ws.rule is not None:  # the window's start and why the run stopped (or did not)
+            extra = {"early_stop_window_start": ws.t_start, "stopped_early": bool(
+                status == "complete" and state.t < ctx.case.end_time - 1e-9 * ctx.case.period)}
+            if ws.result is not None:
+                extra["early_stop_reason"] = ws.result["reason"]
         try:
-            out.close(status, reason=reason, steps=state.step, wall_seconds=wall,
+            out.close(status, reason=reason, steps=state.step, wall_seconds=wall, **extra,
                       n_rebuilds=solver.n_rebuilds, n_inner_rebuilds=solver.n_inner_rebuilds,
                       n_reflections=state.n_reflections,
                       dt_governing_limit=governing,

@@ -120,6 +120,11 @@ properties:
     description: "the case file output section applied to every run"
     type: object
     default: {sample_every_periods: 0.05}
+  early_stop:
+    description: >
+      the case key early_stop for every run: true (the defaults), a mapping of its keys
+      (docs/case-file.md), or false/null (the runs go to duration_periods, the default)
+    type: [boolean, object, "null"]
   analysis:
     type: object
     additionalProperties: false
@@ -179,6 +184,7 @@ properties:
       forcing: {type: object}
       model: {type: object}
       output: {type: object}
+      early_stop: {type: [boolean, object, "null"]}
       analysis: {type: object}
       sweep: {type: object}
       realizations: {type: integer, minimum: 1}
@@ -199,6 +205,7 @@ properties:
       model: {type: object}
       model_per_liquid: {type: object}
       output: {type: object}
+      early_stop: {type: [boolean, object, "null"]}
       analysis: {type: object}
       variants: {type: object}
       realizations: {type: integer, minimum: 1}
