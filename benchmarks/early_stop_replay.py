@@ -7,7 +7,8 @@ window's P_diss (the same per-period blocks over all of the window)?
         [--set KEY=VALUE ...] [--json FILE] [--trace]
 
 ``--set ci_share=0.005`` etc. replays another rule (solver.runtime.window_stop.DEFAULTS);
-``--trace`` prints the rule's verdict at every period.  A stop is wrong when the full window's
+``--trace`` prints the rule's verdict at every period; ``--naive-interval`` takes the interval of
+independent blocks (not widened for their lag-1 correlation, as the run does).  A stop is wrong when the full window's
 value lies outside the stopped estimate's own 95 % interval, or differs from it by more than the
 interval the rule asked for.
 """
@@ -27,7 +28,7 @@ from solver.runtime.window_stop import DEFAULTS, assess  # noqa: E402
 from solver.util.blocks import period_blocks  # noqa: E402
 
 
-def replay(path, end_T, rule, trace=False):
+def replay(path, end_T, rule, trace=False, widen=True):
     import h5py
     import yaml
     with h5py.File(path, "r") as f:
@@ -44,7 +45,7 @@ def replay(path, end_T, rule, trace=False):
     for n in range(1, n_full + 1):
         m = t <= t0 + n * period + 1e-9 * period
         a = assess(t[m], np.asarray(d["E_diss"])[m], np.asarray(d["F_x"])[m],
-                   np.asarray(d["F_y"])[m], period, t0, rule)
+                   np.asarray(d["F_y"])[m], period, t0, rule, widen=widen)
         if trace:
             print(f"   {n:2d} T: {'STOP' if a['stop'] else 'go  '} {a['reason']}")
         if a["stop"]:
@@ -64,6 +65,8 @@ def main(argv=None):
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     ap.add_argument("--json", default=None)
     ap.add_argument("--trace", action="store_true")
+    ap.add_argument("--naive-interval", action="store_true",
+                    help="the interval of independent blocks, not widened for their lag-1")
     args = ap.parse_args(argv)
     rule = dict(DEFAULTS, window_periods=args.window)
     for kv in args.set:
@@ -71,10 +74,10 @@ def main(argv=None):
         if k not in rule:
             raise SystemExit(f"--set {k}: not a rule key ({', '.join(rule)})")
         rule[k] = type(rule[k])(float(v)) if isinstance(rule[k], (int, float)) else v
-    res = {"rule": rule, "runs": []}
+    res = {"rule": rule, "widened_interval": not args.naive_interval, "runs": []}
     for p in args.runs:
         print(p)
-        r = replay(p, args.end, rule, args.trace)
+        r = replay(p, args.end, rule, args.trace, widen=not args.naive_interval)
         res["runs"].append(r)
         if r["stopped_at_periods"] is None:
             print(f"   no early stop: the full {args.window:g} periods, {r['full_W']:.4f} W")

@@ -96,7 +96,12 @@ def test_the_check_comes_at_whole_periods_of_the_window_only():
     ws = WindowStop(case)
     assert ws.t_start == pytest.approx(6 * case.period)
     assert not ws.due(5 * case.period) and not ws.due(6 * case.period)
-    assert ws.due(7 * case.period) and not ws.due(7.5 * case.period)
+    assert ws.due(7 * case.period) and not ws.due(7.5 * case.period)  # once per period
+    assert ws.due(8 * case.period) and not ws.due(8 * case.period)
+    # edges between samples: the first sample after each edge
+    ws = WindowStop(case)
+    assert not ws.due(6.99 * case.period) and ws.due(7.01 * case.period)
+    assert not ws.due(7.99 * case.period) and ws.due(8.02 * case.period)
     assert WindowStop(resolve(make_raw(forcing={"amplitude": 0.004}))).rule is None
 
 
@@ -167,11 +172,21 @@ def test_a_campaign_gives_every_case_the_early_stop_with_its_analysis_window():
            "analysis": {"window_periods": 12}}
     assert "early_stop" not in case_raw(cfg, "glycerin", 5)
     for es, want in ((True, {"window_periods": 12}),
-                     ({"ci_share": 0.005}, {"ci_share": 0.005, "window_periods": 12}),
-                     ({"window_periods": 8}, {"window_periods": 8})):
+                     ({"ci_share": 0.005}, {"ci_share": 0.005, "window_periods": 12})):
         raw = case_raw(dict(cfg, early_stop=es), "glycerin", 5)
         assert raw["early_stop"] == want
         assert resolve(raw).early_stop["window_periods"] == want["window_periods"]
+    # another window than the analysis' is refused before any job, naming the key
+    from solver.post.matrix import check_config
+    with pytest.raises(ValueError, match="'early_stop.window_periods'"):
+        check_config(dict(cfg, liquids=["glycerin"], resolutions=[5],
+                          early_stop={"window_periods": 8}), resolve_cases=False)
+    # a cascade's coarse run goes to its switch whatever its window does
+    from solver.post.matrix import case_raw_spec, expand_matrix
+    casc = dict(cfg, liquids=["glycerin"], resolutions=[5, 7], early_stop=True,
+                refine={"glycerin": {"from": 5, "at_periods": 15}})
+    raws = {name: case_raw_spec(casc, spec) for name, spec in expand_matrix(casc).items()}
+    assert {("early_stop" in r, r["resolution"]) for r in raws.values()} == {(False, 5), (True, 7)}
 
 
 def test_a_refined_case_keeps_its_parents_early_stop():
@@ -182,3 +197,46 @@ def test_a_refined_case_keeps_its_parents_early_stop():
         case = resolve(make_raw(forcing={"amplitude": 0.004}, duration_periods=10, early_stop=es))
         again = resolve(raw_of_case(case.to_dict()))
         assert again.early_stop == case.early_stop
+
+
+def test_no_transverse_response_at_all_does_not_block_the_stop():
+    t, e, fx, _ = series([5.0] * 5)
+    for fy in (np.zeros_like(fx), 1e-7 * np.sin(37 * t)):  # none, or round-off with noisy growth
+        v = assess(t, e, fx, fy, T, 5.0, DEFAULTS)
+        assert v["stop"] and "planar" in v["reason"], v["reason"]
+
+
+def test_correlated_blocks_widen_the_interval():
+    b = 5.0 * (1 + 0.006 * np.array([1.0, 0.5, 0.3, -0.5, -1.0, -0.3]))  # lag-1 +0.485
+    v = verdict(b, max_lag1=0.5, max_drift=1.0, ci_share=0.006)
+    naive = 2.571 * np.std(b, ddof=1) / math.sqrt(6) / np.mean(b)
+    assert 0.4 < v["lag1"] < 0.5 and naive < 0.006 <= v["ci95_share"], (v["lag1"], naive, v)
+    assert not v["stop"] and "widened" in v["reason"]
+    rho = v["lag1"]
+    assert v["ci95_share"] == pytest.approx(naive * math.sqrt((1 + rho) / (1 - rho)))
+
+
+def test_a_refined_runs_window_starts_after_the_switch_on_the_end_aligned_grid():
+    from conftest import make_raw
+    raw = make_raw(forcing={"amplitude": 0.004}, duration_periods=20,
+                   early_stop={"window_periods": 10, "min_periods": 3})
+    case = resolve(dict(raw, start_from={"run": "parent.h5", "time": 0.0}))
+    p = case.period
+    assert WindowStop(case).t_start == pytest.approx(10 * p)  # the switch before the window
+    # (the parent's instant may be TIME_TOLERANCE = 0.005 T after the time named: 11.997 -> 13)
+    for switch, start in ((12.0, 13), (11.997, 13), (11.99, 12), (12.6, 13)):
+        case = resolve(dict(raw, start_from={"run": "parent.h5", "time": switch * p}))
+        assert WindowStop(case).t_start == pytest.approx(start * p), switch
+
+
+def test_the_early_stop_is_not_in_the_checkpoints_case_hash():
+    from conftest import make_raw
+
+    from solver.runtime.checkpoint import case_hash
+    raw = make_raw(forcing={"amplitude": 0.004}, duration_periods=10)
+    plain = case_hash(resolve(raw))
+    assert case_hash(resolve(dict(raw, early_stop=True))) == plain  # a running case may gain it
+    assert case_hash(resolve(dict(raw, duration_periods=11))) != plain
+    # integers and floats of the same rule resolve alike
+    a = resolve(dict(raw, early_stop={"window_periods": 8})).early_stop
+    assert a == resolve(dict(raw, early_stop={"window_periods": 8.0})).early_stop

@@ -139,6 +139,7 @@ def _early_stop(raw, forcing, motion, end_time, period):
         fail("early_stop", es, "allowed: true, false, or a mapping with keys "
              + ", ".join(EARLY_STOP_SCHEMA))
     out = apply_schema("early_stop", es, EARLY_STOP_SCHEMA)
+    out = {k: (v if EARLY_STOP_SCHEMA[k][0] == "int" else float(v)) for k, v in out.items()}
     if not -1.0 <= out["max_lag1"] <= 1.0:
         fail("early_stop.max_lag1", out["max_lag1"], "allowed: a number from -1 to 1")
     if not forcing["amplitude"] > 0 and motion is None:

@@ -138,6 +138,8 @@ def case_raw_spec(config, spec):
             raw["start_from"] = {"run": f"../runs/{spec['parent']}.h5",
                                  "time": cascade["at_periods"] * _period_of(raw)}
         elif spec["N"] == cascade["from"]:  # the coarse run: a snapshot at the switch
+            # (and no early stop: it must reach the switch whatever its own window does)
+            raw.pop("early_stop", None)
             out = raw["output"]
             out["snapshot_periods"] = sorted(set(out.get("snapshot_periods") or [])
                                              | {cascade["at_periods"]})
@@ -204,6 +206,12 @@ def check_config(config, resolve_cases=True):
             if liquid not in liquids:
                 raise ValueError(f"campaign key '{key}.{liquid}': not one of the campaign's "
                                  "liquids (" + ", ".join(liquids) + ")")
+    es, window = config.get("early_stop"), (config.get("analysis") or {}).get("window_periods")
+    if isinstance(es, dict) and "window_periods" in es and window is not None \
+            and float(es["window_periods"]) != float(window):
+        raise ValueError(f"campaign key 'early_stop.window_periods': got {es['window_periods']!r}; "
+                         f"allowed: the campaign's analysis window ({window:g}, "
+                         "analysis.window_periods), or leave it out")
     for liquid, r in (config.get("refine") or {}).items():
         if liquid != "all" and liquid not in liquids:
             raise ValueError(f"campaign key 'refine.{liquid}': not one of the campaign's liquids "

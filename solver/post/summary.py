@@ -43,8 +43,11 @@ def summarise_run(path, liquid, n, window_periods=WINDOW_PERIODS, swirl_ratio=SW
         return row
     stopped = bool(attrs.get("stopped_early", False))
     if stopped:  # the run ended once its window converged (case key early_stop): the window is
-        # the whole periods from the window's start to the end of the series
-        window_periods = round((float(t[-1]) - float(attrs["early_stop_window_start"])) / period)
+        # from its start to the end of the series (whole periods on the sample grid; up to one
+        # sample more where the window's edges fall between samples)
+        window_periods = (float(t[-1]) - float(attrs["early_stop_window_start"])) / period
+        if abs(window_periods - round(window_periods)) < 1e-6:
+            window_periods = round(window_periods)
     window = window_periods * period
     energy = energy_columns(t, s, window, case)
     p_diss, p_in = energy["P_diss_W"], energy["P_input_W"]

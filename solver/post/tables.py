@@ -86,7 +86,11 @@ def dissipation_markdown(df):
         f"Each number rests on {rest}; with more than one, P_diss is their mean, +- its 95 % "
         "confidence interval (Student t, t_0.975,K-1 s / sqrt K), min-max beside it. P_diss: "
         "least-squares slope of E_diss over the last "
-        f"{window.iloc[0]:g} forcing periods; P_input: mean power of the non-inertial forces over "
+        f"{window.max():g} forcing periods"
+        + (" (fewer where runs stopped once their window had converged, case key early_stop: "
+           "the shortest such window in window_T, the count in the note)"
+           if df["note"].astype(str).str.contains("(early_stop)", regex=False).any() else "")
+        + "; P_input: mean power of the non-inertial forces over "
         "the same window (a window where the two differ by more than the tolerance is flagged: "
         "quasi_periodic = False); closure_error: |E_diss - (W_NF - Delta E_M)| / E_diss at the "
         "end; swirl: the fraction of realizations that swirl, the onset (mean, min-max, in "

@@ -43,8 +43,9 @@ SLASH = "::"  # stands for "/" in the names of the checkpoint's series
 
 def case_hash(case):
     """SHA-256 of the resolved case (every input, default and auto decision), except the output
-    keys that cannot change the solution (checkpoint cadence, progress interval) and the
-    backend (model.backend: the same solution to round-off; checkpoints are interchangeable)."""
+    keys that cannot change the solution (checkpoint cadence, progress interval), the early stop
+    and the backend (model.backend: the same solution to round-off; checkpoints are
+    interchangeable)."""
     import yaml
     d = case.to_dict()
     d["output"] = {k: v for k, v in d["output"].items() if k not in NOT_HASHED}
@@ -57,9 +58,11 @@ def case_hash(case):
             d.pop(k)
     if d.get("motion") is None:
         d.pop("motion", None)
-    for k in ("start_from", "early_stop"):
-        if d.get(k) is None:
-            d.pop(k, None)
+    if d.get("start_from") is None:
+        d.pop("start_from", None)
+    # the early stop (case key early_stop) does not change the solution, only where the run may
+    # end: a run given one, or relieved of it, while it goes resumes from its checkpoint
+    d.pop("early_stop", None)
     if d["output"].get("probes") == []:
         d["output"].pop("probes")
     for k, default in (("les_wall_damping", "none"),):

@@ -48,8 +48,8 @@ def _early_stop_lines(case):
     es = case.early_stop
     if es is None:
         return []
-    from solver.runtime.window_stop import window_start
-    t0 = window_start(case.end_time, case.period, es)
+    from solver.runtime.window_stop import WindowStop
+    t0 = WindowStop(case).t_start
     first = t0 + es["min_periods"] * case.period
     return [f"early stop     the window from t = {t0:.4g} s ({t0 / case.period:.4g} T) may end at "
             f"a whole period from {first:.4g} s ({first / case.period:.4g} T) on, once P_diss is "
