@@ -235,7 +235,7 @@ def test_the_early_stop_is_not_in_the_checkpoints_case_hash():
     from solver.runtime.checkpoint import case_hash
     raw = make_raw(forcing={"amplitude": 0.004}, duration_periods=10)
     plain = case_hash(resolve(raw))
-    assert case_hash(resolve(dict(raw, early_stop=True))) == plain  # a running case may gain it
+    assert case_hash(resolve(dict(raw, early_stop={"window_periods": 6}))) == plain  # (may gain it)
     assert case_hash(resolve(dict(raw, duration_periods=11))) != plain
     # integers and floats of the same rule resolve alike
     a = resolve(dict(raw, early_stop={"window_periods": 8})).early_stop
