@@ -103,8 +103,8 @@ def assess(t, e_diss, fx, fy, period, t_start, rule, widen=True):
             return out
     out["stop"] = True
     out["reason"] = (f"P_diss converged over the window's first {n} periods: "
-                     f"{st['mean']:.4g} W +-{100 * share:.2f} % (95 %, widened for the lag-1 "
-                     f"{st['lag1']:+.2f}), "
+                     f"{st['mean']:.4g} W +-{100 * share:.2f} % (95 %"
+                     + (", widened for" if rho > 0 else ";") + f" lag-1 {st['lag1']:+.2f}), "
                      f"drift {100 * st['drift']:+.2f} %, amp(F_y)/amp(F_x) {ratio:.2f} "
                      f"({'swirling' if side.all() else 'planar'}, {100 * growth:+.1f} %/T)")
     return out
