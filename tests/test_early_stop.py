@@ -240,3 +240,14 @@ def test_the_early_stop_is_not_in_the_checkpoints_case_hash():
     # integers and floats of the same rule resolve alike
     a = resolve(dict(raw, early_stop={"window_periods": 8})).early_stop
     assert a == resolve(dict(raw, early_stop={"window_periods": 8.0})).early_stop
+
+
+def test_info_says_from_when_the_window_may_end():
+    from conftest import make_raw
+
+    from solver.runtime.info import info_text
+    raw = make_raw(forcing={"amplitude": 0.004}, duration_periods=10)
+    assert "early stop" not in info_text(resolve(raw))
+    text = info_text(resolve(dict(raw, early_stop={"window_periods": 6, "min_periods": 3})))
+    line = next(ln for ln in text.splitlines() if ln.startswith("early stop"))
+    assert "(4 T)" in line and "(7 T)" in line and "whole run" in line
