@@ -22,18 +22,15 @@ import sys
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-from solver.runtime.output import read_timeseries  # noqa: E402
 from solver.runtime.window_stop import DEFAULTS, assess  # noqa: E402
 from solver.util.blocks import period_blocks  # noqa: E402
+from window_length import series_of  # noqa: E402
 
 
 def replay(path, end_T, rule, trace=False, widen=True):
-    import h5py
-    import yaml
-    with h5py.File(path, "r") as f:
-        period = float(yaml.safe_load(f.attrs["case_yaml"])["period"])
-    d = read_timeseries(path)
+    period, d = series_of(path)
     t = np.asarray(d["t"])
     t0 = (end_T - rule["window_periods"]) * period
     n_full = int(round(rule["window_periods"]))

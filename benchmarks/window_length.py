@@ -26,21 +26,26 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from solver.post.ensembles import t975  # noqa: E402
 from solver.runtime.output import read_timeseries  # noqa: E402
+from solver.util.blocks import period_blocks  # noqa: E402
+
+
+def series_of(path):
+    """(forcing period [s], time series) of a run file: the period from its case."""
+    import h5py
+    import yaml
+    with h5py.File(path, "r") as f:
+        period = float(yaml.safe_load(f.attrs["case_yaml"])["period"])
+    return period, read_timeseries(path)
 
 
 def blocks_of(path, end_T, window_T):
-    import h5py
-    with h5py.File(path, "r") as f:
-        period = float(f.attrs["forcing_period"]) if "forcing_period" in f.attrs else None
-    d = read_timeseries(path)
-    if period is None:
-        period = float(d.get("forcing_period", 0.9059))
-    t, e = np.asarray(d["t"]), np.asarray(d["E_diss"])
-    edges = np.arange(end_T - window_T, end_T + 1) * period
-    if edges[0] < t[0] or edges[-1] > t[-1] + 1e-9:
-        raise SystemExit(f"{path}: the window {edges[0]:.3f}-{edges[-1]:.3f} s is not in the "
+    period, d = series_of(path)
+    t = np.asarray(d["t"])
+    t0, t1 = (end_T - window_T) * period, end_T * period
+    if t0 < t[0] or t1 > t[-1] + 1e-9:
+        raise SystemExit(f"{path}: the window {t0:.3f}-{t1:.3f} s is not in the "
                          f"run ({t[0]:.3f}-{t[-1]:.3f} s)")
-    return np.diff(np.interp(edges, t, e)) / period
+    return period_blocks(t, d["E_diss"], period, t0, int(round(window_T)))
 
 
 def analyse(blocks, lengths):

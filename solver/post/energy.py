@@ -9,6 +9,7 @@ import numpy as np
 
 from solver.post.defaults import QUASI_PERIODIC_TOLERANCE
 from solver.post.signals import window_mask
+from solver.util.blocks import period_blocks
 
 
 def dissipation_rate(t, e_diss, window, t_end=None):
@@ -38,10 +39,10 @@ def dissipation_trend(t, e_diss, window, period, t_end=None):
     n = int(math.floor(window / period + 1e-9))
     if n < 3:
         return np.zeros(0), math.nan
-    edges = t_end - period * np.arange(n, -1, -1)
-    if edges[0] < t[0] - 1e-9 * period:
+    t_from = t_end - n * period
+    if t_from < t[0] - 1e-9 * period:
         return np.zeros(0), math.nan
-    rates = np.diff(np.interp(edges, t, e)) / period
+    rates = period_blocks(t, e, period, t_from, n)
     mean = float(np.mean(rates))
     if mean == 0:
         return rates, math.nan

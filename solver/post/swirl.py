@@ -8,7 +8,7 @@ import numpy as np
 
 from solver.post.defaults import SWIRL_PERSIST, SWIRL_RATIO, WINDOW_PERIODS
 from solver.post.signals import per_period_amplitude
-from solver.util.blocks import ratio_growth
+from solver.util.blocks import amplitude_ratios, ratio_growth
 
 
 def swirl_onset(t, fx, fy, period, ratio=SWIRL_RATIO, persist=SWIRL_PERSIST):
@@ -154,7 +154,7 @@ def transverse_growth(t, fx, fy, period, t_from, t_to, min_periods=3):
     _, ay = per_period_amplitude(t[m], np.asarray(fy, dtype=float)[m], period, t_from)
     if min(len(ax), len(ay)) < min_periods:
         return math.nan, math.nan
-    return ratio_growth(k, ax, ay)
+    return ratio_growth(k, amplitude_ratios(ax, ay))
 
 
 def developing_note(ratio, growth, where):

@@ -35,7 +35,8 @@ import math
 import numpy as np
 
 from solver.case.schema import EARLY_STOP_SCHEMA
-from solver.util.blocks import block_statistics, per_period_amplitude, period_blocks, ratio_growth
+from solver.util.blocks import (amplitude_ratios, block_statistics, per_period_amplitude,
+                                 period_blocks, ratio_growth)
 
 # The rule's keys and defaults (the case key early_stop).  The swirl threshold and the growth bound
 # are the post-processing's (solver.post.swirl: REGIME_DEFAULTS["transverse_ratio"] and
@@ -73,8 +74,8 @@ def assess(t, e_diss, fx, fy, period, t_start, rule, widen=True):
     m = t >= t_start - 1e-9 * period
     k, ax = per_period_amplitude(t[m], np.asarray(fx, dtype=float)[m], period, t_start)
     _, ay = per_period_amplitude(t[m], np.asarray(fy, dtype=float)[m], period, t_start)
-    ratio, growth = ratio_growth(k[:n], ax[:n], ay[:n])
-    r = np.asarray(ay[:n], dtype=float) / np.maximum(np.asarray(ax[:n], dtype=float), 1e-300)
+    r = amplitude_ratios(ax[:n], ay[:n])
+    ratio, growth = ratio_growth(k, r)
     out.update(mean_W=st["mean"], ci95_share=share, lag1=st["lag1"], drift=st["drift"],
                ratio=ratio, growth=growth)
     side = r > rule["swirl_ratio"]

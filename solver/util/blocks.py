@@ -45,14 +45,20 @@ def per_period_amplitude(t, x, period, t0=0.0):
     return np.asarray(ks), np.asarray(amps)
 
 
-def ratio_growth(k, ax, ay):
-    """(mean of ay/ax, least-squares growth of ln(ay/ax) per period index k): how a transverse
-    amplitude develops against the forced one; the growth is nan where a ratio is not positive."""
+def amplitude_ratios(ax, ay):
+    """ay/ax per period (over the periods both have)."""
     n = min(len(ax), len(ay))
-    r = np.asarray(ay[:n], dtype=float) / np.maximum(np.asarray(ax[:n], dtype=float), 1e-300)
+    return np.asarray(ay[:n], dtype=float) / np.maximum(np.asarray(ax[:n], dtype=float), 1e-300)
+
+
+def ratio_growth(k, r):
+    """(mean of the ratios ``r`` (amplitude_ratios), least-squares growth of ln r per period
+    index k): how a transverse amplitude develops against the forced one; the growth is nan where
+    a ratio is not positive."""
+    r = np.asarray(r, dtype=float)
     if np.any(r <= 0):
         return float(np.mean(r)), math.nan
-    return float(np.mean(r)), float(np.polyfit(np.asarray(k[:n], dtype=float), np.log(r), 1)[0])
+    return float(np.mean(r)), float(np.polyfit(np.asarray(k[:r.size], dtype=float), np.log(r), 1)[0])
 
 
 def period_blocks(t, x, period, t_from, n):
