@@ -8,9 +8,10 @@ import os
 from solver.case import decisions
 from solver.case.motion_table import resolve_motion
 from solver.case.record import Case, is_disturbed
-from solver.case.schema import (EARLY_STOP_SCHEMA, FORCING_SCHEMA, LIQUID_INLINE_KEYS, MODEL_SCHEMA, OUTPUT_SCHEMA,
-                                TANK_KEYS, TOP_KEYS, WAVE_KEYS, CaseError, apply_schema, case_name,
-                                check_mapping, check_value, fail, validate_probes)
+from solver.case.schema import (EARLY_STOP_SCHEMA, FORCING_SCHEMA, LIQUID_INLINE_KEYS,
+                                MODEL_SCHEMA, OUTPUT_SCHEMA, TANK_KEYS, TOP_KEYS, WAVE_KEYS,
+                                CaseError, apply_schema, case_name, check_mapping, check_value,
+                                fail, validate_probes)
 from solver.case.support_law import expected_period_error
 from solver.physics.linear import natural_frequency
 from solver.physics.liquids import LIQUIDS
