@@ -68,7 +68,8 @@ def capture(args):
     from solver.sph.integrate import Solver
     if args.source:
         from solver.case import resolve
-        from solver.runtime.refine import parent_masses, raw_of_case, read_parent
+        from solver.runtime.parent import read_parent
+        from solver.runtime.refine import parent_masses, raw_of_case
         parent = read_parent(args.source, args.at)
         case = resolve(raw_of_case(parent["case"]))
         pos, vel, rho = parent["pos"], parent["vel"], parent["density"]

@@ -56,15 +56,17 @@ def _parser():
     _settle_cache_options(r)
     f = sub.add_parser("refine", help="continue a run at a finer resolution from one of its "
                        "instants", description="Refine a run: from the state PARENT.h5 holds at "
-                       "--at TIME (one of its snapshots), build the state at the finer "
+                       "--at TIME (one of its snapshots, or a checkpoint's own instant), build the state at the finer "
                        "--resolution (the same liquid volume on the finer lattice, velocity and "
                        "pressure interpolated, mass and momentum exact) and run it to the parent's "
                        "end time, continuing its series and energy budget (docs/case-file.md).")
-    f.add_argument("parent", help="a complete run file (.h5) of the same case at a coarser N")
+    f.add_argument("parent", help="a complete run file (.h5) of the same case at a coarser N, or "
+                   "a checkpoint of one (OUT.h5.ckpt: a run still going or stopped)")
     f.add_argument("--resolution", type=int, required=True, metavar="N",
                    help="the finer resolution (layers of particles over the depth)")
     f.add_argument("--at", type=float, required=True, metavar="SECONDS",
-                   help="the parent's instant to refine from [s]; one of its snapshots")
+                   help="the parent's instant to refine from [s]; one of its snapshots, or "
+                   "the checkpoint's instant")
     _run_options(f, "override a key of the refined case, e.g. --set end_time=60 (repeatable)")
     _settle_cache_options(f, " (used by start_from.method = settled)")
     i = sub.add_parser("info", help="derived numbers, model choices and cost, before running")
@@ -166,19 +168,12 @@ def _settle_cache_options(p, use=""):
 def _refine_raw(args, overrides):
     """The raw case of ``sph-slosh refine``: the parent's case at the finer resolution, starting
     from the parent at ``--at``, with the ``--set`` overrides."""
-    import h5py
-    import yaml
-
     from solver.case import set_by_path
+    from solver.runtime.parent import parent_case, read_parent
     from solver.runtime.refine import raw_of_case
-    try:
-        with h5py.File(args.parent, "r") as fh:
-            parent = yaml.safe_load(fh.attrs["case_yaml"])
-    except FileNotFoundError:
-        raise CaseError(f"parent '{args.parent}': not found") from None
-    except (OSError, KeyError, yaml.YAMLError) as exc:
-        raise CaseError(f"parent '{args.parent}': not a readable sph-slosh run file "
-                        f"({type(exc).__name__})") from None
+    parent = parent_case(args.parent)
+    if args.at >= float(parent["end_time"]):  # (past its record: say which instants it holds)
+        read_parent(args.parent, args.at)
     raw = raw_of_case(parent)
     if args.resolution is not None:
         raw["resolution"] = args.resolution
@@ -235,7 +230,7 @@ def main(argv=None):
         else:
             case = resolve(load_raw(args.case, overrides))
         if case.start_from is not None:  # the parent run and the instant, checked now
-            from solver.runtime.refine import read_parent
+            from solver.runtime.parent import read_parent
             _switch_note(read_parent(case.start_from["run"], case.start_from["time"], case),
                          case.period)
         wait = None

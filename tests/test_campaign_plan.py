@@ -76,3 +76,42 @@ def test_a_section_target_without_its_section_says_so(tmp_path, monkeypatch):
         plan.settings_targets(None)
     with pytest.raises(WorkflowError, match="no-such-file.yaml"):
         plan.convergence_targets(None)
+
+
+@pytest.mark.parametrize("per_resolution", [{6: 2, 8: 2}, {4: 2}, {6: 3}, {}])
+def test_every_refined_run_has_its_coarse_run(per_resolution):
+    """A cascade feeding several N and realizations: each refined run's parent is a run of the
+    matrix (the coarse N runs as many realizations as the finest need), of the same realization
+    (realization 0 for a refined N with K = 1), and its case starts from it at the switch."""
+    from solver.post.matrix import case_raw_spec, expand_matrix
+    cfg = tiny_config(liquids=["water", "glycerin"], resolutions=[6, 8], duration_periods=2.5,
+                      realizations=1, realizations_per_resolution=per_resolution,
+                      refine={"all": {"from": 4, "at_periods": 1.5}})
+    runs = expand_matrix(cfg)
+    refined = {k: v for k, v in runs.items() if "parent" in v}
+    assert len(refined) == 2 * sum(per_resolution.get(n, 1) for n in (6, 8))
+    for name, spec in refined.items():
+        parent = runs[spec["parent"]]
+        assert parent["N"] == 4 and parent["liquid"] == spec["liquid"]
+        assert (parent["realization"] or 0) == (spec["realization"] or 0), name
+        raw = case_raw_spec(cfg, spec)
+        assert raw["start_from"]["run"] == f"../runs/{spec['parent']}.h5"
+        assert (raw["forcing"].get("realization") or 0) == (spec["realization"] or 0)
+        assert (case_raw_spec(cfg, parent)["forcing"].get("realization") or 0) \
+            == (spec["realization"] or 0)
+
+
+@pytest.mark.parametrize("refine, expect", [
+    ({"oil": {"from": 4, "at_periods": 1.5}}, "refine.oil': not one of the campaign's liquids"),
+    ({"water": {"from": 4}}, "allowed: a mapping {from: N, at_periods: T}"),
+    ({"water": {"from": 4, "at_periods": 2.5}}, "0 < at_periods < duration_periods"),
+    ({"water": {"from": 4, "at_periods": 1.51}}, "a multiple of output.sample_every_periods"),
+    ({"water": {"from": 8, "at_periods": 1.5}}, "allowed: a resolution below one of water's"),
+])
+def test_a_bad_cascade_is_refused_naming_its_key(refine, expect):
+    from solver.post.matrix import check_config
+    cfg = tiny_config(liquids=["water"], resolutions=[6], duration_periods=2.5,
+                      output={"sample_every_periods": 0.05}, refine=refine)
+    with pytest.raises(ValueError) as err:
+        check_config(cfg, resolve_cases=False)
+    assert expect in str(err.value)

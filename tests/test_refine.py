@@ -75,7 +75,8 @@ def test_mls_is_exact_for_linear_fields_and_the_fill_keeps_the_volume():
 
 def test_the_refined_state_holds_mass_and_momentum_exactly(parent):
     from solver.case import resolve
-    from solver.runtime.refine import raw_of_case, read_parent, refined_state
+    from solver.runtime.parent import read_parent
+    from solver.runtime.refine import raw_of_case, refined_state
     path, period = parent
     with h5py.File(path, "r") as f:
         raw = raw_of_case(yaml.safe_load(f.attrs["case_yaml"]))
@@ -139,7 +140,8 @@ def test_the_momentum_correction_follows_the_flow_and_leaves_rest_at_rest():
 
 def test_the_settled_method_keeps_mass_momentum_and_the_fine_rest_state(parent):
     from solver.case import resolve
-    from solver.runtime.refine import parent_masses, raw_of_case, read_parent, refined_state
+    from solver.runtime.parent import read_parent
+    from solver.runtime.refine import parent_masses, raw_of_case, refined_state
     from solver.sph.initial import hydrostatic_state
     path, period = parent
     with h5py.File(path, "r") as f:
@@ -176,7 +178,7 @@ def refined(parent, tmp_path_factory):
 
 
 def test_the_refined_run_continues_the_parents_series_and_budget(parent, refined):
-    from solver.runtime.refine import file_sha256
+    from solver.runtime.parent import file_sha256
     path, period = parent
     with h5py.File(path, "r") as fp, h5py.File(refined, "r") as fr:
         assert fr.attrs["status"] == "complete"
@@ -274,3 +276,128 @@ def test_a_case_file_with_start_from_runs_like_refine_and_info_estimates_it(pare
     assert r.returncode == 0 and "start from" in r.stdout and "settling 0 s" in r.stdout
     r = _cli("info", case, "--set", f"start_from.time={1.23 * period}")
     assert r.returncode == 2 and "not an instant" in r.stderr
+
+
+def _closure(f):
+    ts = f["timeseries"]
+    return abs(ts["E_diss_balance"][-1] - ts["E_diss"][-1]) / max(ts["E_diss"][-1], 1e-12)
+
+
+def _one_error(r, expect):
+    errors = [ln for ln in r.stderr.splitlines() if ln.startswith("sph-slosh: error")]
+    assert r.returncode == 2 and len(errors) == 1 and expect in errors[0], r.stderr
+    assert "Traceback" not in r.stderr
+
+
+def test_more_bad_parents_and_instants_are_one_line(parent, tmp_path):
+    """A damaged parent, an instant past its record (the error names the instants it holds),
+    another realization of the forcing, a pinned checksum that differs or is malformed."""
+    import shutil
+    path, period = parent
+    damaged = tmp_path / "damaged.h5"
+    shutil.copy(path, damaged)
+    with open(damaged, "r+b") as fh:
+        fh.truncate(os.path.getsize(damaged) // 2)
+    out = tmp_path / "x.h5"
+    _one_error(_cli("refine", damaged, "--resolution", 8, "--at", 1.5 * period, "-o", out),
+               "damaged")
+    _one_error(_cli("refine", path, "--resolution", 8, "--at", 3.5 * period, "-o", out),
+               "allowed: one of its snapshots")
+    _one_error(_cli("refine", path, "--resolution", 8, "--at", 1.5 * period, "-o", out,
+                    "--set", "forcing.realization=1"), "forcing (realization included)")
+    raw = dict(RAW, resolution=8, start_from={"run": str(path), "time": 1.5 * period,
+                                              "sha256": "0" * 64})
+    case = tmp_path / "pinned.yaml"
+    case.write_text(yaml.safe_dump(raw))
+    _one_error(_cli("run", case, "-o", out, "--threads", 1, "--quiet"), "start_from.sha256")
+    _one_error(_cli("run", case, "-o", out, "--set", "start_from.sha256=abc"),
+               "64 hex digits")
+    os.remove(damaged)
+    os.remove(case)
+    assert sorted(os.listdir(tmp_path)) == []
+
+
+def test_a_pinned_parent_that_matches_runs(parent, refined, tmp_path):
+    from solver.runtime.parent import file_sha256
+    path, period = parent
+    raw = dict(RAW, resolution=8, start_from={"run": str(path), "time": 1.5 * period,
+                                              "sha256": file_sha256(path)})
+    raw.pop("duration_periods")
+    raw["end_time"] = 2.0 * period
+    case = tmp_path / "pinned.yaml"
+    case.write_text(yaml.safe_dump(raw))
+    r = _cli("info", case)
+    assert r.returncode == 0, r.stderr
+
+
+def test_a_refined_run_refined_again_keeps_the_budget_closed(refined, tmp_path):
+    """N = 5 -> 8 at 1.5 T, then that run's own snapshot at 1.5 T -> 10: the second refinement's
+    budget reference carries the first one's jump as well (E_diss_balance against E_diss)."""
+    with h5py.File(refined, "r") as f:
+        period = yaml.safe_load(f.attrs["case_yaml"])["period"]
+        c1 = _closure(f)
+    out = tmp_path / "rr.h5"
+    r = _cli("refine", refined, "--resolution", 10, "--at", 1.5 * period, "-o", out,
+             "--threads", 1, "--quiet", "--set", f"end_time={1.75 * period}")
+    assert r.returncode == 0, r.stderr
+    with h5py.File(out, "r") as f:
+        assert f.attrs["parent_resolution"] == 8
+        assert _closure(f) < max(0.02, 3 * c1), (_closure(f), c1)
+
+
+def _checkpointed_parent(folder):
+    """A parent run stopped after its first checkpoint: (its checkpoint, its period)."""
+    raw = dict(RAW, output=dict(RAW["output"], checkpoint_every_seconds=0.5))
+    case = folder / "p.yaml"
+    case.write_text(yaml.safe_dump(raw))
+    out = folder / "p.h5"
+    from conftest import run_cmd
+    assert _stop_after_a_checkpoint(run_cmd(case, out), out) == 143
+    with h5py.File(str(out) + ".partial", "r") as f:
+        period = yaml.safe_load(f.attrs["case_yaml"])["period"]
+    return str(out) + ".ckpt", period
+
+
+def test_a_checkpoint_is_a_parent_at_its_own_instant(tmp_path):
+    """A run stopped at its checkpoint refined from that checkpoint: the instant is the
+    checkpoint's, the series before it are the checkpoint's, the budget closes; another instant,
+    a damaged checkpoint and one of another case are refused in one line; a checkpoint written
+    before checkpoints carried their case takes it from the partial output beside it."""
+    import shutil
+
+    from solver.runtime.checkpoint import _digest, read_checkpoint
+    ckpt, period = _checkpointed_parent(tmp_path)
+    ck = read_checkpoint(ckpt)
+    t = ck["t"]
+    if t > 2.5 * period:  # (a slow machine: the first checkpoint came late; still a test)
+        pytest.skip(f"the first checkpoint came at {t / period:.2f} T")
+    copy = tmp_path / "copy.ckpt"  # (the run would overwrite its own)
+    shutil.copy(ckpt, copy)
+    out = tmp_path / "r.h5"
+    _one_error(_cli("refine", copy, "--resolution", 8, "--at", t + 0.1 * period, "-o", out),
+               "the checkpoint's instant")
+    r = _cli("refine", copy, "--resolution", 8, "--at", t, "-o", out, "--threads", 1,
+             "--quiet", "--set", f"end_time={t + 0.25 * period}")
+    assert r.returncode == 0, r.stderr
+    with h5py.File(out, "r") as f:
+        assert f.attrs["parent_path"] == str(copy.resolve())
+        assert abs(f.attrs["parent_time"] - t) < 1e-12
+        k = int(f.attrs["parent_samples"])
+        ts = f["timeseries"]
+        assert k > 0 and ts["t"][k - 1] < t <= ts["t"][k]
+        for name in ("t", "E_K", "W_NF", "F_x"):  # the checkpoint's series, bitwise
+            assert np.array_equal(ts[name][:k], np.asarray(ck["series"][name])[:k]), name
+        assert _closure(f) < 0.02
+    old = tmp_path / "p.h5.ckpt.prev"  # (an old checkpoint: no case_yaml, signed again)
+    shutil.copy(copy, old)
+    with h5py.File(old, "r+") as f:
+        del f.attrs["case_yaml"]
+        f.attrs["checksum"] = _digest(f)
+    r = _cli("refine", old, "--resolution", 8, "--at", t, "-o", tmp_path / "o.h5", "--threads",
+             1, "--quiet", "--set", f"end_time={t + 0.1 * period}")
+    assert r.returncode == 0, r.stderr
+    with h5py.File(copy, "r+") as f:  # damaged: a position changed after it was written
+        f["pos"][0, 0] += 1e-3
+    _one_error(_cli("refine", copy, "--resolution", 8, "--at", t, "-o", tmp_path / "d.h5"),
+               "checksum mismatch")
+    assert not (tmp_path / "d.h5").exists()

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 
 from solver.case import decisions
 from solver.case.motion_table import resolve_motion
@@ -110,7 +111,7 @@ def _start_from(raw, end_time):
         return None
     if not isinstance(sf, dict):
         fail("start_from", sf, "allowed: a mapping {run: PATH, time: SECONDS}")
-    check_mapping("start_from", sf, ("run", "time", "method"))
+    check_mapping("start_from", sf, ("run", "time", "method", "sha256"))
     for k in ("run", "time"):
         if k not in sf:
             raise CaseError(f"case key 'start_from.{k}': missing (required)")
@@ -125,6 +126,12 @@ def _start_from(raw, end_time):
     out = {"run": os.path.abspath(sf["run"]), "time": float(t)}
     if method != "lattice":  # (the default is not written: the case hash stays as it was)
         out["method"] = method
+    if "sha256" in sf:  # the parent pinned: a changed file is refused
+        sha = sf["sha256"]
+        if not (isinstance(sha, str) and re.fullmatch(r"[0-9a-f]{64}", sha)):
+            fail("start_from.sha256", sha, "allowed: the parent's SHA-256, 64 hex digits "
+                 "(as its refined runs record it: parent_sha256)")
+        out["sha256"] = sha
     return out
 
 

@@ -83,9 +83,14 @@ def expand_matrix(config):
         ns = resolutions_of(config, liquid)
         if cascade is not None and cascade["from"] not in ns:  # the coarse run is a row too
             ns = sorted(set(ns) | {cascade["from"]})
+        # the coarse run of a cascade runs every realization one of its refined runs starts from
+        k_coarse = (max(realizations_of(config, liquid, n) for n in ns if n >= cascade["from"])
+                    if cascade is not None else None)
         for n in ns:
             k_max = realizations_of(config, liquid, n)
             rf = cascade["from"] if cascade is not None and n > cascade["from"] else None
+            if cascade is not None and n == cascade["from"]:
+                k_max = k_coarse
             for v in variants:
                 for f in fr:
                     for a in ar:
@@ -96,9 +101,19 @@ def expand_matrix(config):
                                 spec["variant"] = v
                             if rf is not None:
                                 spec["refined_from"] = rf
-                                spec["parent"] = run_name(liquid, rf, f, a, k, v)
+                                spec["parent"] = run_name(liquid, rf, f, a,
+                                                          _coarse_k(k, k_coarse), v)
                             runs[run_name(liquid, n, f, a, k, v, rf)] = spec
     return runs
+
+
+def _coarse_k(k, k_coarse):
+    """The realization label of the coarse run a refined run with label ``k`` starts from (None
+    for a campaign with one realization; a refined run of K = 1 beside a coarse run of K > 1 starts
+    from realization 0)."""
+    if k_coarse > 1:
+        return 0 if k is None else k
+    return None
 
 
 def representative_runs(runs):

@@ -2,6 +2,7 @@
 transient stages, orbit and probe measures over the analysis window) from its output file."""
 from __future__ import annotations
 
+import json
 import math
 import os
 
@@ -125,6 +126,8 @@ def parent_wall_to_switch(attrs):
     try:
         import h5py
         with h5py.File(str(path), "r") as f:
+            if "case_hash" in f.attrs and "status" not in f.attrs:  # a checkpoint: all of it
+                return float(json.loads(f.attrs["loop"])["wall_seconds"])
             steps = float(f.attrs["steps"])
             k = int(attrs["parent_samples"])
             at = float(f["timeseries/step"][k]) if k < f["timeseries/step"].shape[0] else steps

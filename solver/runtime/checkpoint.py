@@ -15,7 +15,8 @@ depends on:
   of them, so the resumed run rebuilds exactly the same list and sums in exactly the same order;
 * the time-loop state (next sample time, samples and snapshots written so far, E_M(0)) and the
   time series recorded so far (so the partial output can be rebuilt if it was damaged);
-* a hash of the resolved case, so that a changed case file is detected and refused.
+* a hash of the resolved case, so that a changed case file is detected and refused, and the
+  resolved case itself (``case_yaml``: a checkpoint is a state ``sph-slosh refine`` starts from).
 
 With the same thread count, a resumed run reproduces the uninterrupted run bit for bit (all pair
 loops are gather loops with a fixed order; the reductions are split the same way).
@@ -46,8 +47,14 @@ def case_hash(case):
     keys that cannot change the solution (checkpoint cadence, progress interval), the early stop
     and the backend (model.backend: the same solution to round-off; checkpoints are
     interchangeable)."""
+    return dict_hash(case.to_dict())
+
+
+def dict_hash(d):
+    """case_hash of a resolved case given as its dict (``Case.to_dict()``, or an output's or a
+    checkpoint's ``case_yaml`` loaded)."""
     import yaml
-    d = case.to_dict()
+    d = dict(d)
     d["output"] = {k: v for k, v in d["output"].items() if k not in NOT_HASHED}
     # the backend computes the same solution (to round-off): a checkpoint of one resumes on the other
     d["model"] = {k: v for k, v in d["model"].items() if k not in NOT_HASHED_MODEL}
@@ -128,6 +135,7 @@ def _write(tmp, case, state, solver, loop, series, threads):
         a["format"] = FORMAT
         a["solver_version"] = __version__
         a["case_hash"] = case_hash(case)
+        a["case_yaml"] = case.to_yaml()  # (a checkpoint is a parent `sph-slosh refine` can read)
         a["t"] = state.t
         a["step"] = state.step
         a["n_reflections"] = state.n_reflections

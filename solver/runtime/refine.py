@@ -1,8 +1,8 @@
 """A run that starts from another run's state at a finer resolution (``sph-slosh refine``, the
 case key ``start_from``; docs/case-file.md, docs/model.md "Refinement of a running flow").
 
-The parent is a complete run file; the instant is one of its snapshots (on a sample instant the
-series give the energy budget there; between two samples the snapshot's attributes do).  The
+The parent is a complete run file at one of its snapshots, or a checkpoint at its own instant
+(read and checked by solver.runtime.parent, whose names are re-exported here).  The
 fine state fills the liquid the parent's particles occupy with the fine case's lattice
 (solver.sph.refine), its velocity and pressure interpolated by first-order MLS; total mass and momentum are those of the parent exactly.  The
 new run continues the parent's series (its samples before the instant are copied, so the output
@@ -13,36 +13,12 @@ budget still closes from t = 0.
 """
 from __future__ import annotations
 
-import hashlib
-import json
-import math
-import os
-
 import numpy as np
 
-from solver.case import CaseError
 from solver.physics.constants import G
+from solver.runtime.parent import RefineError
 from solver.sph.eos import pressure
-from solver.sph.integrate import INTEGRATED, State
-
-MATCH_KEYS = ("length", "width", "height", "depth", "liquid_name", "rho0", "nu", "amplitude",
-              "period", "ramp_periods", "forcing_phase", "forcing_direction", "motion",
-              "initial_wave")
-
-
-TIME_TOLERANCE = 0.005  # [periods]: how far start_from.time may be from the instant it names
-
-
-class RefineError(CaseError):
-    """A parent or an instant that cannot be refined (exit code 2, nothing written)."""
-
-
-def file_sha256(path):
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        while chunk := fh.read(1 << 22):
-            h.update(chunk)
-    return h.hexdigest()
+from solver.sph.integrate import State
 
 
 def raw_of_case(d):
@@ -79,105 +55,6 @@ def raw_of_case(d):
         raw["motion"] = {"file": m["file"], "pivot": m["pivot"],
                          "interpolation": m["interpolation"]}
     return raw
-
-
-def _instants(f, period):
-    """[(t, snapshot key, k, on_grid)] of the snapshots refinement can start from: k is the number
-    of samples before the instant; a snapshot on a sample instant has the budget in the series, one
-    between samples carries it in its attributes (``works``: snapshots written since refinement
-    exists)."""
-    t = f["timeseries"]["t"][()]
-    eps = 1e-9 * period
-    out = []
-    for key in sorted(f["snapshots"]):
-        g = f["snapshots"][key]
-        ts = float(g.attrs["t"])
-        k = int(np.searchsorted(t, ts - eps))
-        on_grid = k < len(t) and abs(t[k] - ts) < eps
-        if on_grid or "works" in g.attrs:
-            out.append((ts, key, k, on_grid))
-    return out
-
-
-def read_parent(path, time, fine=None):
-    """What refinement needs of the parent run ``path`` at ``time`` [s]: {case (dict), pos, vel,
-    pressure, density, mass (or None), series (the samples before the instant), index, works,
-    E_M0 (the budget's reference, the first sample's E_M), t, next_sample (the parent's first
-    sample instant from t on), step, n_reflections, sha256, resolution, path}.  RefineError (one line)
-    for a parent that is missing, damaged, partial, of another tank, liquid or forcing than
-    ``fine`` (a resolved Case), not coarser than it, or an instant it does not hold."""
-    import yaml
-
-    from solver.runtime.output import open_run_file
-    path = os.fspath(path)
-    with open_run_file(path, RefineError, "start_from.run ") as f:
-        try:
-            status = f.attrs["status"]
-            case = yaml.safe_load(f.attrs["case_yaml"])
-            period = float(case["period"])
-            inst = _instants(f, period)
-        except (KeyError, OSError, ValueError, TypeError, yaml.YAMLError) as exc:
-            raise RefineError(f"start_from.run '{path}': not a whole sph-slosh run file "
-                              f"({type(exc).__name__}: {exc})") from None
-        if status != "complete":
-            raise RefineError(f"start_from.run '{path}': status '{status}'; allowed: a complete "
-                              "run (let it finish, or resume it)")
-        held = ", ".join(f"{x[0]:.6g} s ({x[0] / period:.4g} T)" for x in inst) or "none"
-        # a time typed to a few digits finds its instant: the nearest within 0.005 T
-        match = sorted((x for x in inst if abs(x[0] - time) <= TIME_TOLERANCE * period),
-                       key=lambda x: abs(x[0] - time))
-        if not match:
-            raise RefineError(f"start_from.time: {time:.6g} s is not an instant '{path}' holds; "
-                              f"allowed: one of its snapshots: {held}")
-        t, key, k, on_grid = match[0]
-        g = f["snapshots"][key]
-        try:
-            snap = {n: g[n][()] for n in ("position", "velocity", "pressure", "density")}
-            snap["mass"] = g["mass"][()] if "mass" in g else None
-            ts = f["timeseries"]
-            series = {n: ts[n][:k] for n in ts}
-            if on_grid:
-                row = {n: float(ts[n][k]) for n in ts}
-                works = {n: row[n] for n in INTEGRATED if n in row}
-                step, refl = int(row.get("step", 0)), int(row.get("n_reflections", 0))
-            else:  # between two samples: the snapshot's own record of the budget
-                works = json.loads(g.attrs["works"])
-                step, refl = int(g.attrs["step"]), int(g.attrs["n_reflections"])
-            next_sample = t if on_grid else (float(ts["t"][k]) if k < ts["t"].shape[0] else t)
-            E_M0 = float(ts["E_M"][0])
-            sha = file_sha256(path)
-        except (KeyError, OSError, ValueError) as exc:
-            raise RefineError(f"start_from.run '{path}': snapshot {key} or its series damaged "
-                              f"({type(exc).__name__}: {exc})") from None
-        probes = {f"probes/{n}": f["probes"][n][:k] for n in f["probes"]} if "probes" in f else {}
-    if fine is not None:
-        _check_match(path, case, fine)
-        if fine.end_time <= t + 1e-9 * period:
-            raise RefineError(f"end_time: {fine.end_time:.6g} s; allowed: after the instant "
-                              f"refined from ({t:.6g} s)")
-    return {"case": case, "pos": snap["position"], "vel": snap["velocity"],
-            "pressure": snap["pressure"], "density": snap["density"], "mass": snap["mass"],
-            "series": dict(series, **probes), "index": k, "works": works, "E_M0": E_M0,
-            "t": t, "next_sample": next_sample, "step": step, "n_reflections": refl,
-            "sha256": sha, "resolution": int(case["resolution"]), "path": os.path.abspath(path)}
-
-
-def _check_match(path, parent, fine):
-    d = fine.to_dict()
-    for k in MATCH_KEYS:
-        a, b = parent.get(k), d.get(k)
-        same = (math.isclose(a, b, rel_tol=1e-12, abs_tol=0.0) if isinstance(a, float)
-                and isinstance(b, float) else a == b)
-        if not same:
-            raise RefineError(f"start_from.run '{path}': its {k} is {a!r}, this case's {b!r}; "
-                              "allowed: a run of the same tank, liquid and tank motion")
-    if int(parent["resolution"]) >= fine.resolution:
-        raise RefineError(f"resolution: {fine.resolution}; allowed: finer than the parent's "
-                          f"N = {parent['resolution']} (start_from.run '{path}')")
-    if fine.start_from and fine.start_from.get("method") == "split" \
-            and fine.resolution % int(parent["resolution"]):
-        raise RefineError(f"start_from.method: split needs a resolution that is a multiple of "
-                          f"the parent's N = {parent['resolution']} (got {fine.resolution})")
 
 
 def parent_masses(parent):

@@ -155,7 +155,8 @@ def _start(case, out_path, restart, stop, threads, log_stream, settle_cache, pro
 def _refined_start(case, solver, paths, out_path, log_stream, threads, settle_cache, progress):
     """(state, output file, loop counters, parent) of a run that starts from another run's state
     refined to this case's resolution; the output holds the parent's samples before the instant."""
-    from solver.runtime.refine import SETTLED_MISFIT_WARN, parent_attrs, read_parent, refined_state
+    from solver.runtime.parent import read_parent
+    from solver.runtime.refine import SETTLED_MISFIT_WARN, parent_attrs, refined_state
     sf = case.start_from
     parent = read_parent(sf["run"], sf["time"], case)
     settled = coarse = None
@@ -200,7 +201,7 @@ def _check_parent_unchanged(case, partial):
     """A refined run resumed from its checkpoint: its parent must be the file it started from."""
     import h5py
 
-    from solver.runtime.refine import RefineError, file_sha256
+    from solver.runtime.parent import RefineError, file_sha256
     try:
         with h5py.File(partial, "r") as f:
             recorded = f.attrs.get("parent_sha256")

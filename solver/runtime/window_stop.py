@@ -123,7 +123,7 @@ class WindowStop:
             # a refined run: the window holds none of the parent's coarse periods; it starts at
             # the first edge of the end-aligned grid after the parent's instant (which may lie
             # TIME_TOLERANCE from the time the case names)
-            from solver.runtime.refine import TIME_TOLERANCE
+            from solver.runtime.parent import TIME_TOLERANCE
             k = math.ceil((sf["time"] - self.t_start) / self.period + TIME_TOLERANCE - 1e-9)
             self.t_start += k * self.period
         self.checked = 0  # whole periods of the window already assessed
