@@ -166,8 +166,13 @@ def test_tiny_study_end_to_end(tiny_campaign):
     ref = trade.set_index("name").loc["N5"]
     assert ref["err_P_diss_W"] == 0.0 and ref["speedup_vs_reference"] == pytest.approx(1.0)
     assert trade["wall_seconds"].gt(0).all() and trade["max_rss_MB"].gt(0).all()
-    # a cheaper configuration is faster than the reference
-    assert trade.set_index("name").loc["N3", "speedup_vs_reference"] > 1.5
+    # a cheaper configuration does less work than the reference (particles x steps); the speed-up
+    # column is the wall times' ratio (a wall time is the machine's, under whatever load it has:
+    # not asserted in a unit test)
+    t = trade.set_index("name")
+    assert t.loc["N3", "speedup_vs_reference"] == pytest.approx(
+        t.loc["N5", "wall_seconds"] / t.loc["N3", "wall_seconds"])
+    assert 3 * t.loc["N3", "n_fluid"] * t.loc["N3", "steps"] < t.loc["N5", "n_fluid"] * t.loc["N5", "steps"]
     assert (st / "pareto.png").stat().st_size > 10_000
     stab = pd.read_csv(st / "stability.csv")
     assert set(stab["name"]) == {"c0_x0.2", "cfl_1.0"}
