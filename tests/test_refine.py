@@ -2,6 +2,7 @@
 is exact where it must be, the refined state holds the parent's mass and momentum exactly, the
 refined run continues the parent's series and energy budget, resumes bitwise, and bad parents or
 instants are refused in one line.  Tiny cases (a small tank, N = 5 -> 8)."""
+import json
 import os
 import signal
 import subprocess
@@ -328,6 +329,10 @@ def test_a_pinned_parent_that_matches_runs(parent, refined, tmp_path):
     case.write_text(yaml.safe_dump(raw))
     r = _cli("info", case)
     assert r.returncode == 0, r.stderr
+    from solver.case import resolve
+    from solver.runtime.checkpoint import case_hash
+    unpinned = dict(raw, start_from={"run": str(path), "time": 1.5 * period})
+    assert case_hash(resolve(raw)) == case_hash(resolve(unpinned))  # (a pin may come and go)
 
 
 def test_a_refined_run_refined_again_keeps_the_budget_closed(refined, tmp_path):
@@ -352,7 +357,21 @@ def _checkpointed_parent(folder):
     case.write_text(yaml.safe_dump(raw))
     out = folder / "p.h5"
     from conftest import run_cmd
-    assert _stop_after_a_checkpoint(run_cmd(case, out), out) == 143
+
+    from solver.runtime.checkpoint import read_checkpoint
+    p = subprocess.Popen(run_cmd(case, out), stderr=subprocess.PIPE, text=True, env=quiet_env())
+    t0, ckpt = time.time(), str(out) + ".ckpt"
+    while True:  # (a checkpoint of the run itself, not of the settling before t = 0)
+        assert p.poll() is None and time.time() - t0 < 300
+        try:
+            if read_checkpoint(ckpt)["loop"]["phase"] == "run":
+                break
+        except OSError:  # (not there yet, or being replaced)
+            pass
+        time.sleep(0.05)
+    p.send_signal(signal.SIGTERM)
+    p.communicate(timeout=120)
+    assert p.returncode == 143
     with h5py.File(str(out) + ".partial", "r") as f:
         period = yaml.safe_load(f.attrs["case_yaml"])["period"]
     return str(out) + ".ckpt", period
@@ -396,6 +415,14 @@ def test_a_checkpoint_is_a_parent_at_its_own_instant(tmp_path):
     r = _cli("refine", old, "--resolution", 8, "--at", t, "-o", tmp_path / "o.h5", "--threads",
              1, "--quiet", "--set", f"end_time={t + 0.1 * period}")
     assert r.returncode == 0, r.stderr
+    settling = tmp_path / "settling.ckpt"  # (a checkpoint of the settling phase, signed again)
+    shutil.copy(copy, settling)
+    with h5py.File(settling, "r+") as f:
+        loop = json.loads(f.attrs["loop"])
+        f.attrs["loop"] = json.dumps(dict(loop, phase="settling"))
+        f.attrs["checksum"] = _digest(f)
+    _one_error(_cli("refine", settling, "--resolution", 8, "--at", t, "-o", tmp_path / "s.h5"),
+               "settling phase")
     with h5py.File(copy, "r+") as f:  # damaged: a position changed after it was written
         f["pos"][0, 0] += 1e-3
     _one_error(_cli("refine", copy, "--resolution", 8, "--at", t, "-o", tmp_path / "d.h5"),

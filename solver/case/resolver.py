@@ -127,7 +127,7 @@ def _start_from(raw, end_time):
     if method != "lattice":  # (the default is not written: the case hash stays as it was)
         out["method"] = method
     if "sha256" in sf:  # the parent pinned: a changed file is refused
-        sha = sf["sha256"]
+        sha = sf["sha256"].lower() if isinstance(sf["sha256"], str) else sf["sha256"]
         if not (isinstance(sha, str) and re.fullmatch(r"[0-9a-f]{64}", sha)):
             fail("start_from.sha256", sha, "allowed: the parent's SHA-256, 64 hex digits "
                  "(as its refined runs record it: parent_sha256)")

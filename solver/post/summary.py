@@ -123,6 +123,9 @@ def parent_wall_to_switch(attrs):
     path = attrs.get("parent_path")
     if not path:
         return 0.0
+    recorded = float(attrs.get("parent_wall_to_switch", math.nan))
+    if math.isfinite(recorded):  # (taken when the run started from it)
+        return recorded
     try:
         import h5py
         with h5py.File(str(path), "r") as f:

@@ -67,6 +67,8 @@ def dict_hash(d):
         d.pop("motion", None)
     if d.get("start_from") is None:
         d.pop("start_from", None)
+    elif "sha256" in d["start_from"]:  # (a pin checks the parent; it does not change the run)
+        d["start_from"] = {k: v for k, v in d["start_from"].items() if k != "sha256"}
     # the early stop (case key early_stop) does not change the solution, only where the run may
     # end: a run given one, or relieved of it, while it goes resumes from its checkpoint
     d.pop("early_stop", None)

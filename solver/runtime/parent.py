@@ -71,7 +71,7 @@ def parent_case(path):
     with open_run_file(path, RefineError, "start_from.run ") as f:
         try:
             if "case_yaml" in f.attrs:
-                return yaml.safe_load(f.attrs["case_yaml"])
+                return _mapping(yaml.safe_load(f.attrs["case_yaml"]), path)
             checkpoint, recorded = is_checkpoint(f), str(f.attrs.get("case_hash", ""))
         except (OSError, ValueError, yaml.YAMLError) as exc:
             raise RefineError(f"start_from.run '{path}': not a whole sph-slosh run file "
@@ -84,13 +84,19 @@ def parent_case(path):
                                          if checkpoint else "") + ")")
     try:
         with open_run_file(partial, RefineError, "start_from.run: its partial output ") as f:
-            case = yaml.safe_load(f.attrs["case_yaml"])
+            case = _mapping(yaml.safe_load(f.attrs["case_yaml"]), partial)
     except (KeyError, OSError, yaml.YAMLError) as exc:
         raise RefineError(f"start_from.run '{path}': its partial output '{partial}' holds no "
                           f"case ({type(exc).__name__})") from None
     if dict_hash(case) != recorded:
         raise RefineError(f"start_from.run '{path}': its partial output '{partial}' is of "
                           "another case than the checkpoint")
+    return case
+
+
+def _mapping(case, path):
+    if not isinstance(case, dict) or "period" not in case or "end_time" not in case:
+        raise RefineError(f"start_from.run '{path}': its case_yaml is not an sph-slosh case")
     return case
 
 
@@ -144,9 +150,10 @@ def _read_run_parent(f, path, time, yaml):
         raise RefineError(f"start_from.run '{path}': not a whole sph-slosh run file "
                           f"({type(exc).__name__}: {exc})") from None
     if status != "complete":
+        ckpt = (path[:-len(".partial")] if path.endswith(".partial") else path) + ".ckpt"
         raise RefineError(f"start_from.run '{path}': status '{status}'; allowed: a complete "
                           "run (let it finish, or resume it), or its checkpoint "
-                          f"'{path}.ckpt'")
+                          f"('{ckpt}', while it has one)")
     held = ", ".join(f"{x[0]:.6g} s ({x[0] / period:.4g} T)" for x in inst) or "none"
     # a time typed to a few digits finds its instant: the nearest within 0.005 T
     match = sorted((x for x in inst if abs(x[0] - time) <= TIME_TOLERANCE * period),
@@ -173,6 +180,7 @@ def _read_run_parent(f, path, time, yaml):
             E_M0 = float(ts["E_M"][-1] - ts["W_NF"][-1] + ts["E_diss_balance"][-1])
         probes = ({f"probes/{n}": f["probes"][n][:k] for n in f["probes"]}
                   if "probes" in f else {})
+        wall = _wall_to(f, step)
         sha = file_sha256(path)
     except (KeyError, OSError, ValueError, TypeError) as exc:
         raise RefineError(f"start_from.run '{path}': snapshot {key} or its series damaged "
@@ -181,7 +189,17 @@ def _read_run_parent(f, path, time, yaml):
             "pressure": snap["pressure"], "density": snap["density"], "mass": snap["mass"],
             "series": dict(series, **probes), "index": k, "works": works, "E_M0": E_M0,
             "t": t, "next_sample": next_sample, "step": step, "n_reflections": refl,
-            "sha256": sha, "resolution": int(case["resolution"]), "path": os.path.abspath(path)}
+            "sha256": sha, "resolution": int(case["resolution"]), "path": os.path.abspath(path),
+            "wall_to_switch": wall}
+
+
+def _wall_to(f, step):
+    """The parent's wall time up to its step ``step``: its wall_seconds times the share of its
+    steps taken by then (nan where the file does not say)."""
+    try:
+        return float(f.attrs["wall_seconds"]) * step / float(f.attrs["steps"])
+    except (KeyError, ValueError, TypeError, ZeroDivisionError):
+        return math.nan
 
 
 def _read_checkpoint_parent(path, time):
@@ -189,11 +207,18 @@ def _read_checkpoint_parent(path, time):
     before the instant), its works and loop counters; verified as a resume verifies it."""
     from solver.runtime.checkpoint import (CheckpointDamaged, CheckpointFormatError, dict_hash,
                                            read_checkpoint)
+    sha = file_sha256(path)
     case = parent_case(path)
     try:
         ck = read_checkpoint(path)
     except (CheckpointDamaged, CheckpointFormatError) as exc:
         raise RefineError(f"start_from.run: {exc}") from None
+    if file_sha256(path) != sha:  # (its run goes on and wrote a new one meanwhile)
+        raise RefineError(f"start_from.run '{path}': the checkpoint changed while it was read "
+                          "(its run goes on); copy it and refine from the copy")
+    if ck["loop"].get("phase", "run") != "run":
+        raise RefineError(f"start_from.run '{path}': a checkpoint of the settling phase (before "
+                          "t = 0); allowed: a checkpoint of the run itself")
     if dict_hash(case) != ck["case_hash"]:
         raise RefineError(f"start_from.run '{path}': its case and its state disagree (case "
                           "hash); the checkpoint was changed or damaged")
@@ -217,7 +242,8 @@ def _read_checkpoint_parent(path, time):
     return {"case": case, "pos": ck["pos"], "vel": ck["vel"], "pressure": p, "density": rho,
             "mass": ck["mass"], "series": series, "index": k, "works": dict(ck["works"]),
             "E_M0": E_M0, "t": t, "next_sample": next_sample, "step": ck["step"],
-            "n_reflections": ck["n_reflections"], "sha256": file_sha256(path),
+            "n_reflections": ck["n_reflections"], "sha256": sha,
+            "wall_to_switch": float(ck["loop"].get("wall_seconds", math.nan)),
             "resolution": int(case["resolution"]), "path": os.path.abspath(path)}
 
 

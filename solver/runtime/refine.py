@@ -2,7 +2,7 @@
 case key ``start_from``; docs/case-file.md, docs/model.md "Refinement of a running flow").
 
 The parent is a complete run file at one of its snapshots, or a checkpoint at its own instant
-(read and checked by solver.runtime.parent, whose names are re-exported here).  The
+(read and checked by solver.runtime.parent).  The
 fine state fills the liquid the parent's particles occupy with the fine case's lattice
 (solver.sph.refine), its velocity and pressure interpolated by first-order MLS; total mass and momentum are those of the parent exactly.  The
 new run continues the parent's series (its samples before the instant are copied, so the output
@@ -224,4 +224,6 @@ def _mechanical_energies(mass, vel, pos):
 def parent_attrs(parent):
     return {"parent_path": parent["path"], "parent_sha256": parent["sha256"],
             "parent_time": parent["t"], "parent_resolution": parent["resolution"],
-            "parent_samples": parent["index"]}
+            "parent_samples": parent["index"],
+            # (its wall time up to the instant, taken now: a checkpoint is overwritten later)
+            "parent_wall_to_switch": float(parent.get("wall_to_switch", float("nan")))}
