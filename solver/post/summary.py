@@ -2,7 +2,6 @@
 transient stages, orbit and probe measures over the analysis window) from its output file."""
 from __future__ import annotations
 
-import json
 import math
 import os
 
@@ -117,9 +116,10 @@ def establishment_columns(t, s, attrs, period, window):
 
 
 def parent_wall_to_switch(attrs):
-    """A refined run's share of its parent's wall time: the parent's wall_seconds times the
-    share of its steps taken before the switch (0 for a run that is not refined, nan where the
-    parent file is gone)."""
+    """A refined run's share of its parent's wall time: the attribute parent_wall_to_switch the
+    run recorded when it started, or (a run written before it) the parent's wall_seconds times
+    the share of its steps taken before the switch (0 for a run that is not refined, nan where
+    neither says)."""
     path = attrs.get("parent_path")
     if not path:
         return 0.0
@@ -129,8 +129,6 @@ def parent_wall_to_switch(attrs):
     try:
         import h5py
         with h5py.File(str(path), "r") as f:
-            if "case_hash" in f.attrs and "status" not in f.attrs:  # a checkpoint: all of it
-                return float(json.loads(f.attrs["loop"])["wall_seconds"])
             steps = float(f.attrs["steps"])
             k = int(attrs["parent_samples"])
             at = float(f["timeseries/step"][k]) if k < f["timeseries/step"].shape[0] else steps

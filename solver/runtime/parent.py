@@ -110,17 +110,12 @@ def read_parent(path, time, fine=None):
     run still going or stopped; the instant its own).  RefineError (one line) for a parent that is
     missing, damaged, partial, of another tank, liquid or forcing than ``fine`` (a resolved Case),
     not coarser than it, or an instant it does not hold."""
-    import yaml
-
     from solver.runtime.output import open_run_file
     path = os.fspath(path)
     with open_run_file(path, RefineError, "start_from.run ") as f:
-        checkpoint = is_checkpoint(f)
-    if checkpoint:
+        parent = None if is_checkpoint(f) else _read_run_parent(f, path, time)
+    if parent is None:
         parent = _read_checkpoint_parent(path, time)
-    else:
-        with open_run_file(path, RefineError, "start_from.run ") as f:
-            parent = _read_run_parent(f, path, time, yaml)
     if fine is not None:
         t, period = parent["t"], float(parent["case"]["period"])
         pinned = (fine.start_from or {}).get("sha256")
@@ -140,10 +135,11 @@ def _no_instant(path, time, period, held):
                        f"allowed: {held}")
 
 
-def _read_run_parent(f, path, time, yaml):
+def _read_run_parent(f, path, time):
+    import yaml
     try:
         status = f.attrs["status"]
-        case = yaml.safe_load(f.attrs["case_yaml"])
+        case = _mapping(yaml.safe_load(f.attrs["case_yaml"]), path)
         period = float(case["period"])
         inst = _instants(f, period)
     except (KeyError, OSError, ValueError, TypeError, yaml.YAMLError) as exc:
